@@ -1,0 +1,258 @@
+#include "fuse_command.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/io/conf_reader.h"
+#include "meshfuse/io/fused_ply_writer.h"
+#include "meshfuse/scan/load_scan.h"
+#include "terminal_progress.h"
+
+namespace meshfuse::cli {
+
+namespace {
+
+struct FuseArgs {
+  std::vector<std::string> inputs;
+  std::string output;
+  std::string conf;
+  double min_gap = 0.001, max_gap = 0.005;
+  std::string preset = "tls";
+  std::string weights;
+  std::string reduce_rule = "hole-free";
+  double normal_angle = 60, opposite_angle = 150, max_crease = 90;
+  double max_edge = 0, max_edge_factor = 4, max_beam_angle = 85;
+  double distance_max = 100, intensity_max = 1;
+  std::string stats_json;
+  bool ascii = false, quiet = false;
+};
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+int fail(int code, const std::string& message) {
+  std::fprintf(stderr, "meshfuse fuse: %s\n", message.c_str());
+  return code;
+}
+
+int exitCodeFor(const Status& st) { return st.code() == StatusCode::kIoError ? 1 : 2; }
+
+int runFuse(const FuseArgs& a) {
+  const auto t_start = std::chrono::steady_clock::now();
+  FusionOptions opt;
+  opt.min_gap = a.min_gap;
+  opt.max_gap = a.max_gap;
+  opt.normal_angle_deg = a.normal_angle;
+  opt.opposite_angle_deg = a.opposite_angle;
+  opt.max_crease_deg = a.max_crease;
+  if (a.reduce_rule == "paper")
+    opt.reduce_rule = ReduceRule::kPaper;
+  else if (a.reduce_rule == "hole-free")
+    opt.reduce_rule = ReduceRule::kHoleFree;
+  else
+    return fail(2, "--reduce-rule must be 'paper' or 'hole-free', not '" + a.reduce_rule + "'");
+  if (!a.weights.empty()) {
+    auto w = parseQualityWeights(a.weights);
+    if (!w.isOk()) return fail(2, w.status().message());
+    opt.quality.weights = *w;
+  } else {
+    auto w = qualityPreset(a.preset);
+    if (!w) return fail(2, "--preset must be 'bunny' or 'tls', not '" + a.preset + "'");
+    opt.quality.weights = *w;
+  }
+  opt.quality.area_edge = a.max_gap;
+  opt.quality.distance_max = a.distance_max;
+  opt.quality.intensity_max = a.intensity_max;
+
+  Registration reg;
+  LoadOptions load;
+  load.grid.max_edge = a.max_edge;
+  load.grid.max_edge_factor = a.max_edge_factor;
+  load.grid.max_beam_angle_deg = a.max_beam_angle;
+  std::vector<std::string> inputs = a.inputs;
+  if (!a.conf.empty()) {
+    auto r = readConf(a.conf);
+    if (!r.isOk()) return fail(exitCodeFor(r.status()), r.status().message());
+    reg = std::move(r).value();
+    load.registration = &reg;
+    if (inputs.empty())
+      for (const auto& e : reg.entries) inputs.push_back(reg.resolve(e));
+  }
+  if (inputs.size() < 2) return fail(2, "need at least two inputs (or --conf listing them)");
+  {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    for (const auto& in : inputs)
+      if (fs::equivalent(in, a.output, ec))
+        return fail(2, a.output + ": output would overwrite an input");
+  }
+
+  TerminalProgress progress(!a.quiet);
+  std::vector<ScanMesh> scans;
+  std::vector<LoadReport> loads(inputs.size());
+  double read_s = 0, tri_s = 0;
+  progress.beginPhase("read", inputs.size());
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    auto s = loadScan(inputs[i], load, &loads[i]);
+    if (!s.isOk()) return fail(exitCodeFor(s.status()), s.status().message());
+    scans.push_back(std::move(s).value());
+    read_s += loads[i].seconds_read;
+    tri_s += loads[i].seconds_triangulate;
+    progress.advance(i + 1);
+  }
+  progress.endPhase();
+
+  FuseReport report;
+  auto fused = fuseScans(scans, opt, report, &progress);
+  if (!fused.isOk()) return fail(exitCodeFor(fused.status()), fused.status().message());
+
+  const auto t_write = std::chrono::steady_clock::now();
+  PlyWriteOptions wo;
+  wo.ascii = a.ascii;
+  uint64_t out_vertices = 0;
+  Status st = writeFusedPly(a.output, scans, *fused, wo, &out_vertices);
+  if (!st.isOk()) return fail(exitCodeFor(st), st.message());
+  const double write_s = since(t_write);
+
+  nlohmann::ordered_json j;
+  j["inputs"] = nlohmann::json::array();
+  for (size_t i = 0; i < scans.size(); ++i) {
+    const InputReport& in = report.inputs[i];
+    j["inputs"].push_back({{"file", in.file},
+                           {"vertices", in.vertices},
+                           {"triangles", in.triangles},
+                           {"deleted", in.deleted},
+                           {"dropped_bow_tie", in.dropped_bow_tie},
+                           {"repaired_dropped", in.repaired_dropped},
+                           {"kept", in.kept},
+                           {"triangulated", loads[i].triangulated}});
+  }
+  j["created"] = {{"seeds", report.seeds},
+                  {"stitched", report.stitched},
+                  {"seed_pairs", report.seed_pairs},
+                  {"removed_bow_tie", report.removed_bow_tie}};
+  j["border_edges"] = {{"input", report.border_edges_input},
+                       {"before", report.border_edges_before},
+                       {"after", report.border_edges_after}};
+  j["output"] = {{"file", a.output}, {"vertices", out_vertices}, {"faces", fused->size()}};
+  j["seconds"] = {{"read", read_s},
+                  {"triangulate", tri_s},
+                  {"prepare", report.seconds_prepare},
+                  {"reduce", report.seconds_reduce},
+                  {"merge", report.seconds_merge},
+                  {"write", write_s},
+                  {"total", since(t_start)}};
+  j["options"] = {{"min_gap", a.min_gap},
+                  {"max_gap", a.max_gap},
+                  {"weights",
+                   {{"distance", opt.quality.weights.distance},
+                    {"orientation", opt.quality.weights.orientation},
+                    {"intensity", opt.quality.weights.intensity},
+                    {"area", opt.quality.weights.area},
+                    {"pointedness", opt.quality.weights.pointedness}}},
+                  {"reduce_rule", a.reduce_rule},
+                  {"normal_angle", a.normal_angle},
+                  {"opposite_angle", a.opposite_angle},
+                  {"max_crease", a.max_crease}};
+  j["diagnostics"] = {{"candidate_faces", report.candidate_faces},
+                      {"redundant_pairs_tested", report.redundant_pairs_tested},
+                      {"border_vertices", report.border_vertices},
+                      {"merge_candidates_tested", report.merge_candidates_tested}};
+  if (!a.stats_json.empty()) {
+    Status js = writeFileAtomically(a.stats_json, j.dump(2) + "\n");
+    if (!js.isOk()) return fail(exitCodeFor(js), js.message());
+  }
+  if (!a.quiet) {
+    uint64_t in_tri = 0, deleted = 0;
+    for (const auto& in : report.inputs) {
+      in_tri += in.triangles;
+      deleted += in.deleted + in.dropped_bow_tie;
+    }
+    std::fprintf(stderr,
+                 "meshfuse: %zu inputs, %llu triangles; deleted %llu, created %llu (%llu seeds, "
+                 "%llu stitched); wrote %s (%llu vertices, %zu faces) in %.2f s\n",
+                 scans.size(), (unsigned long long)in_tri, (unsigned long long)deleted,
+                 (unsigned long long)(report.seeds + report.stitched),
+                 (unsigned long long)report.seeds, (unsigned long long)report.stitched,
+                 a.output.c_str(), (unsigned long long)out_vertices, fused->size(), since(t_start));
+  }
+  return 0;
+}
+
+}  // namespace
+
+void addFuseCommand(CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<FuseArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "fuse",
+      "Fuse registered scans into one triangle mesh whose vertices are all original "
+      "measurements.\nInputs: PLY meshes or Stanford range-grid PLYs (with --conf).");
+  cmd->add_option("inputs", args->inputs,
+                  "input scans IN1 IN2 [IN...] (default with --conf: every bmesh in it)");
+  cmd->add_option("-o,--output", args->output,
+                  "output PLY (written to a temporary name, then renamed)")
+      ->required();
+  cmd->add_option("--conf", args->conf,
+                  "Stanford .conf registration: bmesh FILE tx ty tz qx qy qz qw");
+  cmd->add_option("--min-gap", args->min_gap,
+                  "metres; other scans' triangles this close may be redundant")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-gap", args->max_gap, "metres; merge closes gaps up to this size")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  auto* preset = cmd->add_option("--preset", args->preset,
+                                 "quality weights: bunny (Table I) or tls (Table II)")
+                     ->capture_default_str();
+  cmd->add_option("--weights", args->weights,
+                  "quality weights distance=..,orientation=..,intensity=..,area=..,pointedness=..")
+      ->excludes(preset);
+  cmd->add_option("--reduce-rule", args->reduce_rule,
+                  "paper: every redundant pair deletes its worse member; hole-free: only if a "
+                  "surviving partner covers it")
+      ->capture_default_str();
+  cmd->add_option("--normal-angle", args->normal_angle,
+                  "degrees; redundant only if normals agree this well")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 180.0));
+  cmd->add_option("--opposite-angle", args->opposite_angle,
+                  "degrees; beams farther apart count as measured from opposite directions")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 180.0));
+  cmd->add_option("--max-crease", args->max_crease,
+                  "degrees; a created face may bend this much against its neighbours")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 180.0));
+  cmd->add_option("--max-edge", args->max_edge,
+                  "metres; range-grid triangles with a longer edge are rejected (0: derive)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-edge-factor", args->max_edge_factor,
+                  "range grids: max edge = factor x median neighbour spacing")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-beam-angle", args->max_beam_angle,
+                  "degrees; range-grid triangles more oblique to the beam are rejected")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 90.0));
+  cmd->add_option("--distance-max", args->distance_max,
+                  "metres; range at which the distance quality reaches 0")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--intensity-max", args->intensity_max,
+                  "intensity at which the intensity quality reaches 1")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--stats-json", args->stats_json, "write counts and timings as JSON");
+  cmd->add_flag("--ascii", args->ascii, "write ascii PLY instead of binary little endian");
+  cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
+  cmd->callback([args, &exit_code]() { exit_code = runFuse(*args); });
+}
+
+}  // namespace meshfuse::cli

@@ -1,0 +1,45 @@
+// Per-face geometry that reduce and merge both need, computed once from each face's vertices in
+// a canonical rotation (lexicographically smallest position first, winding kept), so every
+// derived number is the same whatever order a file lists its faces and vertices in.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "meshfuse/fusion/fusion_problem.h"
+#include "meshfuse/geometry/triangle_geometry.h"
+#include "meshfuse/geometry/vec3.h"
+
+namespace meshfuse {
+
+struct FaceFrames {
+  std::vector<Triangle> canonical;  // faces rotated to canonical order
+  std::vector<Vec3> centroid, normal;
+  std::vector<double> radius;  // largest distance from the centroid to a vertex
+  std::vector<Aabb> box;
+  double longest_edge = 0;
+  double median_edge = 0;  // of a sample; sizes the grid cells only, never a decision
+
+  void build(const FusionProblem& problem);
+  TriangleRef triangle(const FusionProblem& p, uint32_t f) const {
+    const Triangle& t = canonical[f];
+    return {p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]};
+  }
+};
+
+// The face rotated so that its lexicographically smallest vertex comes first.
+Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions);
+
+// Total order "f is preferred over g" used for every tie-break: quality (higher first), then
+// the sorted vertex positions, then the scan, and the face index only for geometrically
+// identical faces of one scan.
+struct FacePriority {
+  const FusionProblem* problem;
+  const FaceFrames* frames;
+  const std::vector<double>* quality;
+
+  bool operator()(uint32_t f, uint32_t g) const;
+};
+
+}  // namespace meshfuse

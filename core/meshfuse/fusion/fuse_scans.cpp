@@ -1,0 +1,206 @@
+#include "meshfuse/fusion/fuse_scans.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include "meshfuse/fusion/face_frames.h"
+#include "meshfuse/fusion/merge_borders.h"
+#include "meshfuse/fusion/reduce_overlap.h"
+#include "meshfuse/geometry/box_grid.h"
+#include "meshfuse/mesh/halfedge_mesh.h"
+
+namespace meshfuse {
+
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Adds faces in the given order; returns the mask of accepted ones and counts border edges.
+std::vector<uint8_t> acceptManifold(const ScanMesh& scan, const std::vector<uint32_t>& order,
+                                    uint64_t& border_edges) {
+  HalfedgeMesh mesh(scan.vertexCount());
+  mesh.reserveFaces(order.size());
+  std::vector<uint8_t> ok(scan.triangles.size(), 0);
+  for (uint32_t f : order) {
+    const Triangle& t = scan.triangles[f];
+    ok[f] = mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid();
+  }
+  border_edges = 0;
+  for (uint32_t h = 0; h < mesh.halfedgeCount(); ++h) border_edges += mesh.isBorder(HalfedgeId(h));
+  return ok;
+}
+
+}  // namespace
+
+InputRepair repairInputMesh(ScanMesh& scan) {
+  const auto& P = scan.positions;
+  // Zero-area faces go first; duplicates and non-manifold faces are refused by the half-edge
+  // mesh below.
+  uint64_t dropped = 0;
+  {
+    size_t kept = 0;
+    for (const Triangle& t : scan.triangles) {
+      if (cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]]) == Vec3{0, 0, 0}) {
+        ++dropped;
+        continue;
+      }
+      scan.triangles[kept++] = t;
+    }
+    scan.triangles.resize(kept);
+  }
+  std::vector<uint32_t> order(scan.triangles.size());
+  for (uint32_t f = 0; f < order.size(); ++f) order[f] = f;
+  InputRepair result;
+  std::vector<uint8_t> ok = acceptManifold(scan, order, result.border_edges);
+  if (std::find(ok.begin(), ok.end(), 0) != ok.end()) {
+    std::vector<Triangle> canon(scan.triangles.size());
+    for (uint32_t f = 0; f < canon.size(); ++f) canon[f] = canonicalRotation(scan.triangles[f], P);
+    std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
+      for (int i = 0; i < 3; ++i) {
+        if (lexLess(P[canon[a][i]], P[canon[b][i]])) return true;
+        if (lexLess(P[canon[b][i]], P[canon[a][i]])) return false;
+      }
+      return a < b;
+    });
+    ok = acceptManifold(scan, order, result.border_edges);
+    size_t kept = 0;
+    for (size_t f = 0; f < scan.triangles.size(); ++f)
+      if (ok[f])
+        scan.triangles[kept++] = scan.triangles[f];
+      else
+        ++dropped;
+    scan.triangles.resize(kept);
+  }
+  result.dropped = dropped;
+  return result;
+}
+
+FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets) {
+  FusionProblem p;
+  offsets.assign(scans.size() + 1, 0);
+  size_t nv = 0, nf = 0;
+  bool any_intensity = false;
+  for (size_t s = 0; s < scans.size(); ++s) {
+    offsets[s] = static_cast<uint32_t>(nv);
+    nv += scans[s].vertexCount();
+    nf += scans[s].triangles.size();
+    any_intensity |= scans[s].attribute("intensity") != nullptr;
+  }
+  offsets[scans.size()] = static_cast<uint32_t>(nv);
+  p.positions.reserve(nv);
+  p.vertex_scan.reserve(nv);
+  p.faces.reserve(nf);
+  p.face_scan.reserve(nf);
+  if (any_intensity) p.vertex_intensity.reserve(nv);
+  for (size_t s = 0; s < scans.size(); ++s) {
+    const ScanMesh& scan = scans[s];
+    p.sensors.push_back(scan.sensor);
+    p.positions.insert(p.positions.end(), scan.positions.begin(), scan.positions.end());
+    p.vertex_scan.insert(p.vertex_scan.end(), scan.vertexCount(), static_cast<uint32_t>(s));
+    if (any_intensity) {
+      const AttributeColumn* col = scan.attribute("intensity");
+      for (uint32_t v = 0; v < scan.vertexCount(); ++v)
+        p.vertex_intensity.push_back(col ? static_cast<float>(col->value(v)) : -1.0f);
+    }
+    for (const Triangle& t : scan.triangles) {
+      p.faces.push_back({t[0] + offsets[s], t[1] + offsets[s], t[2] + offsets[s]});
+      p.face_scan.push_back(static_cast<uint32_t>(s));
+    }
+  }
+  return p;
+}
+
+Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const FusionOptions& options,
+                                         FuseReport& report, ProgressSink* progress) {
+  if (scans.empty()) return Status::invalid("no inputs");
+  if (!(options.min_gap >= 0) || !(options.max_gap > 0))
+    return Status::invalid("--min-gap must be >= 0 and --max-gap > 0");
+  uint64_t total_vertices = 0;
+  for (const auto& s : scans) total_vertices += s.vertexCount();
+  if (total_vertices >= kNoIndex)
+    return Status::invalid("too many vertices for one in-core fusion (use --store)");
+
+  auto t0 = std::chrono::steady_clock::now();
+  report.inputs.resize(scans.size());
+  for (size_t s = 0; s < scans.size(); ++s) {
+    report.inputs[s].file = scans[s].file;
+    const InputRepair repair = repairInputMesh(scans[s]);
+    report.inputs[s].repaired_dropped = repair.dropped + scans[s].dropped_degenerate_faces;
+    report.border_edges_input += repair.border_edges;
+    report.inputs[s].vertices = scans[s].vertexCount();
+    report.inputs[s].triangles = scans[s].triangles.size();
+    if (scans[s].triangles.empty()) return Status::invalid(scans[s].file + ": no triangles");
+  }
+  std::vector<uint32_t> offsets;
+  const FusionProblem problem = buildProblem(scans, offsets);
+  FaceFrames frames;
+  frames.build(problem);
+  BoxGrid grid;
+  // Cell: 1.5 x (query radius + a typical edge), the fastest of those measured on the bunny; a
+  // speed choice only, results do not depend on it.
+  const double cell = std::max(1.5 * (options.min_gap + frames.median_edge), 1e-9);
+  grid.build(frames.box, problem.face_scan, cell);
+  report.seconds_prepare = secondsSince(t0);
+
+  if (progress) progress->beginPhase("reduce", 0);
+  t0 = std::chrono::steady_clock::now();
+  const ReduceResult red = reduceOverlap(problem, frames, grid, options);
+  report.seconds_reduce = secondsSince(t0);
+  if (progress) progress->endPhase();
+  report.candidate_faces = red.candidate_faces;
+  report.redundant_pairs_tested = red.redundant_pairs_tested;
+
+  if (progress) progress->beginPhase("merge", 0);
+  t0 = std::chrono::steady_clock::now();
+  // Merge sees only the kept faces (and adds what it creates): a fresh, smaller grid.
+  std::vector<Aabb> kept_boxes;
+  std::vector<uint32_t> kept_ids, kept_scans;
+  for (uint32_t f = 0; f < problem.faceCount(); ++f)
+    if (red.fate[f] == FaceFate::kKept) {
+      kept_boxes.push_back(frames.box[f]);
+      kept_ids.push_back(f);
+      kept_scans.push_back(problem.face_scan[f]);
+    }
+  BoxGrid merge_grid;
+  merge_grid.build(kept_boxes, kept_scans, cell, kept_ids);
+  const MergeResult mer = mergeBorders(problem, frames, merge_grid, red.fate, options);
+  report.seconds_merge = secondsSince(t0);
+  if (progress) progress->endPhase();
+  report.border_vertices = mer.border_vertices;
+  report.seed_pairs = mer.seed_pairs;
+  report.seeds = mer.seeds;
+  report.stitched = mer.stitched;
+  report.removed_bow_tie = mer.removed_bow_tie;
+  report.border_edges_before = mer.border_edges_before;
+  report.border_edges_after = mer.border_edges_after;
+  report.merge_candidates_tested = mer.candidates_tested;
+
+  std::vector<FusedFace> out;
+  out.reserve(problem.faceCount() + mer.created.size());
+  auto gid = [&](uint32_t v) {
+    const uint32_t s = problem.vertex_scan[v];
+    return globalVertexId(s, v - offsets[s]);
+  };
+  for (uint32_t f = 0; f < problem.faceCount(); ++f) {
+    InputReport& in = report.inputs[problem.face_scan[f]];
+    switch (red.fate[f]) {
+      case FaceFate::kKept:
+        ++in.kept;
+        break;
+      case FaceFate::kRedundant:
+        ++in.deleted;
+        continue;
+      case FaceFate::kBowTie:
+        ++in.dropped_bow_tie;
+        continue;
+    }
+    const Triangle& t = problem.faces[f];
+    out.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, static_cast<int32_t>(problem.face_scan[f])});
+  }
+  for (const Triangle& t : mer.created) out.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, -1});
+  return out;
+}
+
+}  // namespace meshfuse

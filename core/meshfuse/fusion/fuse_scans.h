@@ -1,0 +1,66 @@
+// The in-core fusion pipeline: scans -> input repair -> FusionProblem -> reduce -> merge ->
+// the fused face list. Fusion is N-way: all scans are reduced against each other at once and
+// merged at once, so the result does not depend on the order the scans are listed in (up to
+// exact ties), unlike the paper's sequential production run.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "meshfuse/common/progress.h"
+#include "meshfuse/common/status.h"
+#include "meshfuse/fusion/fusion_problem.h"
+#include "meshfuse/mesh/scan_mesh.h"
+
+namespace meshfuse {
+
+struct InputReport {
+  std::string file;
+  uint64_t vertices = 0;
+  uint64_t triangles = 0;         // after triangulation / fan splitting and input repair
+  uint64_t repaired_dropped = 0;  // faces dropped at load: degenerate, duplicate, non-manifold
+  uint64_t deleted = 0;           // deleted by reduce as redundant
+  uint64_t dropped_bow_tie = 0;   // dropped after reduce to keep vertices manifold
+  uint64_t kept = 0;
+};
+
+struct FuseReport {
+  std::vector<InputReport> inputs;
+  uint64_t candidate_faces = 0, redundant_pairs_tested = 0;
+  uint64_t border_vertices = 0, seed_pairs = 0, seeds = 0, stitched = 0, removed_bow_tie = 0;
+  uint64_t border_edges_input = 0, border_edges_before = 0, border_edges_after = 0;
+  uint64_t merge_candidates_tested = 0;
+  double seconds_prepare = 0, seconds_reduce = 0, seconds_merge = 0;
+};
+
+// A face of the fused mesh: vertex ids are global ((scan, source vertex) pairs packed by
+// ScanIndex below); scan is the input's index or -1 for a face created by merge.
+struct FusedFace {
+  std::array<uint64_t, 3> v;
+  int32_t scan;
+};
+
+inline uint64_t globalVertexId(uint32_t scan, uint32_t vertex) {
+  return (static_cast<uint64_t>(scan) << 32) | vertex;
+}
+inline uint32_t scanOf(uint64_t gid) { return static_cast<uint32_t>(gid >> 32); }
+inline uint32_t vertexOf(uint64_t gid) { return static_cast<uint32_t>(gid); }
+
+// Drops the faces a fusion cannot use and says how many: zero-area faces, duplicates (same
+// three vertices) and faces that would make the scan non-manifold (an edge with a third face,
+// or a face wound against its neighbour). Faces are tried in file order; if any is refused, in
+// a canonical order instead, so which ones go does not depend on the file's face order.
+struct InputRepair {
+  uint64_t dropped = 0;
+  uint64_t border_edges = 0;  // of the repaired scan
+};
+InputRepair repairInputMesh(ScanMesh& scan);
+
+// Builds the problem (global vertex numbering: scan offsets in input order).
+FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets);
+
+Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const FusionOptions& options,
+                                         FuseReport& report, ProgressSink* progress = nullptr);
+
+}  // namespace meshfuse

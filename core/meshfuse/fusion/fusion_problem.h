@@ -1,0 +1,45 @@
+// What reduce and merge work on: a soup of registered triangles from several scans, with the
+// vertices' positions, scan, intensity and the scans' sensors. The in-core path builds one for
+// the whole input; the tiled engine builds one per tile core + halo.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "meshfuse/fusion/quality.h"
+#include "meshfuse/geometry/vec3.h"
+#include "meshfuse/mesh/scan_mesh.h"
+
+namespace meshfuse {
+
+struct FusionProblem {
+  std::vector<Vec3> positions;
+  std::vector<uint32_t> vertex_scan;
+  std::vector<float> vertex_intensity;  // empty, or per vertex (< 0: none)
+  std::vector<Sensor> sensors;          // indexed by scan
+  std::vector<Triangle> faces;
+  std::vector<uint32_t> face_scan;
+
+  uint32_t vertexCount() const { return static_cast<uint32_t>(positions.size()); }
+  uint32_t faceCount() const { return static_cast<uint32_t>(faces.size()); }
+  VertexSensing sensing(uint32_t v) const {
+    return {&sensors[vertex_scan[v]], vertex_intensity.empty() ? -1.0 : vertex_intensity[v]};
+  }
+};
+
+enum class ReduceRule : uint8_t {
+  kPaper,     // every redundant pair deletes its worse member (paper II-A)
+  kHoleFree,  // a triangle is deleted only if a surviving redundant partner covers it
+};
+
+struct FusionOptions {
+  double min_gap = 0.001;  // metres: triangles of other scans this close may be redundant
+  double max_gap = 0.005;  // metres: merge joins border vertices this close, edges at most this
+  double normal_angle_deg = 60;     // redundant only if normals agree within this angle
+  double opposite_angle_deg = 150;  // beams farther apart than this: "opposite directions"
+  double max_crease_deg = 90;       // a created face may bend at most this much against a neighbour
+  ReduceRule reduce_rule = ReduceRule::kHoleFree;
+  QualityOptions quality;
+};
+
+}  // namespace meshfuse

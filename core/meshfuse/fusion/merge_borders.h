@@ -1,0 +1,52 @@
+// Merge (paper II-B): close the gaps reduce left between scans with new triangles on existing
+// vertices only.
+//
+//  1. Seeds: pairs (X, Y) of border vertices of different scans that are each other's nearest
+//     such vertex within maxGap, skipping pairs measured from opposite directions or facing
+//     different ways. Computed once on the reduced borders, without the paper's "already used"
+//     flag, so no processing order enters (DESIGN "core choices").
+//  2. Seed triangles: of the four candidates of Fig. 3 (X, Y and one of P(X), N(X), P(Y), N(Y)),
+//     the valid one of best quality; seeds are placed in a fixed order (shorter first, then by
+//     position).
+//  3. Stitching: from each seed triangle, along both cross edges, the active border halfedge h
+//     offers two candidates, (h, next(h)) and (prev(h), h) - the paper's N and P - and the valid
+//     one of better quality is added, until none is valid or the gap is closed. A walk stops by
+//     itself at the next seed triangle: the border loop it shrinks ends there.
+//  4. Created triangles that leave a vertex with two separate fans are removed again (rounds,
+//     order-free), so the result is vertex-manifold.
+//
+// A candidate is valid if the half-edge mesh accepts it (no non-manifold edge, consistent
+// orientation), its new edges join different scans and are at most maxGap long, it is not
+// degenerate, it bends at most max_crease against its edge neighbours and its vertices'
+// normals, and its interior meets no nearby triangle (no crossing, no folding onto nearly
+// parallel surface within minGap).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "meshfuse/fusion/face_frames.h"
+#include "meshfuse/fusion/fusion_problem.h"
+#include "meshfuse/fusion/reduce_overlap.h"
+#include "meshfuse/geometry/box_grid.h"
+
+namespace meshfuse {
+
+enum class CreatedKind : uint8_t { kSeed, kStitch };
+
+struct MergeResult {
+  std::vector<Triangle> created;
+  std::vector<CreatedKind> kind;
+  uint64_t border_vertices = 0;      // manifold border vertices of the reduced mesh
+  uint64_t seed_pairs = 0;           // mutual-nearest pairs found
+  uint64_t seeds = 0, stitched = 0;  // created triangles that remain, by kind
+  uint64_t removed_bow_tie = 0;      // created triangles removed by the final repair
+  uint64_t border_edges_before = 0, border_edges_after = 0;
+  uint64_t candidates_tested = 0;
+};
+
+// grid: the one reduce used (over all input faces); merge adds the faces it creates to it.
+MergeResult mergeBorders(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
+                         const std::vector<FaceFate>& fate, const FusionOptions& options);
+
+}  // namespace meshfuse

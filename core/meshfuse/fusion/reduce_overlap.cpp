@@ -1,0 +1,106 @@
+#include "meshfuse/fusion/reduce_overlap.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "meshfuse/mesh/fan_repair.h"
+
+namespace meshfuse {
+
+namespace {
+double cosDeg(double deg) { return std::cos(deg * std::numbers::pi / 180.0); }
+}  // namespace
+
+RedundancyTest::RedundancyTest(const FusionProblem& p, const FaceFrames& f, const FusionOptions& o)
+    : problem(&p),
+      frames(&f),
+      min_gap(o.min_gap),
+      normal_cos(cosDeg(o.normal_angle_deg)),
+      opposite_cos(cosDeg(o.opposite_angle_deg)) {}
+
+bool RedundancyTest::sameSide(uint32_t f, uint32_t g) const {
+  if (dot(frames->normal[f], frames->normal[g]) < normal_cos) return false;
+  const Sensor& sf = problem->sensors[problem->face_scan[f]];
+  const Sensor& sg = problem->sensors[problem->face_scan[g]];
+  if (sf.known() && sg.known() &&
+      dot(sf.beam(frames->centroid[f]), sg.beam(frames->centroid[g])) < opposite_cos)
+    return false;
+  return true;
+}
+
+bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
+  if (problem->face_scan[f] == problem->face_scan[g]) return false;
+  if (!frames->box[f].inflated(min_gap).overlaps(frames->box[g])) return false;
+  const double reach = min_gap + frames->radius[f] + frames->radius[g];
+  if (squaredDistance(frames->centroid[f], frames->centroid[g]) > reach * reach) return false;
+  if (!sameSide(f, g)) return false;
+  return trianglesWithin(frames->triangle(*problem, f), frames->triangle(*problem, g), min_gap);
+}
+
+ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid,
+                           const FusionOptions& options) {
+  const uint32_t n = p.faceCount();
+  ReduceResult r;
+  r.fate.assign(n, FaceFate::kKept);
+  r.quality.assign(n, 0.0);
+  const RedundancyTest test(p, frames, options);
+
+  // Only faces with some other scan in a nearby cell can be redundant; the rest are kept
+  // untouched (invariant 2) without computing anything more for them. The set is a superset
+  // and only saves work: every decision below compares faces by FacePriority.
+  std::vector<uint32_t> order;
+  for (uint32_t f = 0; f < n; ++f)
+    if (grid.anyOtherTagNear(frames.box[f].inflated(options.min_gap), p.face_scan[f]))
+      order.push_back(f);
+  r.candidate_faces = order.size();
+  for (uint32_t f : order) {
+    const Triangle& t = frames.canonical[f];
+    r.quality[f] =
+        triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
+                        p.sensing(t[1]), p.sensing(t[2]), options.quality);
+  }
+  const FacePriority before{&p, &frames, &r.quality};
+  std::sort(order.begin(), order.end(), before);
+  std::vector<uint32_t> rank(n, kNoIndex);
+  for (uint32_t i = 0; i < order.size(); ++i) rank[order[i]] = i;
+
+  const bool hole_free = options.reduce_rule == ReduceRule::kHoleFree;
+  for (uint32_t f : order) {
+    if (hole_free && r.fate[f] != FaceFate::kKept) continue;
+    const uint32_t scan = p.face_scan[f];
+    const uint32_t rf = rank[f];
+    // Faces are decided in priority order, so a face of higher priority than f, or one already
+    // deleted, matters to no later query: it is pruned from the grid when met.
+    grid.pruneOverlapping(frames.box[f].inflated(options.min_gap), [&](const BoxGrid::Item& it) {
+      if (it.tag == scan) return true;
+      const uint32_t g = it.id;
+      if (rank[g] <= rf || r.fate[g] != FaceFate::kKept) return false;
+      ++r.redundant_pairs_tested;
+      if (test.redundant(f, g)) {
+        r.fate[g] = FaceFate::kRedundant;
+        ++r.deleted_redundant;
+        return false;
+      }
+      return true;
+    });
+  }
+
+  // Bow-tie repair at vertices that lost a face.
+  std::vector<uint8_t> alive(n), touched(p.vertexCount(), 0);
+  for (uint32_t f = 0; f < n; ++f) {
+    alive[f] = r.fate[f] == FaceFate::kKept;
+    if (!alive[f])
+      for (uint32_t v : p.faces[f]) touched[v] = 1;
+  }
+  // Tie-break rank for the repair: priority order where defined, then index order (faces
+  // without a priority are far from other scans, where no bow-tie arises from reduce).
+  std::vector<uint32_t> repair_rank(n);
+  for (uint32_t f = 0; f < n; ++f) repair_rank[f] = rank[f] != kNoIndex ? rank[f] : n + f;
+  r.dropped_bow_tie = dropBowTieFans(p.vertexCount(), p.faces, alive, repair_rank, touched);
+  for (uint32_t f = 0; f < n; ++f)
+    if (!alive[f] && r.fate[f] == FaceFate::kKept) r.fate[f] = FaceFate::kBowTie;
+  return r;
+}
+
+}  // namespace meshfuse

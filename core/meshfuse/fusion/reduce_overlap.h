@@ -1,0 +1,56 @@
+// Reduce (paper II-A, "Mesh reduction"): for each triangle, every triangle of every other scan
+// within minGap (true triangle-to-triangle distance) that shows the same surface - normals
+// within normal_angle, beams not (nearly) opposite - is redundant with it; the one of lower
+// quality is deleted.
+//
+// Deviation from the paper (DESIGN "core choices"): by default a triangle is deleted only when a
+// redundant partner that itself survives covers it (rule kHoleFree). Triangles are decided in
+// descending priority (quality, then canonical ids); a kept triangle deletes its
+// lower-priority redundant partners that are still alive. The paper's rule (kPaper) deletes the
+// worse member of every redundant pair, which can delete both copies of a surface (a hole).
+//
+// Afterwards vertices left with several separate fans ("bow-ties") are repaired by dropping the
+// smaller fans (mesh/fan_repair.h); merge needs a 2-manifold border.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "meshfuse/fusion/face_frames.h"
+#include "meshfuse/fusion/fusion_problem.h"
+#include "meshfuse/geometry/box_grid.h"
+
+namespace meshfuse {
+
+enum class FaceFate : uint8_t {
+  kKept = 0,
+  kRedundant,  // deleted by reduce
+  kBowTie,     // dropped by the bow-tie repair after reduce
+};
+
+struct ReduceResult {
+  std::vector<FaceFate> fate;    // per face
+  std::vector<double> quality;   // per face (computed for faces that have partners; else 0)
+  uint64_t candidate_faces = 0;  // faces with another scan's face in a nearby grid cell
+  uint64_t redundant_pairs_tested = 0;
+  uint64_t deleted_redundant = 0, dropped_bow_tie = 0;
+};
+
+// The redundancy predicate, shared with the tests that check invariant 4.
+struct RedundancyTest {
+  const FusionProblem* problem;
+  const FaceFrames* frames;
+  double min_gap, normal_cos, opposite_cos;
+
+  RedundancyTest(const FusionProblem& p, const FaceFrames& f, const FusionOptions& o);
+  // Same surface seen by two scans: close, facing the same way, not measured from opposite sides.
+  bool redundant(uint32_t f, uint32_t g) const;
+  bool sameSide(uint32_t f, uint32_t g) const;
+};
+
+// grid: built over frames.box with tag = scan. Reduce prunes it as it goes (faces it is done
+// with leave their cells), so it is of no use afterwards.
+ReduceResult reduceOverlap(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
+                           const FusionOptions& options);
+
+}  // namespace meshfuse

@@ -1,0 +1,43 @@
+// Distances and intersection tests between triangles (DESIGN "core choices": exact
+// triangle-to-triangle distance from segment/segment and point/triangle pairs, with a cheap
+// box reject first).
+#pragma once
+
+#include "meshfuse/geometry/vec3.h"
+
+namespace meshfuse {
+
+struct TriangleRef {
+  Vec3 a, b, c;
+};
+
+// Squared distance from p to the closest point of triangle (a, b, c) (Ericson, RTCD 5.1.5).
+double pointTriangleSquaredDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+// Squared distance between segments [p0, p1] and [q0, q1] (Ericson, RTCD 5.1.9).
+double segmentSegmentSquaredDistance(const Vec3& p0, const Vec3& p1, const Vec3& q0,
+                                     const Vec3& q1);
+// True if segment [p, q] meets triangle (a, b, c), touching included. Parallel segments miss.
+bool segmentIntersectsTriangle(const Vec3& p, const Vec3& q, const Vec3& a, const Vec3& b,
+                               const Vec3& c);
+// True if the two triangles share a point (non-coplanar case by edge crossing; coplanar by 2D).
+bool trianglesIntersect(const TriangleRef& s, const TriangleRef& t);
+// Exact squared distance between two triangles (0 when they intersect).
+double triangleSquaredDistance(const TriangleRef& s, const TriangleRef& t);
+// distance(s, t) <= r, faster than computing it: rejects on separating planes first and stops
+// at the first witness.
+bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r);
+
+// Triangle normal, unit length (zero for a degenerate triangle).
+inline Vec3 triangleNormal(const Vec3& a, const Vec3& b, const Vec3& c) {
+  return normalized(cross(b - a, c - a));
+}
+
+// The interiors of the two triangles, shrunk by a relative 1e-7 toward their centroids so that
+// shared vertices and edges do not count, overlap: they cross in 3D, or they are nearly
+// parallel (normals within `parallel_cos`, either orientation), t lies within `thickness` of
+// s's plane, and their projections onto that plane overlap. The second case catches a face that
+// folds onto existing surface without piercing it.
+bool interiorsOverlap(const TriangleRef& s, const TriangleRef& t, double parallel_cos,
+                      double thickness);
+
+}  // namespace meshfuse

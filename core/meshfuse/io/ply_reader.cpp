@@ -1,0 +1,584 @@
+#include "meshfuse/io/ply_reader.h"
+
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+namespace meshfuse {
+namespace {
+
+enum class PlyFormat { kAscii, kBinaryLittle, kBinaryBig };
+
+struct PropertyDef {
+  std::string name;
+  ScalarType type = ScalarType::kFloat32;  // item type for lists
+  bool is_list = false;
+  ScalarType count_type = ScalarType::kUInt8;
+};
+
+struct ElementDef {
+  std::string name;
+  uint64_t count = 0;
+  std::vector<PropertyDef> properties;
+  size_t header_line = 0;
+};
+
+struct Header {
+  PlyFormat format = PlyFormat::kAscii;
+  std::vector<ElementDef> elements;
+  std::optional<uint64_t> num_cols, num_rows;
+  size_t data_offset = 0;  // first byte after end_header's newline
+  size_t lines = 0;        // header lines, for ascii line numbers
+};
+
+std::vector<std::string_view> splitWords(std::string_view line) {
+  std::vector<std::string_view> out;
+  size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    size_t j = i;
+    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
+    if (j > i) out.push_back(line.substr(i, j - i));
+    i = j;
+  }
+  return out;
+}
+
+bool parseU64(std::string_view s, uint64_t& v) {
+  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return ec == std::errc() && p == s.data() + s.size();
+}
+
+Result<Header> parseHeader(std::string_view bytes) {
+  Header h;
+  size_t pos = 0;
+  bool saw_format = false;
+  auto fail = [&](const std::string& msg) -> Status {
+    return Status::invalid("header line " + std::to_string(h.lines) + ": " + msg);
+  };
+  while (true) {
+    if (pos >= bytes.size()) {
+      return Status::invalid(h.lines == 0 ? "empty file, not a PLY file"
+                                          : "truncated header (no end_header)");
+    }
+    size_t eol = bytes.find('\n', pos);
+    if (eol == std::string_view::npos) {
+      return Status::invalid("truncated header (no end_header)");
+    }
+    std::string_view line = bytes.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++h.lines;
+    auto words = splitWords(line);
+    if (h.lines == 1) {
+      if (words.size() != 1 || words[0] != "ply")
+        return Status::invalid("not a PLY file (no 'ply' magic)");
+      continue;
+    }
+    if (words.empty()) continue;
+    const std::string_view key = words[0];
+    if (key == "format") {
+      if (words.size() != 3) return fail("malformed format line");
+      if (words[1] == "ascii")
+        h.format = PlyFormat::kAscii;
+      else if (words[1] == "binary_little_endian")
+        h.format = PlyFormat::kBinaryLittle;
+      else if (words[1] == "binary_big_endian")
+        h.format = PlyFormat::kBinaryBig;
+      else
+        return fail("unknown format '" + std::string(words[1]) + "'");
+      if (words[2] != "1.0") return fail("unsupported PLY version '" + std::string(words[2]) + "'");
+      saw_format = true;
+    } else if (key == "comment") {
+    } else if (key == "obj_info") {
+      if (words.size() >= 3 && (words[1] == "num_cols" || words[1] == "num_rows")) {
+        uint64_t v;
+        if (!parseU64(words[2], v)) return fail("bad obj_info " + std::string(words[1]));
+        (words[1] == "num_cols" ? h.num_cols : h.num_rows) = v;
+      }
+    } else if (key == "element") {
+      uint64_t count;
+      if (words.size() != 3 || !parseU64(words[2], count)) return fail("malformed element line");
+      ElementDef e;
+      e.name = std::string(words[1]);
+      e.count = count;
+      e.header_line = h.lines;
+      h.elements.push_back(std::move(e));
+    } else if (key == "property") {
+      if (h.elements.empty()) return fail("property before any element");
+      PropertyDef p;
+      if (words.size() == 5 && words[1] == "list") {
+        auto ct = parsePlyType(words[2]);
+        auto it = parsePlyType(words[3]);
+        if (!ct || !it) return fail("unknown list type");
+        if (isFloating(*ct)) return fail("list count type must be an integer type");
+        p.is_list = true;
+        p.count_type = *ct;
+        p.type = *it;
+        p.name = std::string(words[4]);
+      } else if (words.size() == 3) {
+        auto t = parsePlyType(words[1]);
+        if (!t) return fail("unknown property type '" + std::string(words[1]) + "'");
+        p.type = *t;
+        p.name = std::string(words[2]);
+      } else {
+        return fail("malformed property line");
+      }
+      h.elements.back().properties.push_back(std::move(p));
+    } else if (key == "end_header") {
+      break;
+    } else {
+      return fail("unknown header keyword '" + std::string(key) + "'");
+    }
+  }
+  if (!saw_format) return Status::invalid("header has no format line");
+  h.data_offset = pos;
+  return h;
+}
+
+// Reads values of one element instance either from an ascii line or from binary bytes.
+class ValueSource {
+ public:
+  ValueSource(std::string_view data, PlyFormat format, size_t first_line)
+      : data_(data), format_(format), line_(first_line) {}
+
+  // Ascii: moves to the next non-empty line; false at end of data.
+  bool nextLine() {
+    while (pos_ < data_.size()) {
+      size_t eol = data_.find('\n', pos_);
+      if (eol == std::string_view::npos) eol = data_.size();
+      cur_ = data_.substr(pos_, eol - pos_);
+      pos_ = eol + 1;
+      ++line_;
+      tok_ = 0;
+      skipSpace();
+      if (tok_ < cur_.size()) return true;
+    }
+    return false;
+  }
+  bool lineExhausted() {
+    skipSpace();
+    return tok_ >= cur_.size();
+  }
+  size_t line() const { return line_; }
+  bool atEnd() const { return pos_ >= data_.size(); }
+  bool binary() const { return format_ != PlyFormat::kAscii; }
+  size_t offset() const { return pos_; }
+  // After the last element: only white space may follow in ascii.
+  bool onlyWhitespaceLeft() const {
+    for (size_t i = pos_; i < data_.size(); ++i) {
+      char c = data_[i];
+      if (c != ' ' && c != '\t' && c != '\r' && c != '\n') return false;
+    }
+    return true;
+  }
+
+  // Reads one scalar of type t. Stores its native-order bytes in out (scalarSize(t) bytes)
+  // and returns false on a malformed or missing value; `error` says why.
+  bool read(ScalarType t, unsigned char* out, std::string& error) {
+    const size_t n = scalarSize(t);
+    if (binary()) {
+      if (pos_ + n > data_.size()) {
+        error = "truncated binary data";
+        return false;
+      }
+      std::memcpy(out, data_.data() + pos_, n);
+      pos_ += n;
+      if ((format_ == PlyFormat::kBinaryBig) != (std::endian::native == std::endian::big)) {
+        for (size_t i = 0; i < n / 2; ++i) std::swap(out[i], out[n - 1 - i]);
+      }
+      return true;
+    }
+    skipSpace();
+    if (tok_ >= cur_.size()) {
+      error = "too few values on the line";
+      return false;
+    }
+    size_t end = tok_;
+    while (end < cur_.size() && cur_[end] != ' ' && cur_[end] != '\t' && cur_[end] != '\r') ++end;
+    const char* b = cur_.data() + tok_;
+    const char* e = cur_.data() + end;
+    tok_ = end;
+    bool ok = false;
+    switch (t) {
+      case ScalarType::kFloat32: {
+        float v;
+        ok = parseFloating(b, e, v);
+        std::memcpy(out, &v, 4);
+        break;
+      }
+      case ScalarType::kFloat64: {
+        double v;
+        ok = parseFloating(b, e, v);
+        std::memcpy(out, &v, 8);
+        break;
+      }
+      default: {
+        int64_t v;
+        auto [p, ec] = std::from_chars(b, e, v);
+        ok = ec == std::errc() && p == e && fitsInteger(t, v);
+        if (ok) doubleToScalar(t, static_cast<double>(v), out);
+        break;
+      }
+    }
+    if (!ok) error = "bad " + std::string(plyTypeName(t)) + " value '" + std::string(b, e) + "'";
+    return ok;
+  }
+
+ private:
+  void skipSpace() {
+    while (tok_ < cur_.size() && (cur_[tok_] == ' ' || cur_[tok_] == '\t' || cur_[tok_] == '\r'))
+      ++tok_;
+  }
+  template <typename F>
+  static bool parseFloating(const char* b, const char* e, F& v) {
+    if (b < e && *b == '+') ++b;  // from_chars rejects a leading '+', C's strtod accepts it
+    auto [p, ec] = std::from_chars(b, e, v);
+    // Out-of-range decimals come back as result_out_of_range; they are malformed input here.
+    return ec == std::errc() && p == e;
+  }
+  static bool fitsInteger(ScalarType t, int64_t v) {
+    switch (t) {
+      case ScalarType::kInt8:
+        return v >= INT8_MIN && v <= INT8_MAX;
+      case ScalarType::kUInt8:
+        return v >= 0 && v <= UINT8_MAX;
+      case ScalarType::kInt16:
+        return v >= INT16_MIN && v <= INT16_MAX;
+      case ScalarType::kUInt16:
+        return v >= 0 && v <= UINT16_MAX;
+      case ScalarType::kInt32:
+        return v >= INT32_MIN && v <= INT32_MAX;
+      case ScalarType::kUInt32:
+        return v >= 0 && v <= UINT32_MAX;
+      default:
+        return true;
+    }
+  }
+
+  std::string_view data_;
+  PlyFormat format_;
+  size_t pos_ = 0;
+  size_t line_;
+  std::string_view cur_;
+  size_t tok_ = 0;
+};
+
+int64_t scalarToInt(ScalarType t, const unsigned char* b) {
+  return static_cast<int64_t>(scalarToDouble(t, b));
+}
+
+bool isIndexListName(const std::string& n) { return n == "vertex_indices" || n == "vertex_index"; }
+
+class PlyParser {
+ public:
+  PlyParser(const Header& h, std::string_view data, ScanMesh& mesh)
+      : h_(h), src_(data, h.format, h.lines), mesh_(mesh) {}
+
+  Status parse() {
+    const ElementDef* vertex = nullptr;
+    for (const auto& e : h_.elements)
+      if (e.name == "vertex") vertex = &e;
+    if (!vertex) return Status::invalid("no vertex element");
+    if (vertex->count >= kNoIndex) return Status::invalid("too many vertices");
+    MESHFUSE_RETURN_IF_ERROR(setUpVertexColumns(*vertex));
+    bool seen_vertex = false;
+    for (const auto& e : h_.elements) {
+      if (e.name == "vertex") {
+        MESHFUSE_RETURN_IF_ERROR(readVertices(e));
+        seen_vertex = true;
+      } else if (e.name == "face") {
+        MESHFUSE_RETURN_IF_ERROR(readFaces(e, seen_vertex));
+      } else if (e.name == "range_grid") {
+        MESHFUSE_RETURN_IF_ERROR(readRangeGrid(e));
+      } else {
+        MESHFUSE_RETURN_IF_ERROR(skipElement(e));
+      }
+    }
+    if (!src_.binary() && !src_.onlyWhitespaceLeft())
+      return Status::invalid("line " + std::to_string(src_.line() + 1) +
+                             ": data after the last element (counts in the header do not match)");
+    if (src_.binary() && !src_.atEnd())
+      return Status::invalid("binary data longer than the header's counts (" +
+                             std::to_string(src_.offset()) + " bytes used)");
+    return Status::ok();
+  }
+
+ private:
+  Status where(const ElementDef& e, uint64_t i, const std::string& msg) {
+    if (src_.binary())
+      return Status::invalid("element '" + e.name + "' #" + std::to_string(i) + ": " + msg);
+    return Status::invalid("line " + std::to_string(src_.line()) + ": " + msg);
+  }
+
+  Status startInstance(const ElementDef& e, uint64_t i) {
+    if (src_.binary()) return Status::ok();
+    if (!src_.nextLine())
+      return Status::invalid("truncated: file ends in element '" + e.name + "' after " +
+                             std::to_string(i) + " of " + std::to_string(e.count) + " entries");
+    return Status::ok();
+  }
+  Status endInstance(const ElementDef& e, uint64_t i) {
+    if (!src_.binary() && !src_.lineExhausted())
+      return where(e, i, "more values than the header's properties");
+    return Status::ok();
+  }
+
+  Status setUpVertexColumns(const ElementDef& e) {
+    for (size_t k = 0; k < e.properties.size(); ++k) {
+      const auto& p = e.properties[k];
+      int axis = p.name == "x" ? 0 : p.name == "y" ? 1 : p.name == "z" ? 2 : -1;
+      if (p.is_list) {
+        column_of_.push_back(-1);
+        if (axis >= 0) return Status::invalid("vertex property '" + p.name + "' is a list");
+        continue;
+      }
+      if (axis >= 0) {
+        if (axis_column_[axis] >= 0) return Status::invalid("duplicate vertex property " + p.name);
+        axis_column_[axis] = static_cast<int>(k);
+        mesh_.position_type[axis] = p.type;
+        column_of_.push_back(-1);
+        continue;
+      }
+      AttributeColumn col;
+      col.name = p.name;
+      col.type = p.type;
+      col.bytes.resize(e.count * scalarSize(p.type));
+      column_of_.push_back(static_cast<int>(mesh_.attributes.size()));
+      mesh_.attributes.push_back(std::move(col));
+    }
+    for (int a = 0; a < 3; ++a)
+      if (axis_column_[a] < 0)
+        return Status::invalid(std::string("vertex element has no property ") + "xyz"[a]);
+    mesh_.positions.resize(e.count);
+    return Status::ok();
+  }
+
+  Status readVertices(const ElementDef& e) {
+    unsigned char buf[8];
+    std::string err;
+    for (uint64_t i = 0; i < e.count; ++i) {
+      MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
+      Vec3& pos = mesh_.positions[i];
+      for (size_t k = 0; k < e.properties.size(); ++k) {
+        const auto& p = e.properties[k];
+        if (p.is_list) {
+          MESHFUSE_RETURN_IF_ERROR(skipList(e, i, p));
+          continue;
+        }
+        if (!src_.read(p.type, buf, err)) return where(e, i, err);
+        if (column_of_[k] >= 0) {
+          auto& col = mesh_.attributes[column_of_[k]];
+          std::memcpy(col.bytes.data() + i * scalarSize(p.type), buf, scalarSize(p.type));
+        } else {
+          const int axis = static_cast<int>(k) == axis_column_[0]   ? 0
+                           : static_cast<int>(k) == axis_column_[1] ? 1
+                                                                    : 2;
+          const double v = scalarToDouble(p.type, buf);
+          if (!std::isfinite(v))
+            return where(e, i,
+                         std::string("vertex ") + std::to_string(i) + " has a " +
+                             (std::isnan(v) ? "NaN" : "infinite") + " coordinate " + "xyz"[axis]);
+          pos[axis] = v;
+        }
+      }
+      MESHFUSE_RETURN_IF_ERROR(endInstance(e, i));
+    }
+    return Status::ok();
+  }
+
+  Status readListCount(const ElementDef& e, uint64_t i, const PropertyDef& p, int64_t& n) {
+    unsigned char buf[8];
+    std::string err;
+    if (!src_.read(p.count_type, buf, err)) return where(e, i, err);
+    n = scalarToInt(p.count_type, buf);
+    if (n < 0) return where(e, i, "negative list length for '" + p.name + "'");
+    return Status::ok();
+  }
+
+  Status skipList(const ElementDef& e, uint64_t i, const PropertyDef& p) {
+    int64_t n = 0;
+    MESHFUSE_RETURN_IF_ERROR(readListCount(e, i, p, n));
+    unsigned char buf[8];
+    std::string err;
+    for (int64_t k = 0; k < n; ++k)
+      if (!src_.read(p.type, buf, err)) return where(e, i, err);
+    return Status::ok();
+  }
+
+  Status skipElement(const ElementDef& e) {
+    unsigned char buf[8];
+    std::string err;
+    for (uint64_t i = 0; i < e.count; ++i) {
+      MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
+      for (const auto& p : e.properties) {
+        if (p.is_list) {
+          MESHFUSE_RETURN_IF_ERROR(skipList(e, i, p));
+        } else if (!src_.read(p.type, buf, err)) {
+          return where(e, i, err);
+        }
+      }
+      MESHFUSE_RETURN_IF_ERROR(endInstance(e, i));
+    }
+    return Status::ok();
+  }
+
+  // Reads a list of integer indices into poly_.
+  Status readIndexList(const ElementDef& e, uint64_t i, const PropertyDef& p) {
+    if (isFloating(p.type)) return where(e, i, "'" + p.name + "' must hold integers");
+    int64_t n = 0;
+    MESHFUSE_RETURN_IF_ERROR(readListCount(e, i, p, n));
+    poly_.clear();
+    unsigned char buf[8];
+    std::string err;
+    for (int64_t k = 0; k < n; ++k) {
+      if (!src_.read(p.type, buf, err)) return where(e, i, err);
+      const int64_t v = scalarToInt(p.type, buf);
+      if (v < 0 || v >= static_cast<int64_t>(mesh_.positions.size()))
+        return where(e, i,
+                     "vertex index " + std::to_string(v) + " out of range (" +
+                         std::to_string(mesh_.positions.size()) + " vertices)");
+      poly_.push_back(static_cast<uint32_t>(v));
+    }
+    return Status::ok();
+  }
+
+  Status readFaces(const ElementDef& e, bool seen_vertex) {
+    int list = -1;
+    for (size_t k = 0; k < e.properties.size(); ++k)
+      if (e.properties[k].is_list && isIndexListName(e.properties[k].name))
+        list = static_cast<int>(k);
+    if (list < 0) return Status::invalid("face element has no vertex_indices list");
+    if (!seen_vertex) return Status::invalid("face element comes before the vertex element");
+    mesh_.triangles.reserve(mesh_.triangles.size() + e.count);
+    // Scalar face properties become face attribute columns.
+    std::vector<int> column(e.properties.size(), -1);
+    for (size_t k = 0; k < e.properties.size(); ++k) {
+      if (e.properties[k].is_list) continue;
+      column[k] = static_cast<int>(mesh_.face_attributes.size());
+      mesh_.face_attributes.push_back({e.properties[k].name, e.properties[k].type, {}});
+    }
+    unsigned char buf[8];
+    std::vector<unsigned char> values;
+    std::string err;
+    for (uint64_t i = 0; i < e.count; ++i) {
+      MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
+      values.clear();
+      for (size_t k = 0; k < e.properties.size(); ++k) {
+        const auto& p = e.properties[k];
+        if (static_cast<int>(k) == list) {
+          MESHFUSE_RETURN_IF_ERROR(readIndexList(e, i, p));
+        } else if (p.is_list) {
+          MESHFUSE_RETURN_IF_ERROR(skipList(e, i, p));
+        } else {
+          if (!src_.read(p.type, buf, err)) return where(e, i, err);
+          values.insert(values.end(), buf, buf + scalarSize(p.type));
+        }
+      }
+      MESHFUSE_RETURN_IF_ERROR(endInstance(e, i));
+      const size_t added = addPolygon();
+      for (size_t k = 0, off = 0; k < e.properties.size(); ++k) {
+        if (column[k] < 0) continue;
+        auto& col = mesh_.face_attributes[column[k]];
+        const size_t n = scalarSize(col.type);
+        for (size_t t = 0; t < added; ++t)
+          col.bytes.insert(col.bytes.end(), values.begin() + off, values.begin() + off + n);
+        off += n;
+      }
+    }
+    return Status::ok();
+  }
+
+  // Fan triangulation (v0, vk, vk+1); triangles that repeat a vertex are dropped and counted.
+  // Returns the number of triangles added.
+  size_t addPolygon() {
+    if (poly_.size() < 3) {
+      ++mesh_.dropped_degenerate_faces;
+      return 0;
+    }
+    size_t added = 0;
+    for (size_t k = 1; k + 1 < poly_.size(); ++k) {
+      Triangle t{poly_[0], poly_[k], poly_[k + 1]};
+      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+        ++mesh_.dropped_degenerate_faces;
+        continue;
+      }
+      mesh_.triangles.push_back(t);
+      ++added;
+    }
+    return added;
+  }
+
+  Status readRangeGrid(const ElementDef& e) {
+    if (!h_.num_cols || !h_.num_rows)
+      return Status::invalid("range_grid without obj_info num_cols and num_rows");
+    if (*h_.num_cols * *h_.num_rows != e.count)
+      return Status::invalid(
+          "range_grid has " + std::to_string(e.count) +
+          " cells but num_cols x num_rows = " + std::to_string(*h_.num_cols * *h_.num_rows));
+    if (*h_.num_cols > 1u << 20 || *h_.num_rows > 1u << 20)
+      return Status::invalid("range_grid dimensions too large");
+    if (e.properties.size() != 1 || !e.properties[0].is_list)
+      return Status::invalid("range_grid must have exactly one list property");
+    RangeGrid g;
+    g.cols = static_cast<uint32_t>(*h_.num_cols);
+    g.rows = static_cast<uint32_t>(*h_.num_rows);
+    g.cell_vertex.assign(e.count, kNoIndex);
+    std::vector<uint8_t> used(mesh_.positions.size(), 0);
+    for (uint64_t i = 0; i < e.count; ++i) {
+      MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
+      MESHFUSE_RETURN_IF_ERROR(readIndexList(e, i, e.properties[0]));
+      if (poly_.size() > 1) return where(e, i, "range_grid cell holds more than one vertex");
+      if (poly_.size() == 1) {
+        if (used[poly_[0]])
+          return where(e, i, "vertex " + std::to_string(poly_[0]) + " is in two range_grid cells");
+        used[poly_[0]] = 1;
+        g.cell_vertex[i] = poly_[0];
+      }
+      MESHFUSE_RETURN_IF_ERROR(endInstance(e, i));
+    }
+    mesh_.grid = std::move(g);
+    return Status::ok();
+  }
+
+  const Header& h_;
+  ValueSource src_;
+  ScanMesh& mesh_;
+  int axis_column_[3] = {-1, -1, -1};
+  std::vector<int> column_of_;  // per vertex property: attribute index, or -1
+  std::vector<uint32_t> poly_;
+};
+
+}  // namespace
+
+Result<std::string> readWholeFile(const std::string& path) {
+  std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) return Status::notFound(path + ": cannot open: " + std::strerror(errno));
+  std::string data;
+  char buf[1 << 16];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f.get())) > 0) data.append(buf, n);
+  if (std::ferror(f.get())) return Status::ioError(path + ": read error: " + std::strerror(errno));
+  return data;
+}
+
+Result<ScanMesh> parsePly(std::string_view bytes, const std::string& file) {
+  auto header = parseHeader(bytes);
+  if (!header.isOk()) return header.status().withContext(file);
+  ScanMesh mesh;
+  mesh.file = file;
+  PlyParser parser(*header, bytes.substr(header->data_offset), mesh);
+  Status st = parser.parse();
+  if (!st.isOk()) return st.withContext(file);
+  return mesh;
+}
+
+Result<ScanMesh> readPly(const std::string& path) {
+  auto data = readWholeFile(path);
+  if (!data.isOk()) return data.status();
+  return parsePly(*data, path);
+}
+
+}  // namespace meshfuse

@@ -1,0 +1,110 @@
+#include "meshfuse/mesh/fan_repair.h"
+
+#include <algorithm>
+#include <numeric>
+
+namespace meshfuse {
+namespace {
+
+struct Incidence {
+  std::vector<uint32_t> offset, faces;
+};
+
+Incidence buildIncidence(uint32_t vertex_count, std::span<const Triangle> faces,
+                         std::span<const uint8_t> alive) {
+  Incidence inc;
+  inc.offset.assign(vertex_count + 1, 0);
+  for (size_t f = 0; f < faces.size(); ++f)
+    if (alive[f])
+      for (uint32_t v : faces[f]) ++inc.offset[v + 1];
+  std::partial_sum(inc.offset.begin(), inc.offset.end(), inc.offset.begin());
+  inc.faces.resize(inc.offset.back());
+  std::vector<uint32_t> fill(inc.offset.begin(), inc.offset.end() - 1);
+  for (size_t f = 0; f < faces.size(); ++f)
+    if (alive[f])
+      for (uint32_t v : faces[f]) inc.faces[fill[v]++] = static_cast<uint32_t>(f);
+  return inc;
+}
+
+}  // namespace
+
+VertexFans fansAround(uint32_t v, std::span<const Triangle> faces,
+                      std::span<const uint32_t> incident) {
+  VertexFans out;
+  out.faces.assign(incident.begin(), incident.end());
+  const size_t n = out.faces.size();
+  std::vector<uint32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](uint32_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  // Two faces around v are in one fan if they share an edge (v, w).
+  auto others = [&](uint32_t f, uint32_t& w0, uint32_t& w1) {
+    const Triangle& t = faces[f];
+    const int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
+    w0 = t[(k + 1) % 3];
+    w1 = t[(k + 2) % 3];
+  };
+  for (size_t i = 0; i < n; ++i) {
+    uint32_t a0, a1;
+    others(out.faces[i], a0, a1);
+    for (size_t j = i + 1; j < n; ++j) {
+      uint32_t b0, b1;
+      others(out.faces[j], b0, b1);
+      if (a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1)
+        parent[find(static_cast<uint32_t>(i))] = find(static_cast<uint32_t>(j));
+    }
+  }
+  out.fan.assign(n, 0);
+  std::vector<uint32_t> label(n, kNoIndex);
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t r = find(static_cast<uint32_t>(i));
+    if (label[r] == kNoIndex) label[r] = out.fan_count++;
+    out.fan[i] = label[r];
+  }
+  return out;
+}
+
+uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
+                        std::span<uint8_t> alive, std::span<const uint32_t> rank,
+                        std::span<const uint8_t> only_at) {
+  uint64_t dropped = 0;
+  std::vector<uint8_t> examine(vertex_count, 1);
+  if (!only_at.empty()) std::copy(only_at.begin(), only_at.end(), examine.begin());
+  while (true) {
+    const Incidence inc = buildIncidence(vertex_count, faces, alive);
+    std::vector<uint32_t> to_drop;
+    for (uint32_t v = 0; v < vertex_count; ++v) {
+      if (!examine[v]) continue;
+      const uint32_t b = inc.offset[v], e = inc.offset[v + 1];
+      if (e - b < 2) continue;
+      const VertexFans fans =
+          fansAround(v, faces, std::span<const uint32_t>(inc.faces.data() + b, e - b));
+      if (fans.fan_count < 2) continue;
+      std::vector<uint32_t> size(fans.fan_count, 0), best_rank(fans.fan_count, kNoIndex);
+      for (size_t i = 0; i < fans.faces.size(); ++i) {
+        ++size[fans.fan[i]];
+        best_rank[fans.fan[i]] = std::min(best_rank[fans.fan[i]], rank[fans.faces[i]]);
+      }
+      uint32_t keep = 0;
+      for (uint32_t k = 1; k < fans.fan_count; ++k)
+        if (size[k] > size[keep] || (size[k] == size[keep] && best_rank[k] < best_rank[keep]))
+          keep = k;
+      for (size_t i = 0; i < fans.faces.size(); ++i)
+        if (fans.fan[i] != keep) to_drop.push_back(fans.faces[i]);
+    }
+    if (to_drop.empty()) break;
+    // Dropping a face changes the fans of its own three vertices only.
+    std::fill(examine.begin(), examine.end(), 0);
+    for (uint32_t f : to_drop) {
+      if (!alive[f]) continue;
+      alive[f] = 0;
+      ++dropped;
+      for (uint32_t v : faces[f]) examine[v] = 1;
+    }
+  }
+  return dropped;
+}
+
+}  // namespace meshfuse

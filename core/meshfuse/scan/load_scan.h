@@ -1,0 +1,30 @@
+// Ingest of one scan file: PLY mesh or Stanford range grid (+ .conf registration).
+#pragma once
+
+#include <string>
+
+#include "meshfuse/common/status.h"
+#include "meshfuse/io/conf_reader.h"
+#include "meshfuse/mesh/scan_mesh.h"
+#include "meshfuse/scan/range_grid_triangulation.h"
+
+namespace meshfuse {
+
+struct LoadOptions {
+  const Registration* registration = nullptr;  // every input must be in it when given
+  RangeGridOptions grid;
+};
+
+struct LoadReport {
+  bool triangulated = false;  // faces came from the range grid
+  RangeGridStats grid;
+  double seconds_read = 0, seconds_triangulate = 0;
+};
+
+// Reads `path`; registers it if a .conf is given (p_world = R(q)^T p + t, rounded to the file's
+// type); gives it a sensor (Stanford scans: a view direction); triangulates a range grid when
+// the file has no faces. Fails on a file with neither faces nor a range grid.
+Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options,
+                          LoadReport* report = nullptr);
+
+}  // namespace meshfuse

@@ -1,0 +1,125 @@
+#include "meshfuse/scan/range_grid_triangulation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "meshfuse/geometry/triangle_geometry.h"
+#include "meshfuse/mesh/fan_repair.h"
+
+namespace meshfuse {
+
+namespace {
+
+double medianNeighbourSpacing(const ScanMesh& scan, const RangeGrid& g) {
+  std::vector<double> d;
+  d.reserve(scan.positions.size() * 2);
+  for (uint32_t r = 0; r < g.rows; ++r)
+    for (uint32_t c = 0; c < g.cols; ++c) {
+      const uint32_t v = g.at(r, c);
+      if (v == kNoIndex) continue;
+      if (c + 1 < g.cols && g.at(r, c + 1) != kNoIndex)
+        d.push_back(distance(scan.positions[v], scan.positions[g.at(r, c + 1)]));
+      if (r + 1 < g.rows && g.at(r + 1, c) != kNoIndex)
+        d.push_back(distance(scan.positions[v], scan.positions[g.at(r + 1, c)]));
+    }
+  if (d.empty()) return 0;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
+}  // namespace
+
+Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGridStats* stats_out) {
+  if (!scan.grid) return Status::invalid(scan.file + ": no range grid to triangulate");
+  const RangeGrid& g = *scan.grid;
+  RangeGridStats st;
+  st.median_spacing = medianNeighbourSpacing(scan, g);
+  st.max_edge = o.max_edge > 0 ? o.max_edge : o.max_edge_factor * st.median_spacing;
+  const double max_edge2 = st.max_edge * st.max_edge;
+  const auto& P = scan.positions;
+
+  // Candidate triangles, all counter-clockwise in (col, row) grid space.
+  std::vector<Triangle> tris;
+  tris.reserve(P.size() * 2);
+  auto edgesOk = [&](uint32_t a, uint32_t b, uint32_t c) {
+    ++st.candidates;
+    if (squaredDistance(P[a], P[b]) > max_edge2 || squaredDistance(P[b], P[c]) > max_edge2 ||
+        squaredDistance(P[c], P[a]) > max_edge2) {
+      ++st.rejected_long;
+      return false;
+    }
+    return true;
+  };
+  for (uint32_t r = 0; r + 1 < g.rows; ++r)
+    for (uint32_t c = 0; c + 1 < g.cols; ++c) {
+      const uint32_t p00 = g.at(r, c), p01 = g.at(r, c + 1);
+      const uint32_t p10 = g.at(r + 1, c), p11 = g.at(r + 1, c + 1);
+      const int present =
+          (p00 != kNoIndex) + (p01 != kNoIndex) + (p10 != kNoIndex) + (p11 != kNoIndex);
+      if (present < 3) continue;
+      auto add = [&](uint32_t a, uint32_t b, uint32_t cc) {
+        if (edgesOk(a, b, cc)) tris.push_back({a, b, cc});
+      };
+      if (present == 4) {
+        if (squaredDistance(P[p00], P[p11]) <= squaredDistance(P[p01], P[p10])) {
+          add(p00, p01, p11);
+          add(p00, p11, p10);
+        } else {
+          add(p00, p01, p10);
+          add(p01, p11, p10);
+        }
+      } else if (p11 == kNoIndex) {
+        add(p00, p01, p10);
+      } else if (p10 == kNoIndex) {
+        add(p00, p01, p11);
+      } else if (p01 == kNoIndex) {
+        add(p00, p11, p10);
+      } else {
+        add(p01, p11, p10);
+      }
+    }
+
+  // Orientation: one winding for the whole grid, the one facing the sensor for most triangles.
+  std::vector<double> facing(tris.size(), 1.0);  // cos(normal, toward sensor)
+  if (scan.sensor.known()) {
+    int64_t votes = 0;
+    for (size_t i = 0; i < tris.size(); ++i) {
+      const Triangle& t = tris[i];
+      const Vec3 n = triangleNormal(P[t[0]], P[t[1]], P[t[2]]);
+      const Vec3 centroid = (P[t[0]] + P[t[1]] + P[t[2]]) / 3.0;
+      facing[i] = -dot(n, scan.sensor.beam(centroid));
+      votes += facing[i] > 0 ? 1 : (facing[i] < 0 ? -1 : 0);
+    }
+    if (votes < 0) {
+      st.flipped = true;
+      for (size_t i = 0; i < tris.size(); ++i) {
+        std::swap(tris[i][1], tris[i][2]);
+        facing[i] = -facing[i];
+      }
+    }
+    const double min_cos = std::cos(o.max_beam_angle_deg * std::numbers::pi / 180.0);
+    size_t kept = 0;
+    for (size_t i = 0; i < tris.size(); ++i) {
+      if (facing[i] < min_cos) {
+        ++st.rejected_oblique;
+        continue;
+      }
+      tris[kept++] = tris[i];
+    }
+    tris.resize(kept);
+  }
+
+  // Vertex-manifold: drop fans, tie-break by grid order (the triangles' order here).
+  std::vector<uint8_t> alive(tris.size(), 1);
+  std::vector<uint32_t> rank(tris.size());
+  for (size_t i = 0; i < tris.size(); ++i) rank[i] = static_cast<uint32_t>(i);
+  st.dropped_bow_tie = dropBowTieFans(scan.vertexCount(), tris, alive, rank);
+  scan.triangles.clear();
+  for (size_t i = 0; i < tris.size(); ++i)
+    if (alive[i]) scan.triangles.push_back(tris[i]);
+  if (stats_out) *stats_out = st;
+  return Status::ok();
+}
+
+}  // namespace meshfuse

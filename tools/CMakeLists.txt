@@ -1,0 +1,12 @@
+find_package(PNG REQUIRED)
+
+# Experiment fixtures shared by tools, tests and benchmarks.
+add_library(meshfuse_experiments STATIC experiments/bunny_split.cpp)
+target_include_directories(meshfuse_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(meshfuse_experiments PUBLIC meshfuse_core PRIVATE meshfuse_warnings)
+
+add_executable(meshfuse-render render_mesh.cpp)
+target_link_libraries(meshfuse-render PRIVATE meshfuse_core meshfuse_warnings CLI11::CLI11 PNG::PNG)
+
+add_executable(meshfuse-bunny-split bunny_split_main.cpp)
+target_link_libraries(meshfuse-bunny-split PRIVATE meshfuse_experiments meshfuse_warnings CLI11::CLI11)
