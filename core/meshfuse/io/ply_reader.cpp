@@ -1,6 +1,7 @@
 #include "meshfuse/io/ply_reader.h"
 
 #include <bit>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -164,6 +165,7 @@ class ValueSource {
   }
   size_t line() const { return line_; }
   bool atEnd() const { return pos_ >= data_.size(); }
+  size_t size() const { return data_.size(); }
   bool binary() const { return format_ != PlyFormat::kAscii; }
   size_t offset() const { return pos_; }
   // After the last element: only white space may follow in ascii.
@@ -217,7 +219,8 @@ class ValueSource {
       }
       default: {
         int64_t v;
-        auto [p, ec] = std::from_chars(b, e, v);
+        const char* digits = skipPlus(b, e);
+        auto [p, ec] = std::from_chars(digits, e, v);
         ok = ec == std::errc() && p == e && fitsInteger(t, v);
         if (ok) doubleToScalar(t, static_cast<double>(v), out);
         break;
@@ -232,9 +235,16 @@ class ValueSource {
     while (tok_ < cur_.size() && (cur_[tok_] == ' ' || cur_[tok_] == '\t' || cur_[tok_] == '\r'))
       ++tok_;
   }
+  // from_chars rejects a leading '+', C's strtod and strtol accept it; a sign after it is
+  // malformed ("+-1"), so it is skipped only before a digit or '.'.
+  static const char* skipPlus(const char* b, const char* e) {
+    if (e - b >= 2 && *b == '+' && (std::isdigit(static_cast<unsigned char>(b[1])) || b[1] == '.'))
+      return b + 1;
+    return b;
+  }
   template <typename F>
   static bool parseFloating(const char* b, const char* e, F& v) {
-    if (b < e && *b == '+') ++b;  // from_chars rejects a leading '+', C's strtod accepts it
+    b = skipPlus(b, e);
     auto [p, ec] = std::from_chars(b, e, v);
     // Out-of-range decimals come back as result_out_of_range; they are malformed input here.
     return ec == std::errc() && p == e;
@@ -279,8 +289,18 @@ class PlyParser {
 
   Status parse() {
     const ElementDef* vertex = nullptr;
-    for (const auto& e : h_.elements)
+    bool seen_face = false, seen_grid = false;
+    for (const auto& e : h_.elements) {
+      bool* seen = e.name == "vertex"       ? nullptr
+                   : e.name == "face"       ? &seen_face
+                   : e.name == "range_grid" ? &seen_grid
+                                            : nullptr;
+      if ((e.name == "vertex" && vertex) || (seen && *seen))
+        return headerError(e, "second '" + e.name + "' element");
       if (e.name == "vertex") vertex = &e;
+      if (seen) *seen = true;
+      MESHFUSE_RETURN_IF_ERROR(checkCountFits(e));
+    }
     if (!vertex) return Status::invalid("no vertex element");
     if (vertex->count >= kNoIndex) return Status::invalid("too many vertices");
     MESHFUSE_RETURN_IF_ERROR(setUpVertexColumns(*vertex));
@@ -302,11 +322,35 @@ class PlyParser {
                              ": data after the last element (counts in the header do not match)");
     if (src_.binary() && !src_.atEnd())
       return Status::invalid("binary data longer than the header's counts (" +
-                             std::to_string(src_.offset()) + " bytes used)");
+                             std::to_string(src_.offset()) + " of " + std::to_string(src_.size()) +
+                             " bytes used)");
     return Status::ok();
   }
 
  private:
+  // For problems of an element as a whole: the header line that declares it.
+  static Status headerError(const ElementDef& e, const std::string& msg) {
+    return Status::invalid("header line " + std::to_string(e.header_line) + ": " + msg);
+  }
+
+  // Every instance takes at least one non-empty line (ascii) or the bytes of its scalars and
+  // list counts (binary); a count beyond what the data can hold is refused before any memory
+  // is reserved for it.
+  Status checkCountFits(const ElementDef& e) const {
+    const uint64_t available = src_.size();
+    uint64_t per_instance = 1;
+    if (src_.binary()) {
+      per_instance = 0;
+      for (const auto& p : e.properties)
+        per_instance += scalarSize(p.is_list ? p.count_type : p.type);
+    }
+    if (per_instance > 0 && e.count > available / per_instance)
+      return headerError(e, "element '" + e.name + "' claims " + std::to_string(e.count) +
+                                " entries but the data has only " + std::to_string(available) +
+                                " bytes (truncated file?)");
+    return Status::ok();
+  }
+
   Status where(const ElementDef& e, uint64_t i, const std::string& msg) {
     if (src_.binary())
       return Status::invalid("element '" + e.name + "' #" + std::to_string(i) + ": " + msg);
@@ -316,8 +360,9 @@ class PlyParser {
   Status startInstance(const ElementDef& e, uint64_t i) {
     if (src_.binary()) return Status::ok();
     if (!src_.nextLine())
-      return Status::invalid("truncated: file ends in element '" + e.name + "' after " +
-                             std::to_string(i) + " of " + std::to_string(e.count) + " entries");
+      return Status::invalid("truncated: file ends after line " + std::to_string(src_.line()) +
+                             ", in element '" + e.name + "' after " + std::to_string(i) + " of " +
+                             std::to_string(e.count) + " entries");
     return Status::ok();
   }
   Status endInstance(const ElementDef& e, uint64_t i) {
@@ -332,11 +377,11 @@ class PlyParser {
       int axis = p.name == "x" ? 0 : p.name == "y" ? 1 : p.name == "z" ? 2 : -1;
       if (p.is_list) {
         column_of_.push_back(-1);
-        if (axis >= 0) return Status::invalid("vertex property '" + p.name + "' is a list");
+        if (axis >= 0) return headerError(e, "vertex property '" + p.name + "' is a list");
         continue;
       }
       if (axis >= 0) {
-        if (axis_column_[axis] >= 0) return Status::invalid("duplicate vertex property " + p.name);
+        if (axis_column_[axis] >= 0) return headerError(e, "duplicate vertex property " + p.name);
         axis_column_[axis] = static_cast<int>(k);
         mesh_.position_type[axis] = p.type;
         column_of_.push_back(-1);
@@ -351,7 +396,7 @@ class PlyParser {
     }
     for (int a = 0; a < 3; ++a)
       if (axis_column_[a] < 0)
-        return Status::invalid(std::string("vertex element has no property ") + "xyz"[a]);
+        return headerError(e, std::string("vertex element has no property ") + "xyz"[a]);
     mesh_.positions.resize(e.count);
     return Status::ok();
   }
@@ -379,8 +424,9 @@ class PlyParser {
           const double v = scalarToDouble(p.type, buf);
           if (!std::isfinite(v))
             return where(e, i,
-                         std::string("vertex ") + std::to_string(i) + " has a " +
-                             (std::isnan(v) ? "NaN" : "infinite") + " coordinate " + "xyz"[axis]);
+                         std::string("vertex ") + std::to_string(i) + " has a" +
+                             (std::isnan(v) ? " NaN" : "n infinite") + " coordinate " +
+                             "xyz"[axis]);
           pos[axis] = v;
         }
       }
@@ -409,6 +455,7 @@ class PlyParser {
   }
 
   Status skipElement(const ElementDef& e) {
+    if (src_.binary() && e.properties.empty()) return Status::ok();  // instances of 0 bytes
     unsigned char buf[8];
     std::string err;
     for (uint64_t i = 0; i < e.count; ++i) {
@@ -450,8 +497,8 @@ class PlyParser {
     for (size_t k = 0; k < e.properties.size(); ++k)
       if (e.properties[k].is_list && isIndexListName(e.properties[k].name))
         list = static_cast<int>(k);
-    if (list < 0) return Status::invalid("face element has no vertex_indices list");
-    if (!seen_vertex) return Status::invalid("face element comes before the vertex element");
+    if (list < 0) return headerError(e, "face element has no vertex_indices list");
+    if (!seen_vertex) return headerError(e, "face element comes before the vertex element");
     mesh_.triangles.reserve(mesh_.triangles.size() + e.count);
     // Scalar face properties become face attribute columns.
     std::vector<int> column(e.properties.size(), -1);
@@ -513,15 +560,16 @@ class PlyParser {
 
   Status readRangeGrid(const ElementDef& e) {
     if (!h_.num_cols || !h_.num_rows)
-      return Status::invalid("range_grid without obj_info num_cols and num_rows");
-    if (*h_.num_cols * *h_.num_rows != e.count)
-      return Status::invalid(
-          "range_grid has " + std::to_string(e.count) +
-          " cells but num_cols x num_rows = " + std::to_string(*h_.num_cols * *h_.num_rows));
+      return headerError(e, "range_grid without obj_info num_cols and num_rows");
+    // Checked before the product, which could overflow.
     if (*h_.num_cols > 1u << 20 || *h_.num_rows > 1u << 20)
-      return Status::invalid("range_grid dimensions too large");
+      return headerError(e, "range_grid dimensions too large");
+    if (*h_.num_cols * *h_.num_rows != e.count)
+      return headerError(
+          e, "range_grid has " + std::to_string(e.count) +
+                 " cells but num_cols x num_rows = " + std::to_string(*h_.num_cols * *h_.num_rows));
     if (e.properties.size() != 1 || !e.properties[0].is_list)
-      return Status::invalid("range_grid must have exactly one list property");
+      return headerError(e, "range_grid must have exactly one list property");
     RangeGrid g;
     g.cols = static_cast<uint32_t>(*h_.num_cols);
     g.rows = static_cast<uint32_t>(*h_.num_rows);

@@ -1,0 +1,2 @@
+meshfuse_add_test(fusion_tiny_test reduce_merge_test.cpp invariant_checker_test.cpp)
+meshfuse_add_test(fusion_real_data_test real_data_test.cpp)

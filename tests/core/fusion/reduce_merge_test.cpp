@@ -1,0 +1,240 @@
+// Tiny exact cases for reduce (II-A) and merge (II-B): inputs drawn by hand, expected deleted
+// and created sets derived by hand from the rules in reduce_overlap.h and merge_borders.h.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "core/fusion/tiny_cases.h"
+#include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/fusion/quality.h"
+#include "meshfuse/io/fused_ply_writer.h"
+#include "meshfuse/io/ply_reader.h"
+#include "support/fusion_invariants.h"
+#include "support/test_paths.h"
+
+namespace meshfuse {
+namespace {
+
+using testing::strip;
+
+// Faces as sets of (scan, vertex) triples in cyclic order starting at the smallest.
+using FaceKey = std::array<uint64_t, 3>;
+FaceKey key(const std::array<uint64_t, 3>& v) {
+  FaceKey k = v;
+  std::rotate(k.begin(), std::min_element(k.begin(), k.end()), k.end());
+  return k;
+}
+std::set<FaceKey> facesOf(const std::vector<FusedFace>& faces, bool created) {
+  std::set<FaceKey> out;
+  for (const auto& f : faces)
+    if ((f.scan < 0) == created) out.insert(key(f.v));
+  return out;
+}
+FaceKey inputFace(uint32_t scan, const Triangle& t) {
+  return key({globalVertexId(scan, t[0]), globalVertexId(scan, t[1]), globalVertexId(scan, t[2])});
+}
+
+FusionOptions unitOptions(double min_gap, double max_gap) {
+  FusionOptions o;
+  o.min_gap = min_gap;
+  o.max_gap = max_gap;
+  o.quality.weights = *qualityPreset("bunny");
+  o.quality.area_edge = max_gap;
+  return o;
+}
+
+// Writes and re-reads the result and checks DESIGN's invariants on it.
+void expectInvariants(std::vector<ScanMesh>& scans, const std::vector<FusedFace>& fused,
+                      const FusionOptions& o) {
+  const std::string path = testing::scratchDir() + "/fused.ply";
+  ASSERT_TRUE(writeFusedPly(path, scans, fused, {}).isOk());
+  auto back = readPly(path);
+  ASSERT_TRUE(back.isOk()) << back.status().message();
+  testing::expectFusionInvariants(scans, *back, o);
+}
+
+TEST(Reduce, OverlappingStripsDeleteTheWorseCopyAndMergeClosesTheGap) {
+  // A: unit squares x in [0, 4]; B: x in [3, 7], 0.0002 above. Equal shapes give equal
+  // quality, so the tie goes to the lexicographically smaller vertex positions: A (lower z at
+  // equal x, y, and smaller x elsewhere). Triangle distance counts touching, so B's squares
+  // [3,4] (over A) and [4,5] (touching A's square [3,4] along x = 4) are redundant with A and
+  // deleted; B's square [5,6] is 1 away. Merge then bridges x = 4 .. 5 with two triangles.
+  std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 3, 0, 0.0002, 4)};
+  const auto A = scans[0], B = scans[1];
+  const FusionOptions o = unitOptions(0.3, 1.5);
+  FuseReport rep;
+  auto fused = fuseScans(scans, o, rep);
+  ASSERT_TRUE(fused.isOk()) << fused.status().message();
+  std::set<FaceKey> expect_kept;
+  for (const Triangle& t : A.triangles) expect_kept.insert(inputFace(0, t));
+  for (size_t f = 4; f < B.triangles.size(); ++f) expect_kept.insert(inputFace(1, B.triangles[f]));
+  EXPECT_EQ(facesOf(*fused, false), expect_kept);
+  EXPECT_EQ(rep.inputs[0].deleted, 0u);
+  EXPECT_EQ(rep.inputs[1].deleted, 4u);
+  // Created: the square between A's x = 4 border ((4,0) = A4, (4,1) = A9) and B's new x = 5
+  // border ((5,0) = B2, (5,1) = B7), split on one diagonal.
+  const auto created = facesOf(*fused, true);
+  ASSERT_EQ(created.size(), 2u);
+  double area = 0;
+  for (const auto& f : created) {
+    std::set<uint64_t> allowed = {globalVertexId(0, 4), globalVertexId(0, 9), globalVertexId(1, 2),
+                                  globalVertexId(1, 7)};
+    for (uint64_t v : f) EXPECT_TRUE(allowed.count(v)) << "created face uses an unexpected vertex";
+    const Vec3 p[3] = {scans[scanOf(f[0])].positions[vertexOf(f[0])],
+                       scans[scanOf(f[1])].positions[vertexOf(f[1])],
+                       scans[scanOf(f[2])].positions[vertexOf(f[2])]};
+    const Vec3 n = cross(p[1] - p[0], p[2] - p[0]);
+    EXPECT_GT(n.z, 0) << "created faces keep the inputs' orientation";
+    area += norm(n) / 2;
+  }
+  EXPECT_NEAR(area, 1.0, 1e-6) << "the two created faces tile the unit gap exactly";
+  EXPECT_EQ(rep.seeds + rep.stitched, 2u);
+  // Border after: the outline of the union [0, 7] x [0, 1] with 7 unit edges top and bottom
+  // and one at each end = 16 border halfedges.
+  EXPECT_EQ(rep.border_edges_after, 16u);
+  expectInvariants(scans, *fused, o);
+}
+
+TEST(Reduce, PaperRuleCanOpenAHoleTheHoleFreeRuleDoesNot) {
+  // Three triangles, all near each other: b1 and b2 from scan B (sharing an edge), a1 from
+  // scan A lying just above both. Shapes are chosen so quality(b1) > quality(a1) > quality(b2).
+  //  - hole-free: b1 is kept and deletes a1; b2 has no surviving better partner: kept.
+  //  - paper: every redundant pair deletes its worse member: (b1, a1) deletes a1, (a1, b2)
+  //    deletes b2, although a1 is gone too: nothing covers b2's place any more.
+  ScanMesh B;
+  B.file = "B";
+  B.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  B.positions = {{0, 0, 0}, {1, 0, 0}, {0.5, 0.866, 0}, {1.5, 0.1, 0}};
+  B.triangles = {{0, 1, 2}, {1, 3, 2}};  // b1 equilateral, b2 a sliver-ish neighbour
+  ScanMesh A;
+  A.file = "A";
+  A.position_type = B.position_type;
+  A.positions = {{0.3, 0.1, 0.0001}, {1.3, 0.2, 0.0001}, {0.8, 0.7, 0.0001}};
+  A.triangles = {{0, 1, 2}};
+  FusionOptions o = unitOptions(0.2, 0.5);
+  const QualityOptions& q = o.quality;
+  const VertexSensing none{};
+  auto quality = [&](const ScanMesh& s, const Triangle& t) {
+    return triangleQuality(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]], none, none,
+                           none, q);
+  };
+  ASSERT_GT(quality(B, B.triangles[0]), quality(A, A.triangles[0]));
+  ASSERT_GT(quality(A, A.triangles[0]), quality(B, B.triangles[1]));
+
+  for (ReduceRule rule : {ReduceRule::kHoleFree, ReduceRule::kPaper}) {
+    std::vector<ScanMesh> scans = {A, B};
+    o.reduce_rule = rule;
+    FuseReport rep;
+    auto fused = fuseScans(scans, o, rep);
+    ASSERT_TRUE(fused.isOk());
+    const auto kept = facesOf(*fused, false);
+    EXPECT_FALSE(kept.count(inputFace(0, A.triangles[0])));
+    EXPECT_TRUE(kept.count(inputFace(1, B.triangles[0])));
+    if (rule == ReduceRule::kHoleFree) {
+      EXPECT_TRUE(kept.count(inputFace(1, B.triangles[1]))) << "hole-free keeps b2";
+      EXPECT_EQ(rep.inputs[1].deleted, 0u);
+    } else {
+      EXPECT_FALSE(kept.count(inputFace(1, B.triangles[1]))) << "the paper's rule deletes b2";
+      EXPECT_EQ(rep.inputs[1].deleted, 1u);
+    }
+    EXPECT_EQ(rep.inputs[0].deleted, 1u);
+  }
+}
+
+TEST(Reduce, FacesOfOneScanAreNeverRedundantWithEachOther) {
+  // A folded strip of one scan lies within minGap of itself; nothing may be deleted.
+  ScanMesh s = strip("A", 0, 0, 0, 3);
+  ScanMesh t = strip("A2", 0, 0, 0.0001, 3);
+  for (Vec3& p : t.positions) p.x += 10;  // far away: the other scan does not overlap
+  s.positions.insert(s.positions.end(), t.positions.begin(), t.positions.end());
+  std::vector<ScanMesh> scans = {s, strip("B", 20, 0, 0, 2)};
+  FuseReport rep;
+  auto fused = fuseScans(scans, unitOptions(0.5, 1.0), rep);
+  ASSERT_TRUE(fused.isOk());
+  EXPECT_EQ(rep.inputs[0].deleted + rep.inputs[1].deleted, 0u);
+  EXPECT_EQ(rep.seeds + rep.stitched, 0u);
+}
+
+TEST(Reduce, OppositeFacingSurfacesAreNotRedundant) {
+  // Two sheets 0.0001 apart with opposite normals (a thin wall seen from both sides).
+  ScanMesh a = strip("A", 0, 0, 0, 3);
+  ScanMesh b = strip("B", 0, 0, 0.0001, 3);
+  for (Triangle& tri : b.triangles) std::swap(tri[1], tri[2]);
+  std::vector<ScanMesh> scans = {a, b};
+  FuseReport rep;
+  auto fused = fuseScans(scans, unitOptions(0.5, 1.0), rep);
+  ASSERT_TRUE(fused.isOk());
+  EXPECT_EQ(rep.inputs[0].deleted + rep.inputs[1].deleted, 0u);
+}
+
+TEST(Merge, LadderAcrossAGapIsClosedWithSeedsAndStitches) {
+  // A: [0,4] x [0,1]; B: [0,4] x [1.5,2.5]; gap 0.5 between y = 1 and y = 1.5. Every top
+  // vertex of A and the vertex right above it in B are mutual nearest: 5 seeds. The four
+  // seed candidates are congruent right triangles (equal quality, first valid one wins); the
+  // 4 squares of the gap need 8 triangles, so 5 seeds and 3 stitched. Max gap 1.2 admits the
+  // diagonals (sqrt(1.25) = 1.118).
+  std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 0, 1.5, 0, 4)};
+  const FusionOptions o = unitOptions(0.1, 1.2);
+  FuseReport rep;
+  auto fused = fuseScans(scans, o, rep);
+  ASSERT_TRUE(fused.isOk());
+  EXPECT_EQ(rep.inputs[0].deleted + rep.inputs[1].deleted, 0u);
+  EXPECT_EQ(rep.seed_pairs, 5u);
+  EXPECT_EQ(rep.seeds, 5u);
+  EXPECT_EQ(rep.stitched, 3u);
+  const auto created = facesOf(*fused, true);
+  ASSERT_EQ(created.size(), 8u);
+  double area = 0;
+  for (const auto& f : created) {
+    for (uint64_t v : f) {
+      const Vec3& p = scans[scanOf(v)].positions[vertexOf(v)];
+      EXPECT_TRUE(p.y == 1.0 || p.y == 1.5) << "created faces use only the two facing borders";
+    }
+    const Vec3 p0 = scans[scanOf(f[0])].positions[vertexOf(f[0])];
+    const Vec3 p1 = scans[scanOf(f[1])].positions[vertexOf(f[1])];
+    const Vec3 p2 = scans[scanOf(f[2])].positions[vertexOf(f[2])];
+    const Vec3 n = cross(p1 - p0, p2 - p0);
+    EXPECT_GT(n.z, 0);
+    area += norm(n) / 2;
+  }
+  EXPECT_NEAR(area, 2.0, 1e-9);
+  EXPECT_EQ(rep.border_edges_before, 2u * (2 * 4 + 2));
+  EXPECT_EQ(rep.border_edges_after, 2u * 4 + 2 * 3);
+  expectInvariants(scans, *fused, o);
+}
+
+TEST(Merge, GapWiderThanMaxGapStaysOpen) {
+  std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 0, 2.2, 0, 4)};
+  FuseReport rep;
+  auto fused = fuseScans(scans, unitOptions(0.1, 1.0), rep);
+  ASSERT_TRUE(fused.isOk());
+  EXPECT_EQ(rep.seeds + rep.stitched, 0u);
+  EXPECT_EQ(rep.border_edges_after, rep.border_edges_before);
+}
+
+TEST(Merge, NewEdgesNeverExceedMaxGap) {
+  // A gap of 0.9 with max gap 1.0: straight rungs fit (0.9) but diagonals (sqrt(1.81) = 1.35)
+  // do not, so no triangle can be made and the gap stays open.
+  std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 0, 1.9, 0, 4)};
+  FuseReport rep;
+  auto fused = fuseScans(scans, unitOptions(0.1, 1.0), rep);
+  ASSERT_TRUE(fused.isOk());
+  EXPECT_EQ(rep.seeds + rep.stitched, 0u);
+  EXPECT_EQ(rep.seed_pairs, 5u);
+}
+
+TEST(Merge, DoesNotBridgeSurfacesFacingAway) {
+  // B is A's mirror image facing -z across the gap: no seed is compatible.
+  ScanMesh b = strip("B", 0, 1.5, 0, 4);
+  for (Triangle& t : b.triangles) std::swap(t[1], t[2]);
+  std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), b};
+  FuseReport rep;
+  auto fused = fuseScans(scans, unitOptions(0.1, 1.0), rep);
+  ASSERT_TRUE(fused.isOk());
+  EXPECT_EQ(rep.seed_pairs, 0u);
+  EXPECT_EQ(rep.seeds + rep.stitched, 0u);
+}
+
+}  // namespace
+}  // namespace meshfuse

@@ -1,0 +1,1 @@
+meshfuse_add_test(scan_test range_grid_triangulation_test.cpp)

@@ -1,0 +1,177 @@
+// Range-grid triangulation: tiny grids drawn by hand, then the bunny scans.
+#include "meshfuse/scan/range_grid_triangulation.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "meshfuse/io/conf_reader.h"
+#include "meshfuse/scan/load_scan.h"
+#include "meshfuse/scan/registration.h"
+#include "support/mesh_oracles.h"
+#include "support/test_paths.h"
+
+namespace meshfuse {
+namespace {
+
+// A grid scan seen along +z (sensor at +z), points at the given heights; NaN height = no point.
+ScanMesh gridScan(uint32_t cols, uint32_t rows, const std::vector<double>& height,
+                  double dx = 0.001, double dy = 0.001) {
+  ScanMesh s;
+  s.file = "grid";
+  RangeGrid g;
+  g.cols = cols;
+  g.rows = rows;
+  g.cell_vertex.assign(size_t(cols) * rows, kNoIndex);
+  for (uint32_t r = 0; r < rows; ++r)
+    for (uint32_t c = 0; c < cols; ++c) {
+      const double h = height[size_t(r) * cols + c];
+      if (std::isnan(h)) continue;
+      g.cell_vertex[size_t(r) * cols + c] = s.vertexCount();
+      s.positions.push_back({c * dx, r * dy, h});
+    }
+  s.grid = g;
+  s.sensor = stanfordSensor(RigidTransform{});
+  return s;
+}
+
+std::set<std::array<uint32_t, 3>> cyclicSet(const std::vector<Triangle>& tris) {
+  std::set<std::array<uint32_t, 3>> out;
+  for (Triangle t : tris) {
+    std::rotate(t.begin(), std::min_element(t.begin(), t.end()), t.end());
+    out.insert(t);
+  }
+  return out;
+}
+
+constexpr double kNo = std::numeric_limits<double>::quiet_NaN();
+
+TEST(RangeGridTriangulation, FullBlockSplitsOnShorterDiagonalFacingTheSensor) {
+  // 2x2 block, cells (r,c): v0=(0,0) v1=(0,1) v2=(1,0) v3=(1,1). Raise v0 so the v1-v2
+  // diagonal is the shorter one.
+  ScanMesh s = gridScan(2, 2, {0.0004, 0, 0, 0});
+  ASSERT_TRUE(triangulateRangeGrid(s, {}).isOk());
+  // Triangles on diagonal v1-v2, wound to face +z (toward the sensor).
+  EXPECT_EQ(cyclicSet(s.triangles), cyclicSet({{0, 1, 2}, {1, 3, 2}}));
+  for (const Triangle& t : s.triangles) {
+    const Vec3 n = triangleNormal(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]]);
+    EXPECT_GT(n.z, 0) << "normal must face the sensor at +z";
+  }
+  // Flat block: equal diagonals, the v0-v3 one is taken.
+  ScanMesh flat = gridScan(2, 2, {0, 0, 0, 0});
+  ASSERT_TRUE(triangulateRangeGrid(flat, {}).isOk());
+  EXPECT_EQ(cyclicSet(flat.triangles), cyclicSet({{0, 1, 3}, {0, 3, 2}}));
+}
+
+TEST(RangeGridTriangulation, SensorBehindFlipsTheWholeGrid) {
+  ScanMesh s = gridScan(3, 3, std::vector<double>(9, 0.0));
+  s.sensor.toward_sensor = {0, 0, -1};
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
+  EXPECT_TRUE(st.flipped);
+  EXPECT_EQ(s.triangles.size(), 8u);
+  for (const Triangle& t : s.triangles)
+    EXPECT_LT(triangleNormal(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]]).z, 0);
+}
+
+TEST(RangeGridTriangulation, ThreeCellBlocksGiveOneTriangleEach) {
+  const char* names[] = {"no (1,1)", "no (1,0)", "no (0,1)", "no (0,0)"};
+  for (int missing = 0; missing < 4; ++missing) {
+    std::vector<double> h(4, 0.0);
+    const int cell[] = {3, 2, 1, 0};
+    h[cell[missing]] = kNo;
+    ScanMesh s = gridScan(2, 2, h);
+    ASSERT_TRUE(triangulateRangeGrid(s, {}).isOk());
+    ASSERT_EQ(s.triangles.size(), 1u) << names[missing];
+    const Triangle& t = s.triangles[0];
+    EXPECT_GT(triangleNormal(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]]).z, 0)
+        << names[missing];
+  }
+}
+
+TEST(RangeGridTriangulation, LongEdgesAndObliqueTrianglesAreRejected) {
+  // 3x2 grid; the right column sits 5 mm deeper: its triangles have long, oblique edges.
+  ScanMesh s = gridScan(3, 2, {0, 0, -0.005, 0, 0, -0.005});
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
+  EXPECT_DOUBLE_EQ(st.median_spacing, 0.001);
+  EXPECT_DOUBLE_EQ(st.max_edge, 0.004);
+  EXPECT_EQ(s.triangles.size(), 2u);
+  EXPECT_EQ(st.rejected_long, 2u);
+  // With a generous edge limit the beam test rejects them instead (cos 78.7 deg < cos 60 deg).
+  ScanMesh s2 = gridScan(3, 2, {0, 0, -0.005, 0, 0, -0.005});
+  RangeGridOptions o;
+  o.max_edge = 0.01;
+  o.max_beam_angle_deg = 60;
+  ASSERT_TRUE(triangulateRangeGrid(s2, o, &st).isOk());
+  EXPECT_EQ(s2.triangles.size(), 2u);
+  EXPECT_EQ(st.rejected_long, 0u);
+  EXPECT_EQ(st.rejected_oblique, 2u);
+}
+
+TEST(RangeGridTriangulation, CornerContactIsResolvedByDroppingNotSplitting) {
+  // 3x3 grid, present cells x, absent .:
+  //   row 0: x x .      block (0,0) has three cells -> triangle (0,0) (0,1) (1,1)
+  //   row 1: . x .      blocks (0,1) and (1,0) have two cells -> nothing
+  //   row 2: . x x      block (1,1) has three cells -> triangle (1,1) (2,2) (2,1)
+  // The two triangles meet only at (1,1): a bow-tie. The fans are equal (one face each), so
+  // the one first in grid order stays and the other is dropped; no vertex is split.
+  const std::vector<double> h = {0, 0, kNo, kNo, 0, kNo, kNo, 0, 0};
+  ScanMesh s = gridScan(3, 3, h);
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
+  EXPECT_EQ(s.vertexCount(), 5u);
+  EXPECT_EQ(st.dropped_bow_tie, 1u);
+  // Vertices in row-major order of present cells: (0,0)=0 (0,1)=1 (1,1)=2 (2,1)=3 (2,2)=4.
+  EXPECT_EQ(cyclicSet(s.triangles), cyclicSet({{0, 1, 2}}));
+  const auto mr = testing::openMeshCheck(s.positions, s.triangles);
+  EXPECT_EQ(mr.nonmanifold_vertices, 0u);
+}
+
+TEST(RangeGridTriangulation, ConnectedFansAroundAVertexAreKept) {
+  //   row 0: x x .      blocks (0,0) and (1,1) full, (0,1) and (1,0) three cells each:
+  //   row 1: x x x      all six triangles around (1,1) form one fan.
+  //   row 2: . x x
+  const std::vector<double> h = {0, 0, kNo, 0, 0, 0, kNo, 0, 0};
+  ScanMesh s = gridScan(3, 3, h);
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
+  EXPECT_EQ(s.triangles.size(), 6u);
+  EXPECT_EQ(st.dropped_bow_tie, 0u);
+}
+
+TEST(RangeGridTriangulation, BunnyScansAreManifoldAndFaceTheirSensor) {
+  const std::string dir = testing::bunnyDir();
+  if (dir.empty()) return;
+  auto reg = readConf(dir + "/data/bun.conf");
+  ASSERT_TRUE(reg.isOk()) << reg.status().message();
+  LoadOptions lo;
+  lo.registration = &*reg;
+  for (const auto& e : reg->entries) {
+    LoadReport rep;
+    auto scan = loadScan(reg->resolve(e), lo, &rep);
+    ASSERT_TRUE(scan.isOk()) << scan.status().message();
+    EXPECT_TRUE(rep.triangulated);
+    // Median spacing between grid neighbours: SOURCE.md measures 0.56 mm along a row and
+    // 0.82 mm between rows on bun000; every scan is in that range.
+    EXPECT_GT(rep.grid.median_spacing, 0.0004) << e.file;
+    EXPECT_LT(rep.grid.median_spacing, 0.0009) << e.file;
+    EXPECT_GT(scan->triangles.size(), scan->vertexCount() * 3 / 2) << e.file;
+    const auto mr = testing::openMeshCheck(scan->positions, scan->triangles);
+    EXPECT_EQ(mr.refused_faces, 0u) << e.file;
+    EXPECT_EQ(mr.nonmanifold_vertices, 0u) << e.file;
+    EXPECT_EQ(mr.duplicate_faces, 0u) << e.file;
+    EXPECT_EQ(mr.degenerate_faces, 0u) << e.file;
+    size_t facing = 0;
+    for (const Triangle& t : scan->triangles) {
+      const Vec3 n =
+          triangleNormal(scan->positions[t[0]], scan->positions[t[1]], scan->positions[t[2]]);
+      facing += dot(n, scan->sensor.toward_sensor) > 0;
+    }
+    EXPECT_EQ(facing, scan->triangles.size()) << e.file << ": every kept triangle faces the sensor";
+  }
+}
+
+}  // namespace
+}  // namespace meshfuse
