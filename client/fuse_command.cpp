@@ -43,6 +43,21 @@ int fail(int code, const std::string& message) {
 
 int exitCodeFor(const Status& st) { return st.code() == StatusCode::kIoError ? 1 : 2; }
 
+// Numeric checks whose message fits on a line (CLI11's own print the bounds with all digits of
+// DBL_MAX).
+CLI::Validator numberAtLeast(double lo, bool inclusive, const char* name) {
+  return CLI::Validator(
+      [lo, inclusive](std::string& in) -> std::string {
+        double v;
+        if (CLI::detail::lexical_cast(in, v) && (inclusive ? v >= lo : v > lo)) return {};
+        return "must be a number " + std::string(inclusive ? ">= " : "> ") +
+               CLI::detail::to_string(lo) + ", not '" + in + "'";
+      },
+      name);
+}
+const CLI::Validator kNonNegative = numberAtLeast(0, true, "NONNEGATIVE");
+const CLI::Validator kPositive = numberAtLeast(0, false, "POSITIVE");
+
 int runFuse(const FuseArgs& a) {
   const auto t_start = std::chrono::steady_clock::now();
   FusionOptions opt;
@@ -203,10 +218,10 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--min-gap", args->min_gap,
                   "metres; other scans' triangles this close may be redundant")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(kNonNegative);
   cmd->add_option("--max-gap", args->max_gap, "metres; merge closes gaps up to this size")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   auto* preset = cmd->add_option("--preset", args->preset,
                                  "quality weights: bunny (Table I) or tls (Table II)")
                      ->capture_default_str();
@@ -232,11 +247,11 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--max-edge", args->max_edge,
                   "metres; range-grid triangles with a longer edge are rejected (0: derive)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(kNonNegative);
   cmd->add_option("--max-edge-factor", args->max_edge_factor,
                   "range grids: max edge = factor x median neighbour spacing")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   cmd->add_option("--max-beam-angle", args->max_beam_angle,
                   "degrees; range-grid triangles more oblique to the beam are rejected")
       ->capture_default_str()
@@ -244,11 +259,11 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--distance-max", args->distance_max,
                   "metres; range at which the distance quality reaches 0")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   cmd->add_option("--intensity-max", args->intensity_max,
                   "intensity at which the intensity quality reaches 1")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   cmd->add_option("--stats-json", args->stats_json, "write counts and timings as JSON");
   cmd->add_flag("--ascii", args->ascii, "write ascii PLY instead of binary little endian");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");

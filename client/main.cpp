@@ -1,6 +1,8 @@
 // meshfuse: the command-line client. `fuse` runs locally; later subcommands talk to a server.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <exception>
+#include <string>
 
 #include "fuse_command.h"
 
@@ -9,6 +11,10 @@ int main(int argc, char** argv) {
       "meshfuse - quality preserving fusion of 3D scan meshes (every output vertex is an "
       "original measurement)"};
   app.require_subcommand(1);
+  // One line per error, like the errors of a run (scripts read the first line of stderr).
+  app.failure_message([](const CLI::App*, const CLI::Error& e) {
+    return std::string("meshfuse: ") + e.what() + " (see --help)\n";
+  });
   app.set_version_flag("--version", "meshfuse 0.1.0");
   int exit_code = 0;
   meshfuse::cli::addFuseCommand(app, exit_code);
@@ -23,6 +29,10 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;
+  } catch (const std::exception& e) {
+    // A run reports its failures as Status; this is the last resort that keeps a crash out.
+    std::fprintf(stderr, "meshfuse: internal error: %s\n", e.what());
+    return 1;
   }
   return exit_code;
 }

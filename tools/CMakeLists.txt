@@ -10,3 +10,7 @@ target_link_libraries(meshfuse-render PRIVATE meshfuse_core meshfuse_warnings CL
 
 add_executable(meshfuse-bunny-split bunny_split_main.cpp)
 target_link_libraries(meshfuse-bunny-split PRIVATE meshfuse_experiments meshfuse_warnings CLI11::CLI11)
+
+find_package(nanoflann CONFIG REQUIRED)
+add_executable(meshfuse-bench bench/fusion_bench.cpp)
+target_link_libraries(meshfuse-bench PRIVATE meshfuse_experiments meshfuse_warnings CLI11::CLI11 nanoflann::nanoflann)

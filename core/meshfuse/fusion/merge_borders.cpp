@@ -1,6 +1,7 @@
 #include "meshfuse/fusion/merge_borders.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
@@ -37,11 +38,19 @@ class Merger {
         opposite_cos_(cosDeg(o.opposite_angle_deg)) {}
 
   MergeResult run() {
+    auto t = std::chrono::steady_clock::now();
+    auto lap = [&t](double& acc) {
+      const auto now = std::chrono::steady_clock::now();
+      acc += std::chrono::duration<double>(now - t).count();
+      t = now;
+    };
     buildMesh();
     findBorderVertices();
     r_.border_edges_before = countBorderEdges();
+    lap(r_.seconds_setup);
     auto seeds = findSeeds();
     r_.seed_pairs = seeds.size();
+    lap(r_.seconds_seeds);
     std::vector<FaceId> seed_faces;
     for (const auto& s : seeds) {
       const FaceId f = placeSeed(s.x, s.y);
@@ -55,7 +64,9 @@ class Merger {
         if (mesh_.isBorder(t)) walk(t);
       }
     }
+    lap(r_.seconds_stitch);
     repairBowTies();
+    lap(r_.seconds_repair);
     for (size_t i = 0; i < created_.size(); ++i) {
       if (!created_alive_[i]) continue;
       r_.created.push_back(created_[i]);
@@ -205,7 +216,7 @@ class Merger {
       }
       if (dot(n, vertex_normal_[v[i].index]) < crease_cos_) return false;
     }
-    const TriangleRef cand{pa, pb, pc};
+    const OverlapTester tester(TriangleRef{pa, pb, pc}, kParallelCos, o_.min_gap);
     const Aabb q = triangleBox(pa, pb, pc).inflated(o_.min_gap);
     bool clash = false;
     grid_.forEachOverlapping(q, [&](const BoxGrid::Item& it) {
@@ -220,7 +231,7 @@ class Merger {
         t = &created_[item - n_input_];
       }
       const TriangleRef other{p_.positions[(*t)[0]], p_.positions[(*t)[1]], p_.positions[(*t)[2]]};
-      if (interiorsOverlap(cand, other, kParallelCos, o_.min_gap)) clash = true;
+      if (tester.overlaps(other)) clash = true;
     });
     if (clash) return false;
     quality = triangleQuality(pa, pb, pc, p_.sensing(a.index), p_.sensing(b.index),

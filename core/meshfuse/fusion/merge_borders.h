@@ -43,6 +43,9 @@ struct MergeResult {
   uint64_t removed_bow_tie = 0;      // created triangles removed by the final repair
   uint64_t border_edges_before = 0, border_edges_after = 0;
   uint64_t candidates_tested = 0;
+  // Seconds spent: building the half-edge mesh and border data, finding seeds, placing seeds
+  // and stitching, removing bow-ties.
+  double seconds_setup = 0, seconds_seeds = 0, seconds_stitch = 0, seconds_repair = 0;
 };
 
 // grid: the one reduce used (over all input faces); merge adds the faces it creates to it.

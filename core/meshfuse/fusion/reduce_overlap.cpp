@@ -72,8 +72,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     const uint32_t rf = rank[f];
     // Faces are decided in priority order, so a face of higher priority than f, or one already
     // deleted, matters to no later query: it is pruned from the grid when met.
-    grid.pruneOverlapping(frames.box[f].inflated(options.min_gap), [&](const BoxGrid::Item& it) {
-      if (it.tag == scan) return true;
+    grid.pruneOverlapping(frames.box[f].inflated(options.min_gap), scan, [&](const BoxGrid::Item& it) {
       const uint32_t g = it.id;
       if (rank[g] <= rf || r.fate[g] != FaceFate::kKept) return false;
       ++r.redundant_pairs_tested;

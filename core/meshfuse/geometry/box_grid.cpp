@@ -55,23 +55,13 @@ void BoxGrid::build(std::span<const Aabb> boxes, std::span<const uint32_t> tags,
   extra_next_.clear();
   rehash(std::max<size_t>(16, std::bit_ceil(boxes.size() / 2 + 1)));
   // Two passes over the cells each box touches: count per cell, then fill (CSR by cell).
-  auto forEachCell = [&](const Item& it, auto&& fn) {
-    int64_t c0[3], c1[3];
-    for (int a = 0; a < 3; ++a) {
-      c0[a] = floatCellCoord(it.lo[a]);
-      c1[a] = floatCellCoord(it.hi[a]);
-    }
-    for (int64_t x = c0[0]; x <= c1[0]; ++x)
-      for (int64_t y = c0[1]; y <= c1[1]; ++y)
-        for (int64_t z = c0[2]; z <= c1[2]; ++z) fn(pack(x, y, z));
-  };
   std::vector<Item> made(boxes.size());
   for (uint32_t i = 0; i < boxes.size(); ++i) {
     made[i] = makeItem(ids.empty() ? i : ids[i], boxes[i], tags[i]);
-    forEachCell(made[i], [&](uint64_t key) {
+    forEachCellKey(made[i], [&](uint64_t key) {
       Cell& c = cells_[findOrAddSlot(key)];
       ++c.end;
-      c.tags |= uint64_t{1} << (tags[i] & 63);
+      c.addTag(tags[i]);
     });
   }
   uint32_t total = 0;
@@ -83,25 +73,59 @@ void BoxGrid::build(std::span<const Aabb> boxes, std::span<const uint32_t> tags,
   }
   items_.resize(total);
   for (uint32_t i = 0; i < boxes.size(); ++i)
-    forEachCell(made[i], [&](uint64_t key) { items_[cells_[findSlot(key)].end++] = made[i]; });
+    forEachCellKey(made[i], [&](uint64_t key) { items_[cells_[findSlot(key)].end++] = made[i]; });
+  // Group each cell's entries by tag (stable, so entries keep item order within a run).
+  runs_.clear();
+  for (Cell& c : cells_) {
+    if (c.key == ~0ull) continue;
+    // Items given in tag order (faces grouped by scan) need no sorting.
+    const auto by_tag = [](const Item& a, const Item& b) { return a.tag < b.tag; };
+    if (!std::is_sorted(items_.begin() + c.begin, items_.begin() + c.end, by_tag))
+      std::stable_sort(items_.begin() + c.begin, items_.begin() + c.end, by_tag);
+    c.run_begin = static_cast<uint32_t>(runs_.size());
+    for (uint32_t k = c.begin; k < c.end; ++k)
+      if (k == c.begin || items_[k].tag != items_[k - 1].tag)
+        runs_.push_back({items_[k].tag, k, k + 1});
+      else
+        runs_.back().end = k + 1;
+    c.run_count = static_cast<uint32_t>(runs_.size()) - c.run_begin;
+  }
+}
+
+// A pruned item has one copy in every cell its box touches; the one in `met_key` is gone
+// already.
+void BoxGrid::eraseElsewhere(const Item& it, uint64_t met_key) {
+  auto same = [&](const Item& o) {
+    return o.id == it.id && o.lo[0] == it.lo[0] && o.lo[1] == it.lo[1] && o.lo[2] == it.lo[2] &&
+           o.hi[0] == it.hi[0] && o.hi[1] == it.hi[1] && o.hi[2] == it.hi[2];
+  };
+  auto eraseFrom = [&](const Cell& c) {
+    for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
+      Run& run = runs_[r];
+      if (run.tag != it.tag) continue;
+      for (uint32_t k = run.begin; k < run.end; ++k)
+        if (same(items_[k])) {
+          items_[k] = items_[--run.end];
+          return;
+        }
+    }
+  };
+  forEachCellKey(it, [&](uint64_t key) {
+    if (key == met_key) return;
+    const uint32_t slot = findSlot(key);
+    if (slot != kEmpty) eraseFrom(cells_[slot]);
+  });
 }
 
 void BoxGrid::insert(uint32_t id, const Aabb& box, uint32_t tag) {
   const Item it = makeItem(id, box, tag);
-  int64_t c0[3], c1[3];
-  for (int a = 0; a < 3; ++a) {
-    c0[a] = floatCellCoord(it.lo[a]);
-    c1[a] = floatCellCoord(it.hi[a]);
-  }
-  for (int64_t x = c0[0]; x <= c1[0]; ++x)
-    for (int64_t y = c0[1]; y <= c1[1]; ++y)
-      for (int64_t z = c0[2]; z <= c1[2]; ++z) {
-        const uint32_t slot = findOrAddSlot(pack(x, y, z));
-        extra_.push_back(it);
-        extra_next_.push_back(cells_[slot].extra);
-        cells_[slot].extra = static_cast<uint32_t>(extra_.size() - 1);
-        cells_[slot].tags |= uint64_t{1} << (tag & 63);
-      }
+  forEachCellKey(it, [&](uint64_t key) {
+    const uint32_t slot = findOrAddSlot(key);
+    extra_.push_back(it);
+    extra_next_.push_back(cells_[slot].extra);
+    cells_[slot].extra = static_cast<uint32_t>(extra_.size() - 1);
+    cells_[slot].addTag(tag);
+  });
 }
 
 }  // namespace meshfuse

@@ -2,10 +2,11 @@
 //
 // Each item is entered in every cell its box touches, with a copy of its box (as floats relative
 // to the grid origin, rounded outward) and a small tag (the scan), so a query filters candidates
-// on contiguous memory before the caller touches anything else. An item met in several cells
-// of one query is reported once: only from the first cell, per axis, of the cells both the item
-// and the query touch. Per cell, a 64-bit mask of tags (tag mod 64) answers "is any other scan
-// near?" without visiting items.
+// on contiguous memory before the caller touches anything else. Within a cell, entries are
+// grouped in runs of equal tag, so reduce's queries skip their own scan's entries wholesale. An
+// item met in several cells of one query is reported once: only from the first cell, per axis, of
+// the cells both the item and the query touch. Per cell, the tag its entries share (or a flag that
+// they have several) answers "is any other scan near?" without visiting items.
 //
 // Speed only: the caller makes every decision with exact double geometry.
 #pragma once
@@ -66,16 +67,18 @@ class BoxGrid {
             f(it);
           };
           const Cell& c = cells_[slot];
-          for (uint32_t k = c.begin; k < c.end; ++k) visit(items_[k]);
+          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r)
+            for (uint32_t k = runs_[r].begin; k < runs_[r].end; ++k) visit(items_[k]);
           for (uint32_t k = c.extra; k != kEmpty; k = extra_next_[k]) visit(extra_[k]);
         }
   }
 
-  // Like forEachOverlapping, but f returns false for an item that no later query needs: it is
-  // then removed from the cell it was met in (reduce prunes faces it is done with). Items added
-  // by insert() are never removed.
+  // Like forEachOverlapping, but skips items tagged `skip_tag`, and f returns false for an item
+  // that no later query needs: it is then removed from the grid, from every cell it was entered
+  // in, so no later query reports it (reduce prunes faces it is done with). Items added by
+  // insert() are not visited.
   template <typename F>
-  void pruneOverlapping(const Aabb& query, F&& f) {
+  void pruneOverlapping(const Aabb& query, uint32_t skip_tag, F&& f) {
     if (cells_.empty()) return;
     float qlo[3], qhi[3];
     int64_t c0[3], c1[3];
@@ -93,26 +96,34 @@ class BoxGrid {
           const bool first_x = x == c0[0], first_y = y == c0[1], first_z = z == c0[2];
           const double start_x = static_cast<double>(x), start_y = static_cast<double>(y),
                        start_z = static_cast<double>(z);
-          Cell& c = cells_[slot];
-          for (uint32_t k = c.begin; k < c.end;) {
-            const Item& it = items_[k];
-            bool report = true;
-            for (int a = 0; a < 3; ++a)
-              if (it.lo[a] > qhi[a] || it.hi[a] < qlo[a]) report = false;
-            if (report && ((!first_x && static_cast<double>(it.lo[0]) * inv_cell_ < start_x) ||
-                           (!first_y && static_cast<double>(it.lo[1]) * inv_cell_ < start_y) ||
-                           (!first_z && static_cast<double>(it.lo[2]) * inv_cell_ < start_z)))
-              report = false;
-            if (report && !f(it)) {
-              items_[k] = items_[--c.end];
-              continue;
+          const Cell& c = cells_[slot];
+          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
+            Run& run = runs_[r];
+            if (run.tag == skip_tag) continue;
+            for (uint32_t k = run.begin; k < run.end;) {
+              const Item& it = items_[k];
+              if (it.lo[0] > qhi[0] || it.hi[0] < qlo[0] || it.lo[1] > qhi[1] ||
+                  it.hi[1] < qlo[1] || it.lo[2] > qhi[2] || it.hi[2] < qlo[2] ||
+                  (!first_x && static_cast<double>(it.lo[0]) * inv_cell_ < start_x) ||
+                  (!first_y && static_cast<double>(it.lo[1]) * inv_cell_ < start_y) ||
+                  (!first_z && static_cast<double>(it.lo[2]) * inv_cell_ < start_z)) {
+                ++k;
+                continue;
+              }
+              if (!f(it)) {
+                const Item gone = it;
+                items_[k] = items_[--run.end];
+                eraseElsewhere(gone, pack(x, y, z));
+                continue;
+              }
+              ++k;
             }
-            ++k;
           }
         }
   }
 
-  // True if some cell touching `query` holds an item whose tag differs from `tag` (mod 64).
+  // True if some cell touching `query` holds an item whose tag differs from `tag` (items pruned
+  // since build still count: a superset).
   bool anyOtherTagNear(const Aabb& query, uint32_t tag) const {
     if (cells_.empty()) return false;
     int64_t c0[3], c1[3];
@@ -120,12 +131,13 @@ class BoxGrid {
       c0[a] = floatCellCoord(roundDown(query.lo[a] - origin_[a]));
       c1[a] = floatCellCoord(roundUp(query.hi[a] - origin_[a]));
     }
-    const uint64_t own = uint64_t{1} << (tag & 63);
     for (int64_t x = c0[0]; x <= c1[0]; ++x)
       for (int64_t y = c0[1]; y <= c1[1]; ++y)
         for (int64_t z = c0[2]; z <= c1[2]; ++z) {
           const uint32_t slot = findSlot(pack(x, y, z));
-          if (slot != kEmpty && (cells_[slot].tags & ~own)) return true;
+          if (slot == kEmpty) continue;
+          const Cell& c = cells_[slot];
+          if (c.mixed || (c.tagged && c.tag != tag)) return true;
         }
     return false;
   }
@@ -138,13 +150,32 @@ class BoxGrid {
   static constexpr uint32_t kEmpty = 0xffffffffu;
   struct Cell {
     uint64_t key = ~0ull;
-    uint64_t tags = 0;
-    uint32_t begin = 0, end = 0;
+    // The tag of the cell's entries if they all share one (a mask of tag bits would confuse
+    // tags equal mod 64, i.e. scans 0 and 64).
+    uint32_t tag = 0;
+    bool tagged = false, mixed = false;
+    uint32_t begin = 0, end = 0;            // entries in items_ (during build: the count in `end`)
+    uint32_t run_begin = 0, run_count = 0;  // runs in runs_
     uint32_t extra = kEmpty;
+
+    void addTag(uint32_t t) {
+      if (!tagged) {
+        tag = t;
+        tagged = true;
+      } else if (t != tag) {
+        mixed = true;
+      }
+    }
+  };
+  struct Run {
+    uint32_t tag, begin, end;
   };
 
   int64_t floatCellCoord(float rel) const {
-    return static_cast<int64_t>(std::floor(static_cast<double>(rel) * inv_cell_));
+    // floor() without a libm call (the baseline x86-64 target has no rounding instruction).
+    const double v = static_cast<double>(rel) * inv_cell_;
+    const int64_t i = static_cast<int64_t>(v);
+    return i - (static_cast<double>(i) > v);
   }
   static float roundDown(double v) {
     float f = static_cast<float>(v);
@@ -175,6 +206,19 @@ class BoxGrid {
   uint32_t findOrAddSlot(uint64_t key);
   void rehash(size_t capacity);
   Item makeItem(uint32_t id, const Aabb& box, uint32_t tag) const;
+  // fn(cell key) for every cell the item's (stored) box touches.
+  template <typename Fn>
+  void forEachCellKey(const Item& it, Fn&& fn) const {
+    int64_t c0[3], c1[3];
+    for (int a = 0; a < 3; ++a) {
+      c0[a] = floatCellCoord(it.lo[a]);
+      c1[a] = floatCellCoord(it.hi[a]);
+    }
+    for (int64_t x = c0[0]; x <= c1[0]; ++x)
+      for (int64_t y = c0[1]; y <= c1[1]; ++y)
+        for (int64_t z = c0[2]; z <= c1[2]; ++z) fn(pack(x, y, z));
+  }
+  void eraseElsewhere(const Item& it, uint64_t met_key);
 
   double cell_ = 1, inv_cell_ = 1;
   Vec3 origin_;
@@ -182,6 +226,7 @@ class BoxGrid {
   uint64_t mask_ = 0;
   size_t used_cells_ = 0;
   std::vector<Item> items_;
+  std::vector<Run> runs_;
   std::vector<Item> extra_;
   std::vector<uint32_t> extra_next_;
 };

@@ -5,8 +5,36 @@
 
 namespace meshfuse {
 
+namespace {
+
+double pointEdgesSquaredDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  return std::min({segmentSegmentSquaredDistance(p, p, a, b),
+                   segmentSegmentSquaredDistance(p, p, b, c),
+                   segmentSegmentSquaredDistance(p, p, c, a)});
+}
+
+// For a sliver: the projection onto the plane if it falls inside, else the nearest edge. The
+// normal of a sliver is still accurate where its barycentric coordinates are not.
+double pointSliverSquaredDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const double edges = pointEdgesSquaredDistance(p, a, b, c);
+  const Vec3 n = cross(b - a, c - a);
+  const double n2 = squaredNorm(n);
+  if (!(n2 > 0)) return edges;
+  const double h = dot(p - a, n);
+  const Vec3 q = p - n * (h / n2);
+  const bool inside = dot(cross(b - a, q - a), n) >= 0 && dot(cross(c - b, q - b), n) >= 0 &&
+                      dot(cross(a - c, q - c), n) >= 0;
+  return inside ? std::min(edges, h * h / n2) : edges;
+}
+
+}  // namespace
+
 double pointTriangleSquaredDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  // The region tests assume a proper triangle: with two equal vertices (or three exactly
+  // collinear ones) an edge region can be chosen for a zero-length edge, 0 / 0. Such a
+  // triangle is its edges.
+  if (!(squaredNorm(cross(ab, ac)) > 0)) return pointEdgesSquaredDistance(p, a, b, c);
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
   if (d1 <= 0 && d2 <= 0) return squaredNorm(ap);
   const Vec3 bp = p - b;
@@ -14,7 +42,7 @@ double pointTriangleSquaredDistance(const Vec3& p, const Vec3& a, const Vec3& b,
   if (d3 >= 0 && d4 <= d3) return squaredNorm(bp);
   const double vc = d1 * d4 - d3 * d2;
   if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double v = d1 / (d1 - d3);
+    const double v = d1 > 0 ? d1 / (d1 - d3) : 0.0;
     return squaredDistance(p, a + ab * v);
   }
   const Vec3 cp = p - c;
@@ -22,20 +50,20 @@ double pointTriangleSquaredDistance(const Vec3& p, const Vec3& a, const Vec3& b,
   if (d6 >= 0 && d5 <= d6) return squaredNorm(cp);
   const double vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double w = d2 / (d2 - d6);
+    const double w = d2 > 0 ? d2 / (d2 - d6) : 0.0;
     return squaredDistance(p, a + ac * w);
   }
   const double va = d3 * d6 - d5 * d4;
   if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    const double w = d4 - d3 > 0 ? (d4 - d3) / ((d4 - d3) + (d5 - d6)) : 0.0;
     return squaredDistance(p, b + (c - b) * w);
   }
+  // Face region. va + vb + vc is (twice the area)^2, but each term carries rounding of the
+  // size of products of edge lengths; for a sliver (twice the area below 1e-3 longest edge^2)
+  // the barycentric point can be far off along the sliver: project onto the plane instead.
   const double denom = va + vb + vc;
-  if (!(denom > 0)) {  // degenerate triangle: distance to its edges
-    return std::min({segmentSegmentSquaredDistance(p, p, a, b),
-                     segmentSegmentSquaredDistance(p, p, b, c),
-                     segmentSegmentSquaredDistance(p, p, c, a)});
-  }
+  const double longest2 = std::max({squaredNorm(ab), squaredNorm(ac), squaredDistance(b, c)});
+  if (!(denom > 1e-6 * longest2 * longest2)) return pointSliverSquaredDistance(p, a, b, c);
   const double v = vb / denom, w = vc / denom;
   return squaredDistance(p, a + ab * v + ac * w);
 }
@@ -242,17 +270,46 @@ bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r) {
   return trianglesIntersect(s, t);
 }
 
-bool interiorsOverlap(const TriangleRef& s0, const TriangleRef& t0, double parallel_cos,
-                      double thickness) {
-  const TriangleRef s = shrunk(s0, 1e-7), t = shrunk(t0, 1e-7);
-  const Vec3 ns = triangleNormal(s.a, s.b, s.c);
+OverlapTester::OverlapTester(const TriangleRef& s, double parallel_cos, double thickness)
+    : s_(shrunk(s, 1e-7)), parallel_cos_(parallel_cos), thickness_(thickness) {
+  n_ = triangleNormal(s_.a, s_.b, s_.c);
+  const Projector proj(n_);
+  i0_ = proj.i0;
+  i1_ = proj.i1;
+  lo_[0] = std::min({s_.a[i0_], s_.b[i0_], s_.c[i0_]});
+  hi_[0] = std::max({s_.a[i0_], s_.b[i0_], s_.c[i0_]});
+  lo_[1] = std::min({s_.a[i1_], s_.b[i1_], s_.c[i1_]});
+  hi_[1] = std::max({s_.a[i1_], s_.b[i1_], s_.c[i1_]});
+  const double size =
+      std::max({squaredDistance(s.a, s.b), squaredDistance(s.b, s.c), squaredDistance(s.c, s.a)});
+  eps_ = 1e-9 * std::sqrt(size);
+}
+
+bool OverlapTester::overlaps(const TriangleRef& t0) const {
+  const TriangleRef t = shrunk(t0, 1e-7);
+  const double da = dot(t.a - s_.a, n_), db = dot(t.b - s_.a, n_), dc = dot(t.c - s_.a, n_);
+  const double dmax = std::max({std::abs(da), std::abs(db), std::abs(dc)});
+  // Strictly on one side of s's plane: no crossing; only the parallel fold test can fire, and
+  // only within `thickness`.
+  const bool one_side =
+      (da > eps_ && db > eps_ && dc > eps_) || (da < -eps_ && db < -eps_ && dc < -eps_);
+  if (one_side && dmax > thickness_) return false;
+  // Projected boxes apart: neither a crossing nor a projected overlap is possible.
+  const double u0 = std::min({t.a[i0_], t.b[i0_], t.c[i0_]}),
+               u1 = std::max({t.a[i0_], t.b[i0_], t.c[i0_]});
+  const double v0 = std::min({t.a[i1_], t.b[i1_], t.c[i1_]}),
+               v1 = std::max({t.a[i1_], t.b[i1_], t.c[i1_]});
+  if (u1 < lo_[0] || u0 > hi_[0] || v1 < lo_[1] || v0 > hi_[1]) return false;
   const Vec3 nt = triangleNormal(t.a, t.b, t.c);
-  if (std::abs(dot(ns, nt)) >= parallel_cos) {
-    const double da = dot(t.a - s.a, ns), db = dot(t.b - s.a, ns), dc = dot(t.c - s.a, ns);
-    if (std::max({std::abs(da), std::abs(db), std::abs(dc)}) <= thickness)
-      return coplanarTrianglesIntersect(s, t, ns);
-  }
-  return trianglesIntersect(s, t);
+  if (std::abs(dot(n_, nt)) >= parallel_cos_ && dmax <= thickness_)
+    return coplanarTrianglesIntersect(s_, t, n_);
+  if (one_side) return false;
+  return trianglesIntersect(s_, t);
+}
+
+bool interiorsOverlap(const TriangleRef& s, const TriangleRef& t, double parallel_cos,
+                      double thickness) {
+  return OverlapTester(s, parallel_cos, thickness).overlaps(t);
 }
 
 }  // namespace meshfuse

@@ -40,4 +40,19 @@ inline Vec3 triangleNormal(const Vec3& a, const Vec3& b, const Vec3& c) {
 bool interiorsOverlap(const TriangleRef& s, const TriangleRef& t, double parallel_cos,
                       double thickness);
 
+// interiorsOverlap(s, t, ...) for one s against many t: s's shrunk copy, plane and projection
+// are computed once, and most t are rejected by plane distances and a projected box.
+class OverlapTester {
+ public:
+  OverlapTester(const TriangleRef& s, double parallel_cos, double thickness);
+  bool overlaps(const TriangleRef& t) const;
+
+ private:
+  TriangleRef s_;
+  Vec3 n_;
+  int i0_, i1_;  // projection: the two coordinates kept
+  double lo_[2], hi_[2];
+  double parallel_cos_, thickness_, eps_;
+};
+
 }  // namespace meshfuse

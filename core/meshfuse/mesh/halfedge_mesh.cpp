@@ -69,10 +69,15 @@ void HalfedgeMesh::adjustOutgoing(VertexId v) {
 }
 
 AddFaceError HalfedgeMesh::checkFace(VertexId a, VertexId b, VertexId c) const {
+  FaceProbe probe;
+  return probeFace(a, b, c, probe);
+}
+
+AddFaceError HalfedgeMesh::probeFace(VertexId a, VertexId b, VertexId c, FaceProbe& probe) const {
   const VertexId v[3] = {a, b, c};
   if (a == b || b == c || a == c) return AddFaceError::kDegenerate;
-  HalfedgeId he[3];
-  bool is_new[3];
+  HalfedgeId* he = probe.he;
+  bool* is_new = probe.is_new;
   for (int i = 0; i < 3; ++i) {
     if (!isBorderVertex(v[i])) return AddFaceError::kComplexVertex;
     he[i] = findHalfedge(v[i], v[(i + 1) % 3]);
@@ -89,27 +94,31 @@ AddFaceError HalfedgeMesh::checkFace(VertexId a, VertexId b, VertexId c) const {
     if (is_new[i] || is_new[ii]) continue;
     const HalfedgeId inner_prev = he[i], inner_next = he[ii];
     if (next(inner_prev) == inner_next) continue;
-    // A patch must move into another free gap around v[ii]; find one as addFace does.
+    // A patch must move into another free gap around v[ii]; find one as addFace does. Turning
+    // from inner_next's edge into its fan, the first border halfedge is the far end of that
+    // fan. If that is inner_prev, the face closes the fan while other fans still meet at v[ii]
+    // (they do: the gaps are not adjacent): a closed fan next to others has no representation.
+    // OpenMesh skips inner_prev here and, with three or more fans, relinks anyway, splitting
+    // the vertex's circulation.
     HalfedgeId boundary_prev = twin(inner_next);
     do {
       boundary_prev = twin(next(boundary_prev));
-    } while (!isBorder(boundary_prev) || boundary_prev == inner_prev);
-    if (next(boundary_prev) == inner_next) return AddFaceError::kRelinkFailed;
+    } while (!isBorder(boundary_prev));
+    if (boundary_prev == inner_prev || next(boundary_prev) == inner_next)
+      return AddFaceError::kRelinkFailed;
   }
   return AddFaceError::kNone;
 }
 
 HalfedgeMesh::AddResult HalfedgeMesh::addFace(VertexId a, VertexId b, VertexId c) {
-  const AddFaceError err = checkFace(a, b, c);
+  FaceProbe probe;
+  const AddFaceError err = probeFace(a, b, c, probe);
   if (err != AddFaceError::kNone) return {FaceId(), err};
 
   const VertexId v[3] = {a, b, c};
-  HalfedgeId he[3];
-  bool is_new[3], needs_adjust[3] = {false, false, false};
-  for (int i = 0; i < 3; ++i) {
-    he[i] = findHalfedge(v[i], v[(i + 1) % 3]);
-    is_new[i] = !he[i].valid();
-  }
+  HalfedgeId* he = probe.he;
+  const bool* is_new = probe.is_new;
+  bool needs_adjust[3] = {false, false, false};
   std::pair<HalfedgeId, HalfedgeId> next_cache[18];
   int cached = 0;
 

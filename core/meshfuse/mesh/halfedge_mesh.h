@@ -7,7 +7,9 @@
 // has a border gap (creating a second gap temporarily, as a merge seed does), and joining two
 // gaps that are not adjacent around a vertex relinks the patch in between. Faces that would
 // make an edge non-manifold, an interior vertex complex, or the orientation inconsistent are
-// refused with a reason; nothing is changed then.
+// refused with a reason; nothing is changed then. Unlike OpenMesh, a face that would close one
+// fan around a vertex where other fans still meet is refused (kRelinkFailed) for any number
+// of fans, not only two.
 #pragma once
 
 #include <array>
@@ -102,6 +104,12 @@ class HalfedgeMesh {
   Status validate() const;
 
  private:
+  // What checkFace found: the face's three halfedges where they exist.
+  struct FaceProbe {
+    HalfedgeId he[3];
+    bool is_new[3];
+  };
+  AddFaceError probeFace(VertexId a, VertexId b, VertexId c, FaceProbe& probe) const;
   HalfedgeId newEdge(VertexId from, VertexId to);
   void setNext(HalfedgeId a, HalfedgeId b) {
     he_next_[a.index] = b.index;

@@ -1,0 +1,5 @@
+# tests for client
+meshfuse_add_test(client_cli_test cli_test.cpp)
+target_link_libraries(client_cli_test PRIVATE nlohmann_json::nlohmann_json)
+# The test runs the built CLI.
+add_dependencies(client_cli_test meshfuse)

@@ -1,0 +1,357 @@
+// The meshfuse command line, end to end: help, exit codes and one-line errors for every bad
+// input and bad option, no output (and no temporary file) after a failure, and a real run on
+// two small overlapping grids with its PLY columns, its --stats-json and its --ascii twin.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "meshfuse/io/ply_reader.h"
+#include "support/test_paths.h"
+
+namespace meshfuse {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CommandResult;
+using testing::fixture;
+using testing::runMeshfuse;
+using testing::scratchDir;
+
+std::string gridA() { return fixture("good/grid_a.ply"); }
+std::string gridB() { return fixture("good/grid_b.ply"); }
+
+std::vector<std::string> folderListing(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string describe(const std::vector<std::string>& args, const CommandResult& r) {
+  std::string s = "meshfuse";
+  for (const auto& a : args) s += " " + a;
+  return s + "\nexit " + std::to_string(r.exit_code) + "\nstdout: " + r.out + "\nstderr: " + r.err;
+}
+
+// Runs a command that must fail: `code`, nothing on stdout, exactly one line on stderr that
+// contains every string of `mention`, and nothing left in `out_dir` but `keep`.
+void expectOneLineFailure(const std::vector<std::string>& args, int code,
+                          const std::vector<std::string>& mention, const std::string& out_dir,
+                          const std::vector<std::string>& keep = {}) {
+  const CommandResult r = runMeshfuse(args);
+  const std::string what = describe(args, r);
+  if (code >= 0)
+    EXPECT_EQ(r.exit_code, code) << what;
+  else
+    EXPECT_NE(r.exit_code, 0) << what;
+  EXPECT_LT(r.exit_code, 128) << "killed by a signal: " << what;
+  EXPECT_TRUE(r.out.empty()) << what;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what;
+  EXPECT_TRUE(!r.err.empty() && r.err.back() == '\n') << what;
+  for (const auto& m : mention) EXPECT_NE(r.err.find(m), std::string::npos) << m << "\n" << what;
+  EXPECT_EQ(folderListing(out_dir), keep) << "left behind by: " << what;
+}
+
+TEST(Cli, HelpListsEveryOption) {
+  const CommandResult top = runMeshfuse({"--help"});
+  EXPECT_EQ(top.exit_code, 0) << top.err;
+  EXPECT_NE(top.out.find("fuse"), std::string::npos) << top.out;
+
+  const CommandResult fuse = runMeshfuse({"fuse", "--help"});
+  EXPECT_EQ(fuse.exit_code, 0) << fuse.err;
+  for (const char* option : {"--output", "--conf", "--min-gap", "--max-gap", "--preset",
+                             "--weights", "--reduce-rule", "--stats-json", "--ascii", "--quiet"})
+    EXPECT_NE(fuse.out.find(option), std::string::npos) << option << " missing from\n" << fuse.out;
+  EXPECT_TRUE(fuse.err.empty()) << fuse.err;
+
+  const CommandResult version = runMeshfuse({"--version"});
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_NE(version.out.find("meshfuse"), std::string::npos);
+}
+
+TEST(Cli, EveryBadInputFailsWithOneLineNamingIt) {
+  const std::string dir = scratchDir();
+  const std::string out = dir + "/out.ply";
+  size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(fixture("bad"))) {
+    if (entry.path().extension() != ".ply") continue;
+    ++files;
+    const std::string bad = entry.path().string();
+    const std::string name = entry.path().filename().string();
+    SCOPED_TRACE(name);
+    // The bad file first, and after a good one (so it fails after a successful read).
+    expectOneLineFailure({"fuse", "-o", out, bad, gridA()}, 2, {name}, dir);
+    expectOneLineFailure({"fuse", "-o", out, gridA(), bad}, 2, {name}, dir);
+  }
+  EXPECT_GE(files, 24u);
+}
+
+TEST(Cli, BadConfFailsWithOneLineNamingIt) {
+  const std::string dir = scratchDir();
+  const std::string out = dir + "/out.ply";
+  const std::pair<const char*, const char*> confs[] = {{"conf_bad_number.conf", "line 3"},
+                                                       {"conf_short_line.conf", "line 3"},
+                                                       {"conf_zero_quaternion.conf", "line 3"},
+                                                       {"conf_no_bmesh.conf", "no 'bmesh' lines"}};
+  for (const auto& [conf, where] : confs) {
+    SCOPED_TRACE(conf);
+    expectOneLineFailure(
+        {"fuse", "--conf", fixture(std::string("bad/") + conf), "-o", out, gridA(), gridB()}, 2,
+        {conf, where}, dir);
+  }
+  expectOneLineFailure({"fuse", "--conf", dir + "/absent.conf", "-o", out, gridA(), gridB()}, 2,
+                       {"absent.conf"}, dir);
+}
+
+TEST(Cli, MissingOrUnregisteredInputsAndTooFewInputs) {
+  const std::string dir = scratchDir();
+  const std::string out_dir = dir + "/out";
+  fs::create_directories(out_dir);
+  const std::string out = out_dir + "/out.ply";
+  expectOneLineFailure({"fuse", "-o", out, dir + "/missing_scan.ply", gridA()}, 2,
+                       {"missing_scan.ply"}, out_dir);
+  expectOneLineFailure({"fuse", "-o", out, gridA(), dir + "/missing_scan.ply"}, 2,
+                       {"missing_scan.ply"}, out_dir);
+
+  // In the .conf's folder under another name: not listed there.
+  const std::string unlisted = dir + "/unlisted_scan.ply";
+  fs::copy_file(gridA(), unlisted);
+  expectOneLineFailure({"fuse", "--conf", fixture("good/grids.conf"), "-o", out, gridA(), unlisted},
+                       2, {"unlisted_scan.ply", "not listed"}, out_dir);
+
+  expectOneLineFailure({"fuse", "-o", out, gridA()}, 2, {"at least two inputs"}, out_dir);
+  expectOneLineFailure({"fuse", "-o", out}, 2, {"at least two inputs"}, out_dir);
+}
+
+TEST(Cli, BadOptionsFailWithOneLine) {
+  const std::string dir = scratchDir();
+  const std::string out = dir + "/out.ply";
+  const std::vector<std::pair<std::vector<std::string>, std::vector<std::string>>> cases = {
+      {{"--preset", "nope"}, {"--preset", "nope"}},
+      {{"--weights", "area=-1"}, {"--weights", "area", "-1"}},
+      {{"--weights", "bogus=1"}, {"--weights", "bogus"}},
+      {{"--weights", "area"}, {"--weights", "area"}},
+      {{"--reduce-rule", "x"}, {"--reduce-rule", "'x'"}},
+      {{"--min-gap", "-1"}, {"--min-gap", "-1"}},
+      {{"--min-gap", "abc"}, {"--min-gap", "abc"}},
+      {{"--max-gap", "0"}, {"--max-gap"}},
+      {{"--normal-angle", "200"}, {"--normal-angle", "200"}},
+      {{"--preset", "bunny", "--weights", "area=1"}, {"--weights", "--preset"}},
+      {{"--no-such-option"}, {"--no-such-option"}},
+  };
+  for (const auto& [extra, mention] : cases) {
+    std::vector<std::string> args = {"fuse", "-o", out};
+    args.insert(args.end(), extra.begin(), extra.end());
+    args.push_back(gridA());
+    args.push_back(gridB());
+    SCOPED_TRACE(extra[0] + " " + (extra.size() > 1 ? extra[1] : ""));
+    expectOneLineFailure(args, 2, mention, dir);
+  }
+  expectOneLineFailure({"fuse", gridA(), gridB()}, 2, {"--output"}, dir);
+  expectOneLineFailure({}, 2, {"subcommand"}, dir);
+}
+
+TEST(Cli, OutputInAMissingFolderFailsWithoutAFile) {
+  const std::string dir = scratchDir();
+  expectOneLineFailure({"fuse", "-o", dir + "/no_such_folder/out.ply", gridA(), gridB()}, -1,
+                       {"no_such_folder/out.ply"}, dir);
+}
+
+TEST(Cli, OutputOverwritingAnInputIsRefused) {
+  const std::string dir = scratchDir();
+  const std::string a = dir + "/a.ply", b = dir + "/b.ply";
+  fs::copy_file(gridA(), a);
+  fs::copy_file(gridB(), b);
+  const std::string before = slurp(a);
+  expectOneLineFailure({"fuse", "-o", a, a, b}, 2, {"a.ply", "overwrite an input"}, dir,
+                       {"a.ply", "b.ply"});
+  // Named another way, still the same file.
+  expectOneLineFailure({"fuse", "-o", dir + "/./b.ply", a, b}, 2, {"overwrite an input"}, dir,
+                       {"a.ply", "b.ply"});
+  EXPECT_EQ(slurp(a), before);
+}
+
+// ---- a successful run ----------------------------------------------------------------------
+
+uint64_t cyclicKey(uint32_t a, uint32_t b, uint32_t c) {
+  const uint32_t m = std::min({a, b, c});
+  const uint32_t x = m == a ? b : m == b ? c : a;
+  const uint32_t y = m == a ? c : m == b ? a : b;
+  return (uint64_t{m} << 42) | (uint64_t{x} << 21) | y;
+}
+
+struct RunOutput {
+  ScanMesh mesh;
+  nlohmann::json stats;
+};
+
+// Runs fuse on the two grids; checks what every output must satisfy.
+RunOutput runOnGrids(const std::string& dir, const std::string& name, bool ascii) {
+  RunOutput r;
+  const std::string out = dir + "/" + name + ".ply";
+  const std::string json = dir + "/" + name + ".json";
+  std::vector<std::string> args = {"fuse", "-q", "-o", out, "--stats-json", json, gridA(), gridB()};
+  if (ascii) args.push_back("--ascii");
+  const CommandResult run = runMeshfuse(args);
+  EXPECT_EQ(run.exit_code, 0) << describe(args, run);
+  EXPECT_TRUE(run.err.empty()) << "-q must keep stderr quiet: " << run.err;
+  EXPECT_TRUE(run.out.empty()) << run.out;
+  const std::string bytes = slurp(out);
+  EXPECT_EQ(
+      bytes.rfind(ascii ? "ply\nformat ascii 1.0\n" : "ply\nformat binary_little_endian 1.0\n", 0),
+      0u);
+  auto mesh = readPly(out);
+  EXPECT_TRUE(mesh.isOk()) << mesh.status().message();
+  if (mesh.isOk()) r.mesh = std::move(mesh).value();
+  r.stats = nlohmann::json::parse(slurp(json), nullptr, /*allow_exceptions=*/false);
+  EXPECT_FALSE(r.stats.is_discarded()) << slurp(json);
+  return r;
+}
+
+TEST(Cli, FusesTwoGridsIntoAPlyWithProvenance) {
+  const std::string dir = scratchDir();
+  const RunOutput run = runOnGrids(dir, "fused", /*ascii=*/false);
+  const ScanMesh& out = run.mesh;
+  std::vector<ScanMesh> in;
+  for (const auto& p : {gridA(), gridB()}) {
+    auto m = readPly(p);
+    ASSERT_TRUE(m.isOk()) << m.status().message();
+    in.push_back(std::move(m).value());
+  }
+
+  // Columns: x y z scan_id source_vertex; faces vertex_indices + scan_id.
+  ASSERT_GT(out.vertexCount(), 0u);
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(out.position_type[a], ScalarType::kFloat32);
+  ASSERT_EQ(out.attributes.size(), 2u);
+  EXPECT_EQ(out.attributes[0].name, "scan_id");
+  EXPECT_EQ(out.attributes[1].name, "source_vertex");
+  ASSERT_EQ(out.face_attributes.size(), 1u);
+  EXPECT_EQ(out.face_attributes[0].name, "scan_id");
+  const AttributeColumn& vscan = out.attributes[0];
+  const AttributeColumn& vsrc = out.attributes[1];
+  const AttributeColumn& fscan = out.face_attributes[0];
+  ASSERT_EQ(fscan.size(), out.triangles.size());
+
+  // Every vertex is the input vertex it names, bit for bit.
+  for (uint32_t v = 0; v < out.vertexCount(); ++v) {
+    const auto s = static_cast<uint32_t>(vscan.value(v));
+    const auto i = static_cast<uint32_t>(vsrc.value(v));
+    ASSERT_LT(s, 2u);
+    ASSERT_LT(i, in[s].vertexCount());
+    EXPECT_EQ(std::memcmp(&out.positions[v], &in[s].positions[i], sizeof(Vec3)), 0) << v;
+  }
+  // Every face tagged with an input is a face of that input; count them per input.
+  std::set<uint64_t> input_faces[2];
+  for (int s = 0; s < 2; ++s)
+    for (const Triangle& t : in[s].triangles) input_faces[s].insert(cyclicKey(t[0], t[1], t[2]));
+  uint64_t per_scan[2] = {0, 0}, created = 0;
+  for (size_t f = 0; f < out.triangles.size(); ++f) {
+    const int s = static_cast<int>(fscan.value(f));
+    const Triangle& t = out.triangles[f];
+    if (s < 0) {
+      EXPECT_EQ(s, -1);
+      ++created;
+      continue;
+    }
+    ASSERT_LT(s, 2);
+    ++per_scan[s];
+    for (uint32_t v : t) EXPECT_EQ(vscan.value(v), s) << "face " << f;
+    const auto src = [&](int k) { return static_cast<uint32_t>(vsrc.value(t[k])); };
+    EXPECT_TRUE(input_faces[s].count(cyclicKey(src(0), src(1), src(2))))
+        << "face " << f << " is not a face of input " << s;
+  }
+  // Half overlapping grids: both inputs keep faces.
+  EXPECT_GT(per_scan[0], 0u);
+  EXPECT_GT(per_scan[1], 0u);
+
+  // The stats describe this very output.
+  const nlohmann::json& j = run.stats;
+  ASSERT_TRUE(j.contains("inputs") && j["inputs"].is_array());
+  ASSERT_EQ(j["inputs"].size(), 2u);
+  const std::string files[] = {gridA(), gridB()};
+  for (size_t s = 0; s < 2; ++s) {
+    const auto& i = j["inputs"][s];
+    EXPECT_EQ(i.at("file"), files[s]);
+    EXPECT_EQ(i.at("triangles"), 200);
+    ASSERT_TRUE(i.at("deleted").is_number_unsigned());
+    EXPECT_EQ(i.at("kept"), per_scan[s]);
+    EXPECT_EQ(i.at("kept").get<uint64_t>() + i.at("deleted").get<uint64_t>() +
+                  i.at("dropped_bow_tie").get<uint64_t>(),
+              i.at("triangles").get<uint64_t>());
+  }
+  EXPECT_GT(
+      j["inputs"][1].at("deleted").get<uint64_t>() + j["inputs"][0].at("deleted").get<uint64_t>(),
+      0u)
+      << "the overlap must make some faces redundant";
+  for (const char* k : {"seeds", "stitched"})
+    EXPECT_TRUE(j.at("created").at(k).is_number_unsigned()) << k;
+  for (const char* k : {"before", "after"})
+    EXPECT_TRUE(j.at("border_edges").at(k).is_number_unsigned()) << k;
+  for (const char* k : {"read", "triangulate", "reduce", "merge", "write"}) {
+    ASSERT_TRUE(j.at("seconds").at(k).is_number()) << k;
+    EXPECT_GE(j["seconds"][k].get<double>(), 0) << k;
+    EXPECT_LT(j["seconds"][k].get<double>(), 60) << k;
+  }
+  EXPECT_EQ(j.at("output").at("faces"), out.triangles.size());
+  EXPECT_EQ(j.at("output").at("vertices"), out.vertexCount());
+  EXPECT_EQ(per_scan[0] + per_scan[1] + created, out.triangles.size());
+}
+
+TEST(Cli, AsciiOutputIsTheSameMesh) {
+  const std::string dir = scratchDir();
+  const RunOutput binary = runOnGrids(dir, "binary", false);
+  const RunOutput ascii = runOnGrids(dir, "ascii", true);
+  const ScanMesh& a = binary.mesh;
+  const ScanMesh& b = ascii.mesh;
+  ASSERT_GT(a.vertexCount(), 0u);
+  ASSERT_EQ(b.vertexCount(), a.vertexCount());
+  EXPECT_EQ(std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(Vec3)),
+            0);
+  EXPECT_EQ(a.position_type, b.position_type);
+  ASSERT_EQ(a.attributes.size(), b.attributes.size());
+  for (size_t k = 0; k < a.attributes.size(); ++k) {
+    EXPECT_EQ(a.attributes[k].name, b.attributes[k].name);
+    EXPECT_EQ(a.attributes[k].type, b.attributes[k].type);
+    EXPECT_EQ(a.attributes[k].bytes, b.attributes[k].bytes) << a.attributes[k].name;
+  }
+  EXPECT_EQ(a.triangles, b.triangles);
+  ASSERT_EQ(a.face_attributes.size(), 1u);
+  ASSERT_EQ(b.face_attributes.size(), 1u);
+  EXPECT_EQ(a.face_attributes[0].bytes, b.face_attributes[0].bytes);
+}
+
+TEST(Cli, SummaryIsOneLineAndConfSuppliesTheInputs) {
+  const std::string dir = scratchDir();
+  const std::string out = dir + "/from_conf.ply";
+  // No inputs on the command line: the .conf lists them (identity registration here).
+  const std::vector<std::string> args = {"fuse", "--conf", fixture("good/grids.conf"), "-o", out};
+  const CommandResult r = runMeshfuse(args);
+  ASSERT_EQ(r.exit_code, 0) << describe(args, r);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("meshfuse: 2 inputs, 400 triangles", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("from_conf.ply"), std::string::npos) << r.err;
+  auto mesh = readPly(out);
+  ASSERT_TRUE(mesh.isOk()) << mesh.status().message();
+  std::set<double> scans;
+  const AttributeColumn* vscan = mesh->attribute("scan_id");
+  ASSERT_TRUE(vscan);
+  for (uint32_t v = 0; v < mesh->vertexCount(); ++v) scans.insert(vscan->value(v));
+  EXPECT_EQ(scans, (std::set<double>{0, 1}));
+  EXPECT_EQ(folderListing(dir), std::vector<std::string>{"from_conf.ply"});
+}
+
+}  // namespace
+}  // namespace meshfuse

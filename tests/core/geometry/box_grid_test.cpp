@@ -1,0 +1,354 @@
+// BoxGrid against brute force. The grid keeps each box as floats relative to its origin,
+// rounded outward, so for arbitrary doubles it may also report a box that misses the query by
+// less than a float ulp of the relative coordinates; coordinates on a dyadic lattice are exact
+// as such floats, and there the reported set must equal the brute-force one exactly (touching
+// boxes included, as Aabb::overlaps counts them).
+#include "meshfuse/geometry/box_grid.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <random>
+#include <set>
+#include <vector>
+
+namespace meshfuse {
+namespace {
+
+struct Scene {
+  std::vector<Aabb> boxes;
+  std::vector<uint32_t> tags;
+};
+
+// Coordinates on the lattice 2^-lattice_bits, offset by `offset` (exact in double).
+double onLattice(std::mt19937_64& rng, double lo, double hi, int lattice_bits) {
+  const double step = std::ldexp(1.0, -lattice_bits);
+  const auto n = static_cast<int64_t>((hi - lo) / step);
+  return lo +
+         step * static_cast<double>(static_cast<int64_t>(rng() % static_cast<uint64_t>(n + 1)));
+}
+
+Aabb latticeBox(std::mt19937_64& rng, const Vec3& offset, double extent, double max_size,
+                int bits) {
+  Aabb b;
+  for (int a = 0; a < 3; ++a) {
+    b.lo[a] = offset[a] + onLattice(rng, 0, extent, bits);
+    b.hi[a] = b.lo[a] + onLattice(rng, 0, max_size, bits);
+  }
+  return b;
+}
+
+Aabb randomBox(std::mt19937_64& rng, const Vec3& offset, double extent, double max_size) {
+  std::uniform_real_distribution<double> pos(0, extent), size(0, max_size);
+  Aabb b;
+  for (int a = 0; a < 3; ++a) {
+    b.lo[a] = offset[a] + pos(rng);
+    b.hi[a] = b.lo[a] + size(rng);
+  }
+  return b;
+}
+
+std::vector<uint32_t> bruteOverlapping(const std::vector<Aabb>& boxes, const Aabb& q) {
+  std::vector<uint32_t> out;
+  for (uint32_t i = 0; i < boxes.size(); ++i)
+    if (boxes[i].overlaps(q)) out.push_back(i);
+  return out;
+}
+
+// Ids reported by forEachOverlapping, sorted; fails the test if one is reported twice.
+std::vector<uint32_t> reported(const BoxGrid& g, const Aabb& q) {
+  std::vector<uint32_t> ids;
+  g.forEachOverlapping(q, [&](const BoxGrid::Item& it) { ids.push_back(it.id); });
+  std::sort(ids.begin(), ids.end());
+  EXPECT_TRUE(std::adjacent_find(ids.begin(), ids.end()) == ids.end()) << "an item twice";
+  return ids;
+}
+
+// Exact lattice scenes: the reported set equals brute force, for cells much smaller and much
+// larger than the boxes.
+TEST(BoxGrid, ForEachOverlappingIsExactOnLatticeCoordinates) {
+  std::mt19937_64 rng(21);
+  const Vec3 origin_offset{-3, 1, 2};
+  for (double cell : {0.03, 0.15, 1.0, 20.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    Scene s;
+    for (int i = 0; i < 2000; ++i) {
+      s.boxes.push_back(latticeBox(rng, origin_offset, 3.0, 0.3, 8));
+      s.tags.push_back(static_cast<uint32_t>(rng() % 5));
+    }
+    BoxGrid g;
+    g.build(s.boxes, s.tags, cell);
+    EXPECT_EQ(g.cellSize(), cell);
+    size_t total = 0;
+    for (int q = 0; q < 400; ++q) {
+      // Queries: random lattice boxes, some reaching outside the scene, and the items' own
+      // boxes (every item touches itself).
+      const Aabb query = q % 4 == 0 ? s.boxes[rng() % s.boxes.size()]
+                                    : latticeBox(rng, origin_offset - Vec3{1, 1, 1}, 5.0, 0.6, 8);
+      const std::vector<uint32_t> expected = bruteOverlapping(s.boxes, query);
+      total += expected.size();
+      ASSERT_EQ(reported(g, query), expected) << "query " << q;
+    }
+    EXPECT_GT(total, 400u);
+  }
+}
+
+TEST(BoxGrid, ReportedItemsCarryIdTagAndAnEnclosingBox) {
+  std::mt19937_64 rng(22);
+  Scene s;
+  std::vector<uint32_t> ids;
+  for (uint32_t i = 0; i < 500; ++i) {
+    s.boxes.push_back(randomBox(rng, {10, 20, 30}, 5, 0.5));
+    s.tags.push_back(i % 7);
+    ids.push_back(1000 + 3 * i);
+  }
+  BoxGrid g;
+  g.build(s.boxes, s.tags, 0.4, ids);
+  // The grid's origin is the lower corner of all boxes (see box_grid.h: relative floats).
+  Aabb all;
+  for (const Aabb& b : s.boxes) all.extend(b);
+  for (uint32_t i = 0; i < s.boxes.size(); ++i) {
+    int seen = 0;
+    g.forEachOverlapping(s.boxes[i], [&](const BoxGrid::Item& it) {
+      if (it.id != ids[i]) return;
+      ++seen;
+      EXPECT_EQ(it.tag, s.tags[i]);
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_LE(static_cast<double>(it.lo[a]), s.boxes[i].lo[a] - all.lo[a]);
+        EXPECT_GE(static_cast<double>(it.hi[a]), s.boxes[i].hi[a] - all.lo[a]);
+      }
+    });
+    EXPECT_EQ(seen, 1) << "item " << i;
+  }
+}
+
+// Arbitrary doubles: a superset of brute force, each item once, and anything extra misses
+// the query by less than float rounding of the relative coordinates.
+TEST(BoxGrid, ForEachOverlappingOnRandomDoublesMissesNothing) {
+  std::mt19937_64 rng(23);
+  for (double cell : {0.02, 0.2, 3.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    Scene s;
+    for (int i = 0; i < 2000; ++i) {
+      s.boxes.push_back(randomBox(rng, {0, 0, 0}, 2.5, 0.2));
+      s.tags.push_back(0);
+    }
+    BoxGrid g;
+    g.build(s.boxes, s.tags, cell);
+    const double slack = 4.0 * std::ldexp(1.0, -23);  // relative coordinates below 4
+    size_t extra = 0, total = 0;
+    for (int q = 0; q < 300; ++q) {
+      const Aabb query = randomBox(rng, {-0.5, -0.5, -0.5}, 3.5, 0.5);
+      const std::vector<uint32_t> expected = bruteOverlapping(s.boxes, query);
+      const std::vector<uint32_t> got = reported(g, query);
+      total += expected.size();
+      EXPECT_TRUE(std::includes(got.begin(), got.end(), expected.begin(), expected.end()))
+          << "query " << q << " missed an item";
+      for (uint32_t id : got)
+        if (!std::binary_search(expected.begin(), expected.end(), id)) {
+          ++extra;
+          EXPECT_TRUE(s.boxes[id].inflated(slack).overlaps(query)) << "far item " << id;
+        }
+    }
+    EXPECT_GT(total, 400u);
+    EXPECT_LE(extra, total / 100) << "extras beyond rounding should be rare";
+  }
+}
+
+// Georeferenced coordinates: 1e5..1e6 m offsets, millimetre boxes. The grid works relative to
+// its origin, so lattice coordinates (2^-12 m) are still exact.
+TEST(BoxGrid, FarFromTheOriginTinyBoxesStayExact) {
+  std::mt19937_64 rng(24);
+  const Vec3 offset{512345.0, 4321987.0, 123456.0};
+  for (double cell : {0.002, 0.05, 2.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    Scene s;
+    for (int i = 0; i < 3000; ++i) {
+      s.boxes.push_back(latticeBox(rng, offset, 0.1, 0.004, 12));
+      s.tags.push_back(static_cast<uint32_t>(i % 3));
+    }
+    BoxGrid g;
+    g.build(s.boxes, s.tags, cell);
+    size_t total = 0;
+    for (int q = 0; q < 500; ++q) {
+      const Aabb query = q % 3 == 0 ? s.boxes[rng() % s.boxes.size()].inflated(0.001)
+                                    : latticeBox(rng, offset, 0.1, 0.02, 12);
+      const std::vector<uint32_t> expected = bruteOverlapping(s.boxes, query);
+      total += expected.size();
+      ASSERT_EQ(reported(g, query), expected) << "query " << q;
+    }
+    EXPECT_GT(total, 1000u);
+  }
+  // Random doubles there: a box 1e-4 m away from the query is never reported (float rounding
+  // relative to the origin is ~1e-8 m here, not the ~0.06 m of absolute floats).
+  Scene s;
+  for (int i = 0; i < 2000; ++i) {
+    s.boxes.push_back(randomBox(rng, offset, 0.1, 0.001));
+    s.tags.push_back(0);
+  }
+  BoxGrid g;
+  g.build(s.boxes, s.tags, 0.01);
+  size_t far_total = 0;
+  for (int q = 0; q < 300; ++q) {
+    const Aabb query = randomBox(rng, offset, 0.1, 0.01);
+    const std::vector<uint32_t> expected = bruteOverlapping(s.boxes, query);
+    far_total += expected.size();
+    const std::vector<uint32_t> got = reported(g, query);
+    EXPECT_TRUE(std::includes(got.begin(), got.end(), expected.begin(), expected.end()));
+    for (uint32_t id : got) EXPECT_TRUE(s.boxes[id].inflated(1e-6).overlaps(query)) << id;
+  }
+  EXPECT_GT(far_total, 50u);
+}
+
+TEST(BoxGrid, InsertedItemsAreFoundToo) {
+  std::mt19937_64 rng(25);
+  for (double cell : {0.05, 0.5, 10.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    std::vector<Aabb> all;
+    std::vector<uint32_t> tags;
+    for (int i = 0; i < 1500; ++i) {
+      all.push_back(latticeBox(rng, {0, 0, 0}, 4.0, 0.3, 8));
+      tags.push_back(static_cast<uint32_t>(i % 4));
+    }
+    BoxGrid g;
+    g.build(std::span<const Aabb>(all.data(), 1000), std::span<const uint32_t>(tags.data(), 1000),
+            cell);
+    const size_t built_entries = g.entryCount();
+    // The rest after build: some inside the built extent, some far outside it (also below the
+    // origin, with negative relative coordinates).
+    for (uint32_t i = 1000; i < 1500; ++i) {
+      if (i % 5 == 0) all[i] = latticeBox(rng, {-9, -3, 2}, 20.0, 0.5, 8);
+      g.insert(i, all[i], tags[i]);
+    }
+    EXPECT_GT(g.entryCount(), built_entries);
+    for (int q = 0; q < 400; ++q) {
+      const Aabb query =
+          q % 4 == 0 ? all[1000 + rng() % 500] : latticeBox(rng, {-9, -3, -1}, 20.0, 1.0, 8);
+      ASSERT_EQ(reported(g, query), bruteOverlapping(all, query)) << "query " << q;
+    }
+  }
+}
+
+TEST(BoxGrid, EmptyGridsReportNothing) {
+  const Aabb q{{0, 0, 0}, {1, 1, 1}};
+  BoxGrid never_built;
+  EXPECT_TRUE(reported(never_built, q).empty());
+  EXPECT_FALSE(never_built.anyOtherTagNear(q, 0));
+  BoxGrid empty;
+  empty.build({}, {}, 1.0);
+  EXPECT_TRUE(reported(empty, q).empty());
+  EXPECT_FALSE(empty.anyOtherTagNear(q, 0));
+  EXPECT_EQ(empty.entryCount(), 0u);
+}
+
+TEST(BoxGrid, AnyOtherTagNearNeverMissesAnOverlappingOtherTag) {
+  std::mt19937_64 rng(26);
+  for (double cell : {0.05, 0.5, 5.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    Scene s;
+    for (int i = 0; i < 1500; ++i) {
+      s.boxes.push_back(randomBox(rng, {0, 0, 0}, 4, 0.2));
+      // Tags beyond 64 too: 0, 1, 64, 65, 130 (pairs equal mod 64).
+      const uint32_t choices[] = {0, 1, 64, 65, 130};
+      s.tags.push_back(choices[rng() % 5]);
+    }
+    BoxGrid g;
+    g.build(s.boxes, s.tags, cell);
+    int positives = 0, negatives = 0;
+    for (int q = 0; q < 600; ++q) {
+      const Aabb query = randomBox(rng, {-0.2, -0.2, -0.2}, 4.4, 0.3);
+      const uint32_t tag = std::array<uint32_t, 5>{0, 1, 64, 65, 130}[rng() % 5];
+      bool other = false;
+      for (uint32_t i : bruteOverlapping(s.boxes, query)) other |= s.tags[i] != tag;
+      const bool near = g.anyOtherTagNear(query, tag);
+      if (other) {
+        EXPECT_TRUE(near) << "query " << q << " tag " << tag;
+      }
+      positives += other;
+      negatives += !near;
+    }
+    EXPECT_GT(positives, 100);
+    if (cell < 1) {
+      EXPECT_GT(negatives, 10);  // and it is not always true
+    }
+  }
+  // One tag only: never "another" for that tag, always for a different one nearby.
+  std::vector<Aabb> boxes = {{{0, 0, 0}, {1, 1, 1}}, {{0.5, 0.5, 0.5}, {2, 2, 2}}};
+  std::vector<uint32_t> tags = {64, 64};
+  BoxGrid g;
+  g.build(boxes, tags, 0.5);
+  EXPECT_FALSE(g.anyOtherTagNear({{0, 0, 0}, {3, 3, 3}}, 64));
+  EXPECT_TRUE(g.anyOtherTagNear({{0, 0, 0}, {0.1, 0.1, 0.1}}, 0));
+  EXPECT_TRUE(g.anyOtherTagNear({{0, 0, 0}, {0.1, 0.1, 0.1}}, 128));
+  EXPECT_FALSE(g.anyOtherTagNear({{5, 5, 5}, {6, 6, 6}}, 0));  // no cell there
+  // Inserted items count as well.
+  g.insert(7, {{10, 10, 10}, {10.2, 10.2, 10.2}}, 3);
+  EXPECT_TRUE(g.anyOtherTagNear({{10.1, 10.1, 10.1}, {10.1, 10.1, 10.1}}, 64));
+  EXPECT_FALSE(g.anyOtherTagNear({{10.1, 10.1, 10.1}, {10.1, 10.1, 10.1}}, 3));
+}
+
+// pruneOverlapping(query, skip_tag, f): reports the overlapping items built into the grid
+// whose tag is not skip_tag; those f declines (returns false for) are never reported again by
+// any later query, pruning or plain; all others still are. Items added by insert() are not
+// visited by pruneOverlapping (box_grid.h) but plain queries still find them.
+TEST(BoxGrid, PrunedItemsAreNeverReportedAgain) {
+  std::mt19937_64 rng(27);
+  constexpr uint32_t kBuilt = 1200, kAll = 1500, kNoTag = 99;
+  for (double cell : {0.04, 0.3, 4.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    std::vector<Aabb> boxes;
+    std::vector<uint32_t> tags;
+    for (uint32_t i = 0; i < kAll; ++i) {
+      boxes.push_back(latticeBox(rng, {0, 0, 0}, 3.0, 0.4, 8));
+      tags.push_back(static_cast<uint32_t>(rng() % 3));
+    }
+    BoxGrid g;
+    g.build(std::span<const Aabb>(boxes.data(), kBuilt),
+            std::span<const uint32_t>(tags.data(), kBuilt), cell);
+    for (uint32_t i = kBuilt; i < kAll; ++i) g.insert(i, boxes[i], tags[i]);
+    std::set<uint32_t> declined;
+    size_t reports = 0, multi_cell_declined = 0;
+    for (int q = 0; q < 600; ++q) {
+      SCOPED_TRACE("query " + std::to_string(q));
+      const Aabb query = latticeBox(rng, {-0.2, -0.2, -0.2}, 3.4, 0.5, 8);
+      const bool plain = q % 3 == 2;
+      const uint32_t skip = q % 4 == 0 ? kNoTag : static_cast<uint32_t>(rng() % 3);
+      std::vector<uint32_t> expected;
+      for (uint32_t i : bruteOverlapping(boxes, query)) {
+        if (declined.count(i)) continue;
+        if (!plain && (i >= kBuilt || tags[i] == skip)) continue;
+        expected.push_back(i);
+      }
+      std::vector<uint32_t> got;
+      if (plain) {
+        got = reported(g, query);
+      } else {
+        g.pruneOverlapping(query, skip, [&](const BoxGrid::Item& it) {
+          got.push_back(it.id);
+          EXPECT_NE(it.tag, skip);
+          // Decline about one item in three, by a fixed rule on id and query.
+          if ((it.id * 7 + static_cast<uint32_t>(q)) % 3 != 0) return true;
+          declined.insert(it.id);
+          const Aabb& b = boxes[it.id];
+          multi_cell_declined += std::floor(b.lo.x / cell) != std::floor(b.hi.x / cell);
+          return false;
+        });
+        std::sort(got.begin(), got.end());
+        EXPECT_TRUE(std::adjacent_find(got.begin(), got.end()) == got.end()) << "an item twice";
+      }
+      reports += got.size();
+      ASSERT_EQ(got, expected);
+    }
+    EXPECT_GT(declined.size(), 100u);
+    EXPECT_GT(reports, 1000u);
+    if (cell < 1) {
+      EXPECT_GT(multi_cell_declined, 20u);  // declined items that span several cells
+    }
+  }
+}
+
+}  // namespace
+}  // namespace meshfuse
