@@ -52,10 +52,13 @@ struct CentroidCloud {
   size_t kdtree_get_point_count() const { return pts->size(); }
   double kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
   template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
+  bool kdtree_get_bbox(B&) const {
+    return false;
+  }
 };
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CentroidCloud>,
-                                                   CentroidCloud, 3, uint32_t>;
+using KdTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CentroidCloud>,
+                                        CentroidCloud, 3, uint32_t>;
 
 void run(const Workload& w, int repeat) {
   std::vector<ScanMesh> scans = w.scans;
@@ -68,13 +71,15 @@ void run(const Workload& w, int repeat) {
   frames.build(p);
   const double cell = 1.5 * (w.options.min_gap + frames.median_edge);
 
-  std::vector<double> t_index, t_reduce, t_merge, t_total;
+  std::vector<double> t_index, t_reduce, t_merge, t_total, t_mesh;
   ReduceResult red;
   MergeResult mer;
   for (int r = 0; r < repeat; ++r) {
     BoxGrid grid, merge_grid;
+    HalfedgeMesh mesh;
+    t_mesh.push_back(seconds([&] { mesh = buildProblemMesh(p, nullptr); }));
     t_index.push_back(seconds([&] { grid.build(frames.box, p.face_scan, cell); }));
-    t_reduce.push_back(seconds([&] { red = reduceOverlap(p, frames, grid, w.options); }));
+    t_reduce.push_back(seconds([&] { red = reduceOverlap(p, frames, grid, mesh, w.options); }));
     std::vector<Aabb> boxes;
     std::vector<uint32_t> ids, tags;
     for (uint32_t f = 0; f < p.faceCount(); ++f)
@@ -84,22 +89,28 @@ void run(const Workload& w, int repeat) {
         tags.push_back(p.face_scan[f]);
       }
     t_index.back() += seconds([&] { merge_grid.build(boxes, tags, cell, ids); });
-    t_merge.push_back(seconds([&] { mer = mergeBorders(p, frames, merge_grid, red.fate, w.options); }));
+    t_merge.push_back(
+        seconds([&] { mer = mergeBorders(p, frames, merge_grid, mesh, red.fate, w.options); }));
     std::vector<ScanMesh> copy = w.scans;
     FuseReport rep;
     t_total.push_back(seconds([&] { (void)fuseScans(copy, w.options, rep); }));
   }
   const double rm = median(t_reduce) + median(t_merge);
-  std::printf("%-22s %9llu tri  deleted %7llu  created %6llu (%llu seeds)  reduce %7.1f ms  merge %7.1f ms"
-              "  reduce+merge %7.1f ms  index %6.1f ms  fuse (all in-core) %7.1f ms  %5.2f M tri/s\n",
-              w.name.c_str(), (unsigned long long)triangles,
-              (unsigned long long)(red.deleted_redundant + red.dropped_bow_tie),
-              (unsigned long long)(mer.seeds + mer.stitched), (unsigned long long)mer.seeds,
-              median(t_reduce) * 1e3, median(t_merge) * 1e3, rm * 1e3, median(t_index) * 1e3,
-              median(t_total) * 1e3, triangles / median(t_total) / 1e6);
+  std::printf(
+      "%-22s %9llu tri  deleted %7llu  created %6llu (%llu seeds)  reduce %7.1f ms  merge %7.1f ms"
+      "  reduce+merge %7.1f ms  index %6.1f ms  half-edge %6.1f ms  fuse (all in-core) %7.1f ms  "
+      "%5.2f M tri/s\n",
+      w.name.c_str(), (unsigned long long)triangles,
+      (unsigned long long)(red.deleted_redundant + red.dropped_bow_tie),
+      (unsigned long long)(mer.seeds + mer.stitched), (unsigned long long)mer.seeds,
+      median(t_reduce) * 1e3, median(t_merge) * 1e3, rm * 1e3, median(t_index) * 1e3,
+      median(t_mesh) * 1e3, median(t_total) * 1e3, triangles / median(t_total) / 1e6);
 
-  std::printf("%-22s merge detail (last run): setup %.1f ms, seeds %.1f ms, stitch %.1f ms, repair %.1f ms\n", "",
-              mer.seconds_setup * 1e3, mer.seconds_seeds * 1e3, mer.seconds_stitch * 1e3, mer.seconds_repair * 1e3);
+  std::printf(
+      "%-22s merge detail (last run): setup %.1f ms, seeds %.1f ms, stitch %.1f ms, repair %.1f "
+      "ms\n",
+      "", mer.seconds_setup * 1e3, mer.seconds_seeds * 1e3, mer.seconds_stitch * 1e3,
+      mer.seconds_repair * 1e3);
   // Neighbour queries of reduce: every candidate face asks for the other scans' faces whose
   // boxes come within minGap. Grid versus k-d tree over centroids (radius minGap + both radii).
   std::vector<uint32_t> queries;
@@ -121,7 +132,8 @@ void run(const Workload& w, int repeat) {
   double max_radius = 0;
   for (double r : frames.radius) max_radius = std::max(max_radius, r);
   KdTree* tree = nullptr;
-  const double t_kd_build = seconds([&] { tree = new KdTree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)); });
+  const double t_kd_build =
+      seconds([&] { tree = new KdTree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)); });
   std::vector<std::pair<uint32_t, double>> hits;
   const double t_kd = seconds([&] {
     for (uint32_t f : queries) {
@@ -136,10 +148,11 @@ void run(const Workload& w, int repeat) {
     }
   });
   delete tree;
-  std::printf("%-22s neighbour queries: %zu; uniform grid %6.1f ms (+%5.1f ms build), k-d tree %6.1f ms "
-              "(+%5.1f ms build); same answers: %s\n",
-              "", queries.size(), t_grid * 1e3, t_grid_build * 1e3, t_kd * 1e3, t_kd_build * 1e3,
-              found_grid == found_kd ? "yes" : "NO");
+  std::printf(
+      "%-22s neighbour queries: %zu; uniform grid %6.1f ms (+%5.1f ms build), k-d tree %6.1f ms "
+      "(+%5.1f ms build); same answers: %s\n",
+      "", queries.size(), t_grid * 1e3, t_grid_build * 1e3, t_kd * 1e3, t_kd_build * 1e3,
+      found_grid == found_kd ? "yes" : "NO");
 }
 
 }  // namespace
@@ -149,8 +162,10 @@ int main(int argc, char** argv) {
   std::string data;
   int repeat = 5;
   std::string only;
-  app.add_option("--data", data, "folder holding stanford-bunny/ (default: $MESHFUSE_DATA or ../shared/data)");
-  app.add_option("--repeat", repeat, "runs per measurement (median reported)")->capture_default_str();
+  app.add_option("--data", data,
+                 "folder holding stanford-bunny/ (default: $MESHFUSE_DATA or ../shared/data)");
+  app.add_option("--repeat", repeat, "runs per measurement (median reported)")
+      ->capture_default_str();
   app.add_option("--only", only, "run one workload: split, noisy or scans");
   CLI11_PARSE(app, argc, argv);
   if (data.empty()) data = experiments::findDataDir();

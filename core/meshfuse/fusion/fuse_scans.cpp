@@ -34,25 +34,24 @@ std::vector<uint8_t> acceptManifold(const ScanMesh& scan, const std::vector<uint
 
 }  // namespace
 
+uint64_t dropZeroAreaFaces(ScanMesh& scan) {
+  const auto& P = scan.positions;
+  size_t kept = 0;
+  for (const Triangle& t : scan.triangles)
+    if (cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]]) != Vec3{0, 0, 0}) scan.triangles[kept++] = t;
+  const uint64_t dropped = scan.triangles.size() - kept;
+  scan.triangles.resize(kept);
+  return dropped;
+}
+
 InputRepair repairInputMesh(ScanMesh& scan) {
   const auto& P = scan.positions;
   // Zero-area faces go first; duplicates and non-manifold faces are refused by the half-edge
   // mesh below.
-  uint64_t dropped = 0;
-  {
-    size_t kept = 0;
-    for (const Triangle& t : scan.triangles) {
-      if (cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]]) == Vec3{0, 0, 0}) {
-        ++dropped;
-        continue;
-      }
-      scan.triangles[kept++] = t;
-    }
-    scan.triangles.resize(kept);
-  }
+  InputRepair result;
+  result.dropped = dropZeroAreaFaces(scan);
   std::vector<uint32_t> order(scan.triangles.size());
   for (uint32_t f = 0; f < order.size(); ++f) order[f] = f;
-  InputRepair result;
   std::vector<uint8_t> ok = acceptManifold(scan, order, result.border_edges);
   if (std::find(ok.begin(), ok.end(), 0) != ok.end()) {
     std::vector<Triangle> canon(scan.triangles.size());
@@ -65,16 +64,25 @@ InputRepair repairInputMesh(ScanMesh& scan) {
       return a < b;
     });
     ok = acceptManifold(scan, order, result.border_edges);
-    size_t kept = 0;
-    for (size_t f = 0; f < scan.triangles.size(); ++f)
-      if (ok[f])
-        scan.triangles[kept++] = scan.triangles[f];
-      else
-        ++dropped;
-    scan.triangles.resize(kept);
+    std::vector<Triangle> accepted;
+    accepted.reserve(scan.triangles.size());
+    for (uint32_t f : order)
+      if (ok[f]) accepted.push_back(scan.triangles[f]);
+    result.dropped += scan.triangles.size() - accepted.size();
+    scan.triangles.swap(accepted);
   }
-  result.dropped = dropped;
   return result;
+}
+
+HalfedgeMesh buildProblemMesh(const FusionProblem& p, std::vector<uint32_t>* refused) {
+  HalfedgeMesh mesh(p.vertexCount());
+  mesh.reserveFaces(p.faceCount());
+  for (uint32_t f = 0; f < p.faceCount(); ++f) {
+    const Triangle& t = p.faces[f];
+    if (!mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid() && refused)
+      refused->push_back(f);
+  }
+  return mesh;
 }
 
 FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets) {
@@ -120,21 +128,38 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
   uint64_t total_vertices = 0;
   for (const auto& s : scans) total_vertices += s.vertexCount();
   if (total_vertices >= kNoIndex)
-    return Status::invalid("too many vertices for one in-core fusion (use --store)");
+    return Status::invalid("more than 4 billion vertices: too many for one in-core fusion");
 
   auto t0 = std::chrono::steady_clock::now();
   report.inputs.resize(scans.size());
   for (size_t s = 0; s < scans.size(); ++s) {
     report.inputs[s].file = scans[s].file;
-    const InputRepair repair = repairInputMesh(scans[s]);
-    report.inputs[s].repaired_dropped = repair.dropped + scans[s].dropped_degenerate_faces;
-    report.border_edges_input += repair.border_edges;
+    report.inputs[s].repaired_dropped =
+        dropZeroAreaFaces(scans[s]) + scans[s].dropped_degenerate_faces;
+  }
+  // The half-edge mesh of all inputs at once (scans share no vertex). A scan with faces it
+  // refuses is repaired on its own (see repairInputMesh) and everything is built again.
+  std::vector<uint32_t> offsets;
+  FusionProblem problem = buildProblem(scans, offsets);
+  std::vector<uint32_t> refused;
+  HalfedgeMesh mesh = buildProblemMesh(problem, &refused);
+  if (!refused.empty()) {
+    std::vector<uint8_t> needs_repair(scans.size(), 0);
+    for (uint32_t f : refused) needs_repair[problem.face_scan[f]] = 1;
+    for (size_t s = 0; s < scans.size(); ++s)
+      if (needs_repair[s]) report.inputs[s].repaired_dropped += repairInputMesh(scans[s]).dropped;
+    problem = buildProblem(scans, offsets);
+    refused.clear();
+    mesh = buildProblemMesh(problem, &refused);
+    if (!refused.empty()) return Status::internal("repaired input refused by the half-edge mesh");
+  }
+  for (size_t s = 0; s < scans.size(); ++s) {
     report.inputs[s].vertices = scans[s].vertexCount();
     report.inputs[s].triangles = scans[s].triangles.size();
     if (scans[s].triangles.empty()) return Status::invalid(scans[s].file + ": no triangles");
   }
-  std::vector<uint32_t> offsets;
-  const FusionProblem problem = buildProblem(scans, offsets);
+  for (uint32_t h = 0; h < mesh.halfedgeCount(); ++h)
+    report.border_edges_input += mesh.isBorder(HalfedgeId(h));
   FaceFrames frames;
   frames.build(problem);
   BoxGrid grid;
@@ -146,7 +171,7 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
 
   if (progress) progress->beginPhase("reduce", 0);
   t0 = std::chrono::steady_clock::now();
-  const ReduceResult red = reduceOverlap(problem, frames, grid, options);
+  const ReduceResult red = reduceOverlap(problem, frames, grid, mesh, options);
   report.seconds_reduce = secondsSince(t0);
   if (progress) progress->endPhase();
   report.candidate_faces = red.candidate_faces;
@@ -165,7 +190,7 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
     }
   BoxGrid merge_grid;
   merge_grid.build(kept_boxes, kept_scans, cell, kept_ids);
-  const MergeResult mer = mergeBorders(problem, frames, merge_grid, red.fate, options);
+  const MergeResult mer = mergeBorders(problem, frames, merge_grid, mesh, red.fate, options);
   report.seconds_merge = secondsSince(t0);
   if (progress) progress->endPhase();
   report.border_vertices = mer.border_vertices;

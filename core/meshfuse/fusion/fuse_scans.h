@@ -11,6 +11,7 @@
 #include "meshfuse/common/progress.h"
 #include "meshfuse/common/status.h"
 #include "meshfuse/fusion/fusion_problem.h"
+#include "meshfuse/mesh/halfedge_mesh.h"
 #include "meshfuse/mesh/scan_mesh.h"
 
 namespace meshfuse {
@@ -50,15 +51,22 @@ inline uint32_t vertexOf(uint64_t gid) { return static_cast<uint32_t>(gid); }
 // Drops the faces a fusion cannot use and says how many: zero-area faces, duplicates (same
 // three vertices) and faces that would make the scan non-manifold (an edge with a third face,
 // or a face wound against its neighbour). Faces are tried in file order; if any is refused, in
-// a canonical order instead, so which ones go does not depend on the file's face order.
+// a canonical order instead, so which ones go does not depend on the file's face order. The
+// faces kept are left in the order they were accepted in, so building a half-edge mesh from
+// them in that order accepts every one. fuseScans does the same (cheaper when nothing is
+// refused); tests use this to see the inputs as the fusion saw them.
 struct InputRepair {
   uint64_t dropped = 0;
   uint64_t border_edges = 0;  // of the repaired scan
 };
 InputRepair repairInputMesh(ScanMesh& scan);
+uint64_t dropZeroAreaFaces(ScanMesh& scan);
 
 // Builds the problem (global vertex numbering: scan offsets in input order).
 FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets);
+// The half-edge mesh of the problem's faces, added in order: face ids are face indices. Faces
+// it refuses (input that is not manifold) are listed in `refused` and left out.
+HalfedgeMesh buildProblemMesh(const FusionProblem& problem, std::vector<uint32_t>* refused);
 
 Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const FusionOptions& options,
                                          FuseReport& report, ProgressSink* progress = nullptr);

@@ -1,6 +1,7 @@
 #include "meshfuse/fusion/merge_borders.h"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -24,11 +25,12 @@ constexpr uint32_t kCreatedTag = 0xffffffffu;
 
 class Merger {
  public:
-  Merger(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid,
+  Merger(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid, HalfedgeMesh& mesh,
          const std::vector<FaceFate>& fate, const FusionOptions& o)
       : p_(p),
         frames_(frames),
         grid_(grid),
+        mesh_(mesh),
         fate_(fate),
         o_(o),
         n_input_(p.faceCount()),
@@ -44,7 +46,6 @@ class Merger {
       acc += std::chrono::duration<double>(now - t).count();
       t = now;
     };
-    buildMesh();
     findBorderVertices();
     r_.border_edges_before = countBorderEdges();
     lap(r_.seconds_setup);
@@ -68,7 +69,7 @@ class Merger {
     repairBowTies();
     lap(r_.seconds_repair);
     for (size_t i = 0; i < created_.size(); ++i) {
-      if (!created_alive_[i]) continue;
+      if (!alive(i)) continue;
       r_.created.push_back(created_[i]);
       r_.kind.push_back(created_kind_[i]);
       (created_kind_[i] == CreatedKind::kSeed ? r_.seeds : r_.stitched)++;
@@ -86,56 +87,70 @@ class Merger {
   const Vec3& pos(VertexId v) const { return p_.positions[v.index]; }
   uint32_t scan(VertexId v) const { return p_.vertex_scan[v.index]; }
 
-  void buildMesh() {
-    mesh_ = HalfedgeMesh(p_.vertexCount());
-    mesh_.reserveFaces(n_input_);
-    face_source_.clear();
-    for (uint32_t f = 0; f < n_input_; ++f) {
-      if (fate_[f] != FaceFate::kKept) continue;
-      const Triangle& t = p_.faces[f];
-      const auto res = mesh_.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2]));
-      // The input was made manifold before reduce, so a kept face always fits.
-      if (res.face.valid()) face_source_.push_back(f);
-    }
+  bool alive(size_t created) const {
+    return !mesh_.isDeleted(FaceId(n_input_ + static_cast<uint32_t>(created)));
   }
 
   Vec3 meshFaceNormal(FaceId f) const {
-    const uint32_t src = face_source_[f.index];
-    if (src < n_input_) return frames_.normal[src];
-    const Triangle& t = created_[src - n_input_];
+    if (f.index < n_input_) return frames_.normal[f.index];
+    const Triangle& t = created_[f.index - n_input_];
     return triangleNormal(p_.positions[t[0]], p_.positions[t[1]], p_.positions[t[2]]);
   }
 
+  // Border vertices from the border halfedges; a vertex with several gaps (a bow-tie the input
+  // already had) is left alone. Normals (area-weighted, of the faces around) for those only.
   void findBorderVertices() {
-    const uint32_t nv = p_.vertexCount();
-    excluded_.assign(nv, 0);
-    vertex_normal_.assign(nv, Vec3{});
-    for (uint32_t f = 0; f < n_input_; ++f) {
-      if (fate_[f] != FaceFate::kKept) continue;
-      const Triangle& t = p_.faces[f];
-      const Vec3 n =
-          cross(p_.positions[t[1]] - p_.positions[t[0]], p_.positions[t[2]] - p_.positions[t[0]]);
-      for (uint32_t v : t) vertex_normal_[v] += n;
+    border_slot_.assign(p_.vertexCount(), kNoIndex);
+    for (uint32_t h = 0; h < mesh_.halfedgeCount(); ++h) {
+      const HalfedgeId he(h);
+      if (mesh_.isDeleted(he) || !mesh_.isBorder(he)) continue;
+      const uint32_t v = mesh_.tail(he).index;
+      if (border_slot_[v] == kNoIndex) {
+        border_slot_[v] = static_cast<uint32_t>(slot_vertex_.size());
+        slot_vertex_.push_back(v);
+        slot_gaps_.push_back(0);
+      }
+      uint16_t& gaps = slot_gaps_[border_slot_[v]];
+      if (gaps < UINT16_MAX) ++gaps;
     }
-    for (uint32_t v = 0; v < nv; ++v) {
-      vertex_normal_[v] = normalized(vertex_normal_[v]);
-      const int gaps = mesh_.borderGapCount(VertexId(v));
-      if (gaps > 1) excluded_[v] = 1;  // a bow-tie already in the input: leave it alone
-      if (gaps == 1) border_.push_back(v);
+    slot_normal_.resize(slot_vertex_.size());
+    for (size_t k = 0; k < slot_vertex_.size(); ++k) {
+      const VertexId v(slot_vertex_[k]);
+      Vec3 n;
+      const HalfedgeId start = mesh_.outgoing(v);
+      HalfedgeId h = start;
+      do {
+        const FaceId f = mesh_.face(h);
+        if (f.valid()) {
+          const Triangle& t = p_.faces[f.index];
+          n += cross(p_.positions[t[1]] - p_.positions[t[0]],
+                     p_.positions[t[2]] - p_.positions[t[0]]);
+        }
+        h = mesh_.nextOutgoing(h);
+      } while (h != start);
+      slot_normal_[k] = normalized(n);
+      if (slot_gaps_[k] == 1) border_.push_back(slot_vertex_[k]);
     }
+    std::sort(border_.begin(), border_.end());
     r_.border_vertices = border_.size();
   }
+
+  bool excluded(VertexId v) const {
+    const uint32_t k = border_slot_[v.index];
+    return k == kNoIndex || slot_gaps_[k] != 1;
+  }
+  const Vec3& vertexNormal(uint32_t v) const { return slot_normal_[border_slot_[v]]; }
 
   uint64_t countBorderEdges() const {
     uint64_t n = 0;
     for (uint32_t h = 0; h < mesh_.halfedgeCount(); ++h)
-      if (mesh_.isBorder(HalfedgeId(h))) ++n;
+      if (!mesh_.isDeleted(HalfedgeId(h)) && mesh_.isBorder(HalfedgeId(h))) ++n;
     return n;
   }
 
   // Could x and y show the same surface? Normals within normal_angle, beams not opposite.
   bool compatible(uint32_t x, uint32_t y) const {
-    if (dot(vertex_normal_[x], vertex_normal_[y]) < normal_cos_) return false;
+    if (dot(vertexNormal(x), vertexNormal(y)) < normal_cos_) return false;
     const Sensor& sx = p_.sensors[p_.vertex_scan[x]];
     const Sensor& sy = p_.sensors[p_.vertex_scan[y]];
     if (sx.known() && sy.known() &&
@@ -191,7 +206,7 @@ class Merger {
     ++r_.candidates_tested;
     const VertexId v[3] = {a, b, c};
     for (VertexId x : v)
-      if (excluded_[x.index]) return false;
+      if (excluded(x)) return false;
     if (mesh_.checkFace(a, b, c) != AddFaceError::kNone) return false;
     HalfedgeId existing[3];
     for (int i = 0; i < 3; ++i) {
@@ -214,7 +229,7 @@ class Merger {
         const FaceId nb = mesh_.face(HalfedgeMesh::twin(existing[i]));
         if (nb.valid() && dot(n, meshFaceNormal(nb)) < crease_cos_) return false;
       }
-      if (dot(n, vertex_normal_[v[i].index]) < crease_cos_) return false;
+      if (dot(n, vertexNormal(v[i].index)) < crease_cos_) return false;
     }
     const OverlapTester tester(TriangleRef{pa, pb, pc}, kParallelCos, o_.min_gap);
     const Aabb q = triangleBox(pa, pb, pc).inflated(o_.min_gap);
@@ -227,7 +242,7 @@ class Merger {
         if (fate_[item] != FaceFate::kKept) return;
         t = &p_.faces[item];
       } else {
-        if (!created_alive_[item - n_input_]) return;
+        if (!alive(item - n_input_)) return;
         t = &created_[item - n_input_];
       }
       const TriangleRef other{p_.positions[(*t)[0]], p_.positions[(*t)[1]], p_.positions[(*t)[2]]};
@@ -242,11 +257,10 @@ class Merger {
   FaceId addCreated(VertexId a, VertexId b, VertexId c, CreatedKind kind) {
     const auto res = mesh_.addFace(a, b, c);
     if (!res.face.valid()) return FaceId();  // evaluate() checked; cannot happen
+    assert(res.face.index == n_input_ + created_.size());
     const uint32_t idx = static_cast<uint32_t>(created_.size());
     created_.push_back({a.index, b.index, c.index});
     created_kind_.push_back(kind);
-    created_alive_.push_back(1);
-    face_source_.push_back(n_input_ + idx);
     const Vec3 &pa = pos(a), &pb = pos(b), &pc = pos(c);
     grid_.insert(n_input_ + idx, triangleBox(pa, pb, pc), kCreatedTag);
     return res.face;
@@ -294,70 +308,41 @@ class Merger {
   }
 
   // Removes created faces that leave a vertex with several fans, keeping at each such vertex
-  // the fan that holds its input faces; rebuilds the half-edge mesh after each round.
+  // the fan that holds its input faces (then the larger), in rounds decided from each round's
+  // start.
   void repairBowTies() {
-    while (true) {
-      std::vector<uint8_t> check(p_.vertexCount(), 0);
-      for (size_t i = 0; i < created_.size(); ++i)
-        if (created_alive_[i])
-          for (uint32_t v : created_[i]) check[v] = 1;
-      // Faces around each checked vertex, from the current mesh.
-      std::vector<uint32_t> drop;
-      std::vector<uint32_t> incident, sources;
-      std::vector<Triangle> local_faces;
-      for (uint32_t v = 0; v < p_.vertexCount(); ++v) {
-        if (!check[v] || excluded_[v]) continue;
-        if (mesh_.borderGapCount(VertexId(v)) <= 1) continue;
-        incident.clear();
-        local_faces.clear();
-        sources.clear();
-        const HalfedgeId start = mesh_.outgoing(VertexId(v));
-        HalfedgeId h = start;
-        do {
-          const FaceId f = mesh_.face(h);
-          if (f.valid()) {
-            incident.push_back(static_cast<uint32_t>(local_faces.size()));
-            const auto fv = mesh_.faceVertices(f);
-            local_faces.push_back({fv[0].index, fv[1].index, fv[2].index});
-            sources.push_back(face_source_[f.index]);
-          }
-          h = mesh_.nextOutgoing(h);
-        } while (h != start);
-        const VertexFans fans = fansAround(v, local_faces, incident);
-        std::vector<uint32_t> inputs(fans.fan_count, 0), size(fans.fan_count, 0);
-        for (size_t i = 0; i < fans.faces.size(); ++i) {
-          ++size[fans.fan[i]];
-          if (sources[fans.faces[i]] < n_input_) ++inputs[fans.fan[i]];
-        }
-        uint32_t keep = 0;
-        for (uint32_t k = 1; k < fans.fan_count; ++k)
-          if (inputs[k] > inputs[keep] || (inputs[k] == inputs[keep] && size[k] > size[keep]))
+    std::vector<uint32_t> check;
+    for (size_t i = 0; i < created_.size(); ++i)
+      for (uint32_t v : created_[i]) check.push_back(v);
+    while (!check.empty()) {
+      std::sort(check.begin(), check.end());
+      check.erase(std::unique(check.begin(), check.end()), check.end());
+      std::vector<uint32_t> drop;  // created indices
+      for (uint32_t v : check) {
+        if (excluded(VertexId(v)) || mesh_.borderGapCount(VertexId(v)) <= 1) continue;
+        const auto fans = fansAt(mesh_, VertexId(v));
+        size_t keep = 0, keep_inputs = 0;
+        for (size_t k = 0; k < fans.size(); ++k) {
+          size_t inputs = 0;
+          for (FaceId f : fans[k]) inputs += f.index < n_input_;
+          if (k == 0 || inputs > keep_inputs ||
+              (inputs == keep_inputs && fans[k].size() > fans[keep].size())) {
             keep = k;
-        for (size_t i = 0; i < fans.faces.size(); ++i) {
-          const uint32_t src = sources[fans.faces[i]];
-          if (fans.fan[i] != keep && src >= n_input_) drop.push_back(src - n_input_);
+            keep_inputs = inputs;
+          }
         }
+        for (size_t k = 0; k < fans.size(); ++k)
+          if (k != keep)
+            for (FaceId f : fans[k])
+              if (f.index >= n_input_) drop.push_back(f.index - n_input_);
       }
-      if (drop.empty()) return;
+      std::sort(drop.begin(), drop.end());
+      drop.erase(std::unique(drop.begin(), drop.end()), drop.end());
+      check.clear();
       for (uint32_t c : drop) {
-        if (created_alive_[c]) ++r_.removed_bow_tie;
-        created_alive_[c] = 0;
-      }
-      rebuildWithCreated();
-    }
-  }
-
-  void rebuildWithCreated() {
-    buildMesh();
-    for (size_t i = 0; i < created_.size(); ++i) {
-      if (!created_alive_[i]) continue;
-      const Triangle& t = created_[i];
-      const auto res = mesh_.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2]));
-      if (res.face.valid()) {
-        face_source_.push_back(n_input_ + static_cast<uint32_t>(i));
-      } else {
-        created_alive_[i] = 0;
+        mesh_.removeFace(FaceId(n_input_ + c));
         ++r_.removed_bow_tie;
+        for (uint32_t v : created_[c]) check.push_back(v);
       }
     }
   }
@@ -370,22 +355,23 @@ class Merger {
   const uint32_t n_input_;
   const double max_gap2_, crease_cos_, normal_cos_, opposite_cos_;
 
-  HalfedgeMesh mesh_;
-  std::vector<uint32_t> face_source_;  // per mesh face: input face, or n_input + created index
-  std::vector<uint8_t> excluded_;
-  std::vector<Vec3> vertex_normal_;
-  std::vector<uint32_t> border_;
-  std::vector<Triangle> created_;
+  HalfedgeMesh& mesh_;
+  // Vertices on the border at the start: slot per vertex, and per slot its gaps and normal.
+  std::vector<uint32_t> border_slot_, slot_vertex_;
+  std::vector<uint16_t> slot_gaps_;
+  std::vector<Vec3> slot_normal_;
+  std::vector<uint32_t> border_;   // the ones with exactly one gap, ascending
+  std::vector<Triangle> created_;  // created_[i] is mesh face n_input + i
   std::vector<CreatedKind> created_kind_;
-  std::vector<uint8_t> created_alive_;
   MergeResult r_;
 };
 
 }  // namespace
 
 MergeResult mergeBorders(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
-                         const std::vector<FaceFate>& fate, const FusionOptions& options) {
-  Merger m(problem, frames, grid, fate, options);
+                         HalfedgeMesh& mesh, const std::vector<FaceFate>& fate,
+                         const FusionOptions& options) {
+  Merger m(problem, frames, grid, mesh, fate, options);
   return m.run();
 }
 

@@ -29,6 +29,7 @@
 #include "meshfuse/fusion/fusion_problem.h"
 #include "meshfuse/fusion/reduce_overlap.h"
 #include "meshfuse/geometry/box_grid.h"
+#include "meshfuse/mesh/halfedge_mesh.h"
 
 namespace meshfuse {
 
@@ -43,13 +44,17 @@ struct MergeResult {
   uint64_t removed_bow_tie = 0;      // created triangles removed by the final repair
   uint64_t border_edges_before = 0, border_edges_after = 0;
   uint64_t candidates_tested = 0;
-  // Seconds spent: building the half-edge mesh and border data, finding seeds, placing seeds
-  // and stitching, removing bow-ties.
+  // Seconds spent: collecting border vertices, finding seeds, placing seeds and stitching,
+  // removing bow-ties.
   double seconds_setup = 0, seconds_seeds = 0, seconds_stitch = 0, seconds_repair = 0;
 };
 
-// grid: the one reduce used (over all input faces); merge adds the faces it creates to it.
+// grid: over the kept input faces (tag = scan, id = face index); merge adds the faces it
+// creates to it. mesh: the reduced half-edge mesh (face ids = face indices); merge adds the
+// faces it creates (ids from problem.faceCount() on, in creation order) and removes those its
+// final repair drops.
 MergeResult mergeBorders(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
-                         const std::vector<FaceFate>& fate, const FusionOptions& options);
+                         HalfedgeMesh& mesh, const std::vector<FaceFate>& fate,
+                         const FusionOptions& options);
 
 }  // namespace meshfuse

@@ -39,7 +39,7 @@ bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
 }
 
 ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid,
-                           const FusionOptions& options) {
+                           HalfedgeMesh& mesh, const FusionOptions& options) {
   const uint32_t n = p.faceCount();
   ReduceResult r;
   r.fate.assign(n, FaceFate::kKept);
@@ -72,33 +72,65 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     const uint32_t rf = rank[f];
     // Faces are decided in priority order, so a face of higher priority than f, or one already
     // deleted, matters to no later query: it is pruned from the grid when met.
-    grid.pruneOverlapping(frames.box[f].inflated(options.min_gap), scan, [&](const BoxGrid::Item& it) {
-      const uint32_t g = it.id;
-      if (rank[g] <= rf || r.fate[g] != FaceFate::kKept) return false;
-      ++r.redundant_pairs_tested;
-      if (test.redundant(f, g)) {
-        r.fate[g] = FaceFate::kRedundant;
-        ++r.deleted_redundant;
-        return false;
-      }
-      return true;
-    });
+    grid.pruneOverlapping(frames.box[f].inflated(options.min_gap), scan,
+                          [&](const BoxGrid::Item& it) {
+                            const uint32_t g = it.id;
+                            if (rank[g] <= rf || r.fate[g] != FaceFate::kKept) return false;
+                            ++r.redundant_pairs_tested;
+                            if (test.redundant(f, g)) {
+                              r.fate[g] = FaceFate::kRedundant;
+                              ++r.deleted_redundant;
+                              return false;
+                            }
+                            return true;
+                          });
   }
 
-  // Bow-tie repair at vertices that lost a face.
-  std::vector<uint8_t> alive(n), touched(p.vertexCount(), 0);
-  for (uint32_t f = 0; f < n; ++f) {
-    alive[f] = r.fate[f] == FaceFate::kKept;
-    if (!alive[f])
-      for (uint32_t v : p.faces[f]) touched[v] = 1;
-  }
-  // Tie-break rank for the repair: priority order where defined, then index order (faces
-  // without a priority are far from other scans, where no bow-tie arises from reduce).
-  std::vector<uint32_t> repair_rank(n);
-  for (uint32_t f = 0; f < n; ++f) repair_rank[f] = rank[f] != kNoIndex ? rank[f] : n + f;
-  r.dropped_bow_tie = dropBowTieFans(p.vertexCount(), p.faces, alive, repair_rank, touched);
+  // Deleted faces leave the mesh; then vertices left with several fans keep the largest (ties:
+  // the fan holding the face of best rank), in rounds decided from each round's start.
+  std::vector<uint32_t> examine;
   for (uint32_t f = 0; f < n; ++f)
-    if (!alive[f] && r.fate[f] == FaceFate::kKept) r.fate[f] = FaceFate::kBowTie;
+    if (r.fate[f] != FaceFate::kKept) {
+      mesh.removeFace(FaceId(f));
+      for (uint32_t v : p.faces[f]) examine.push_back(v);
+    }
+  // Faces without a priority are far from other scans, where no bow-tie comes from reduce.
+  auto repairRank = [&](FaceId f) {
+    return rank[f.index] != kNoIndex ? rank[f.index] : n + f.index;
+  };
+  while (!examine.empty()) {
+    std::sort(examine.begin(), examine.end());
+    examine.erase(std::unique(examine.begin(), examine.end()), examine.end());
+    std::vector<uint32_t> drop;
+    for (uint32_t v : examine) {
+      if (mesh.borderGapCount(VertexId(v)) < 2) continue;
+      const auto fans = fansAt(mesh, VertexId(v));
+      if (fans.size() < 2) continue;
+      size_t keep = 0;
+      uint32_t keep_rank = kNoIndex;
+      for (size_t k = 0; k < fans.size(); ++k) {
+        uint32_t best = kNoIndex;
+        for (FaceId f : fans[k]) best = std::min(best, repairRank(f));
+        if (k == 0 || fans[k].size() > fans[keep].size() ||
+            (fans[k].size() == fans[keep].size() && best < keep_rank)) {
+          keep = k;
+          keep_rank = best;
+        }
+      }
+      for (size_t k = 0; k < fans.size(); ++k)
+        if (k != keep)
+          for (FaceId f : fans[k]) drop.push_back(f.index);
+    }
+    std::sort(drop.begin(), drop.end());
+    drop.erase(std::unique(drop.begin(), drop.end()), drop.end());
+    examine.clear();
+    for (uint32_t f : drop) {
+      mesh.removeFace(FaceId(f));
+      r.fate[f] = FaceFate::kBowTie;
+      ++r.dropped_bow_tie;
+      for (uint32_t v : p.faces[f]) examine.push_back(v);
+    }
+  }
   return r;
 }
 

@@ -19,6 +19,7 @@
 #include "meshfuse/fusion/face_frames.h"
 #include "meshfuse/fusion/fusion_problem.h"
 #include "meshfuse/geometry/box_grid.h"
+#include "meshfuse/mesh/halfedge_mesh.h"
 
 namespace meshfuse {
 
@@ -49,8 +50,9 @@ struct RedundancyTest {
 };
 
 // grid: built over frames.box with tag = scan. Reduce prunes it as it goes (faces it is done
-// with leave their cells), so it is of no use afterwards.
+// with leave their cells), so it is of no use afterwards. mesh: the problem's half-edge mesh
+// (face ids = face indices); the faces reduce deletes are removed from it.
 ReduceResult reduceOverlap(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
-                           const FusionOptions& options);
+                           HalfedgeMesh& mesh, const FusionOptions& options);
 
 }  // namespace meshfuse

@@ -107,4 +107,24 @@ uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
   return dropped;
 }
 
+std::vector<std::vector<FaceId>> fansAt(const HalfedgeMesh& mesh, VertexId v) {
+  std::vector<std::vector<FaceId>> fans;
+  const HalfedgeId start = mesh.outgoing(v);
+  if (!start.valid()) return fans;
+  // Start right after a border halfedge (outgoing(v) is one whenever v has a gap).
+  HalfedgeId h = start;
+  bool open = true;
+  do {
+    if (mesh.isBorder(h)) {
+      open = true;
+    } else {
+      if (open) fans.emplace_back();
+      open = false;
+      fans.back().push_back(mesh.face(h));
+    }
+    h = mesh.nextOutgoing(h);
+  } while (h != start);
+  return fans;
+}
+
 }  // namespace meshfuse

@@ -10,6 +10,7 @@
 #include <span>
 #include <vector>
 
+#include "meshfuse/mesh/halfedge_mesh.h"
 #include "meshfuse/mesh/scan_mesh.h"
 
 namespace meshfuse {
@@ -31,5 +32,9 @@ struct VertexFans {
 };
 VertexFans fansAround(uint32_t v, std::span<const Triangle> faces,
                       std::span<const uint32_t> incident);
+
+// The fans around v in a half-edge mesh: runs of faces between border gaps, in circulation
+// order (a vertex with one or no gap has one fan).
+std::vector<std::vector<FaceId>> fansAt(const HalfedgeMesh& mesh, VertexId v);
 
 }  // namespace meshfuse

@@ -1,5 +1,6 @@
 #include "meshfuse/mesh/halfedge_mesh.h"
 
+#include <cassert>
 #include <utility>
 
 namespace meshfuse {
@@ -193,14 +194,46 @@ HalfedgeMesh::AddResult HalfedgeMesh::addFace(VertexId a, VertexId b, VertexId c
   return {f, AddFaceError::kNone};
 }
 
+void HalfedgeMesh::removeFace(FaceId f) {
+  assert(!isDeleted(f));
+  const HalfedgeId h0 = faceHalfedge(f);
+  const HalfedgeId hs[3] = {h0, next(h0), next(next(h0))};
+  VertexId vs[3];
+  HalfedgeId unlinked[3];
+  int n_unlinked = 0;
+  for (int i = 0; i < 3; ++i) {
+    he_face_[hs[i].index] = kNoIndex;
+    if (isBorder(twin(hs[i]))) unlinked[n_unlinked++] = hs[i];
+    vs[i] = head(hs[i]);
+  }
+  face_he_[f.index] = kNoIndex;
+  for (int i = 0; i < n_unlinked; ++i) {
+    const HalfedgeId a = unlinked[i], b = twin(a);
+    const VertexId va = head(a), vb = head(b);
+    const HalfedgeId next_a = next(a), prev_a = prev(a), next_b = next(b), prev_b = prev(b);
+    setNext(prev_a, next_b);
+    setNext(prev_b, next_a);
+    if (outgoing(va) == b) vertex_out_[va.index] = next_a == b ? kNoIndex : next_a.index;
+    if (outgoing(vb) == a) vertex_out_[vb.index] = next_b == a ? kNoIndex : next_b.index;
+    for (HalfedgeId h : {a, b}) he_next_[h.index] = he_prev_[h.index] = kNoIndex;
+  }
+  for (VertexId v : vs) adjustOutgoing(v);
+}
+
 Status HalfedgeMesh::validate() const {
   auto fail = [](const std::string& m) { return Status::internal("half-edge mesh: " + m); };
   const uint32_t nh = halfedgeCount();
   if (nh % 2) return fail("odd halfedge count");
   for (uint32_t i = 0; i < nh; ++i) {
     const HalfedgeId h(i);
+    if (isDeleted(h)) {
+      if (!isDeleted(twin(h))) return fail("half a deleted edge at " + std::to_string(i));
+      continue;
+    }
     if (he_next_[i] >= nh || he_prev_[i] >= nh)
       return fail("halfedge " + std::to_string(i) + " unlinked");
+    if (isDeleted(next(h)) || isDeleted(prev(h)))
+      return fail("halfedge " + std::to_string(i) + " linked to a deleted one");
     if (prev(next(h)) != h) return fail("prev(next(h)) != h at " + std::to_string(i));
     if (tail(next(h)) != head(h))
       return fail("next(h) does not start at head(h) at " + std::to_string(i));
@@ -209,8 +242,10 @@ Status HalfedgeMesh::validate() const {
     if (isBorder(h) && isBorder(twin(h))) return fail("edge with no face at " + std::to_string(i));
   }
   for (uint32_t f = 0; f < faceCount(); ++f) {
+    if (isDeleted(FaceId(f))) continue;
     const HalfedgeId h = faceHalfedge(FaceId(f));
     if (face(h) != FaceId(f)) return fail("face " + std::to_string(f) + " halfedge mismatch");
+    if (isDeleted(h)) return fail("face " + std::to_string(f) + " uses a deleted halfedge");
     if (next(next(next(h))) != h) return fail("face " + std::to_string(f) + " is not a triangle");
   }
   // Every halfedge is reached by circulating its tail vertex, exactly once; the vertex points at
@@ -237,10 +272,17 @@ Status HalfedgeMesh::validate() const {
                   " on the border does not point at a border halfedge");
   }
   for (uint32_t i = 0; i < nh; ++i)
-    if (!seen[i]) return fail("halfedge " + std::to_string(i) + " not reachable from its vertex");
-  // No two edges join the same pair of vertices.
+    if (!seen[i] && !isDeleted(HalfedgeId(i)))
+      return fail("halfedge " + std::to_string(i) + " not reachable from its vertex");
+  // Faces point only at live faces' halfedges; no two edges join the same pair of vertices.
+  for (uint32_t i = 0; i < nh; ++i) {
+    const FaceId f = face(HalfedgeId(i));
+    if (f.valid() && (f.index >= faceCount() || isDeleted(f)))
+      return fail("halfedge " + std::to_string(i) + " points at a deleted face");
+  }
   for (uint32_t i = 0; i < nh; i += 2) {
     const HalfedgeId h(i);
+    if (isDeleted(h)) continue;
     if (findHalfedge(tail(h), head(h)) != h)
       return fail("duplicate edge at halfedge " + std::to_string(i));
   }

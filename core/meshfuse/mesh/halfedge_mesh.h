@@ -62,10 +62,17 @@ class HalfedgeMesh {
     AddFaceError error = AddFaceError::kNone;
   };
   AddResult addFace(VertexId a, VertexId b, VertexId c);
+  // Removes a face (OpenMesh's delete_face): its halfedges become border, edges left without
+  // any face are unlinked, vertices left without edges become isolated. The face id and the
+  // removed halfedges stay as tombstones (ids of other elements do not change).
+  void removeFace(FaceId f);
+  bool isDeleted(FaceId f) const { return face_he_[f.index] == kNoIndex; }
+  bool isDeleted(HalfedgeId h) const { return he_next_[h.index] == kNoIndex; }
   // What addFace(a, b, c) would answer, without changing anything.
   AddFaceError checkFace(VertexId a, VertexId b, VertexId c) const;
 
   uint32_t vertexCount() const { return static_cast<uint32_t>(vertex_out_.size()); }
+  // Face and halfedge ids run up to these counts; some may be deleted (isDeleted).
   uint32_t faceCount() const { return static_cast<uint32_t>(face_he_.size()); }
   uint32_t halfedgeCount() const { return static_cast<uint32_t>(he_head_.size()); }
 

@@ -126,7 +126,7 @@ std::vector<Loop> bruteBorderLoops(const std::set<DirectedEdge>& border) {
 std::set<DirectedEdge> meshBorderHalfedges(const HalfedgeMesh& m) {
   std::set<DirectedEdge> border;
   for (uint32_t h = 0; h < m.halfedgeCount(); ++h)
-    if (m.isBorder(HalfedgeId(h)))
+    if (!m.isDeleted(HalfedgeId(h)) && m.isBorder(HalfedgeId(h)))
       border.insert({m.tail(HalfedgeId(h)).index, m.head(HalfedgeId(h)).index});
   return border;
 }
@@ -135,7 +135,7 @@ std::vector<Loop> meshBorderLoops(const HalfedgeMesh& m) {
   std::vector<uint8_t> seen(m.halfedgeCount(), 0);
   std::vector<Loop> loops;
   for (uint32_t s = 0; s < m.halfedgeCount(); ++s) {
-    if (!m.isBorder(HalfedgeId(s)) || seen[s]) continue;
+    if (m.isDeleted(HalfedgeId(s)) || !m.isBorder(HalfedgeId(s)) || seen[s]) continue;
     Loop l;
     for (HalfedgeId h(s); !seen[h.index]; h = m.next(h)) {
       seen[h.index] = 1;
@@ -151,12 +151,15 @@ std::vector<Loop> meshBorderLoops(const HalfedgeMesh& m) {
 // The mesh's border against the brute force from `faces`: border halfedges, gap counts,
 // isBorderVertex and, when every vertex has at most one gap, the border loops.
 void expectBorderMatches(const HalfedgeMesh& m, const std::vector<Triangle>& faces) {
-  ASSERT_EQ(m.faceCount(), faces.size());
+  uint32_t live_faces = 0;
+  for (uint32_t f = 0; f < m.faceCount(); ++f) live_faces += !m.isDeleted(FaceId(f));
+  ASSERT_EQ(live_faces, faces.size());
   const std::set<DirectedEdge> border = bruteBorderHalfedges(faces);
   const std::set<DirectedEdge> mesh_border = meshBorderHalfedges(m);
   EXPECT_EQ(mesh_border, border);
   uint32_t mesh_border_count = 0;
-  for (uint32_t h = 0; h < m.halfedgeCount(); ++h) mesh_border_count += m.isBorder(HalfedgeId(h));
+  for (uint32_t h = 0; h < m.halfedgeCount(); ++h)
+    mesh_border_count += !m.isDeleted(HalfedgeId(h)) && m.isBorder(HalfedgeId(h));
   EXPECT_EQ(mesh_border_count, border.size());
   const std::vector<int> gaps = bruteGapCounts(m.vertexCount(), border);
   std::vector<uint8_t> used(m.vertexCount(), 0);
@@ -680,6 +683,78 @@ TEST(HalfedgeMeshFuzz, RandomTrianglesOverThirtyVertices) {
         AddFaceError::kComplexEdge, AddFaceError::kRelinkFailed, AddFaceError::kDuplicate})
     EXPECT_GT(outcomes[e], 0) << addFaceErrorName(e);
   EXPECT_GT(relinks_accepted, 0);
+}
+
+// --- Removing faces ---------------------------------------------------------------------------
+
+// Adds every face, removes them all in a random order and adds them back in another, checking
+// after each step that the mesh is valid and its border is the brute force of the faces left.
+void expectRemovalRoundTrip(const TestMesh& mesh, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  HalfedgeMesh m(mesh.vertex_count);
+  std::vector<FaceId> ids;
+  for (const Triangle& t : mesh.faces) {
+    const auto r = m.addFace(V(t[0]), V(t[1]), V(t[2]));
+    ASSERT_TRUE(r.face.valid());
+    ids.push_back(r.face);
+  }
+  std::vector<size_t> order(mesh.faces.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<uint8_t> alive(mesh.faces.size(), 1);
+  for (size_t k = 0; k < order.size(); ++k) {
+    m.removeFace(ids[order[k]]);
+    EXPECT_TRUE(m.isDeleted(ids[order[k]]));
+    alive[order[k]] = 0;
+    ASSERT_VALID(m);
+    std::vector<Triangle> left;
+    for (size_t f = 0; f < mesh.faces.size(); ++f)
+      if (alive[f]) left.push_back(mesh.faces[f]);
+    expectBorderMatches(m, left);
+    if (::testing::Test::HasFailure()) return;
+  }
+  for (uint32_t v = 0; v < m.vertexCount(); ++v) EXPECT_TRUE(m.isIsolated(V(v)));
+  // Everything removed: the same faces go back in, in another order, all accepted.
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<Triangle> added;
+  for (size_t k : order) {
+    const Triangle& t = mesh.faces[k];
+    ASSERT_EQ(m.addFace(V(t[0]), V(t[1]), V(t[2])).error, AddFaceError::kNone);
+    added.push_back(t);
+    ASSERT_VALID(m);
+  }
+  expectBorderMatches(m, added);
+}
+
+TEST(HalfedgeMeshRemoval, RemovingFacesKeepsTheMeshValid) {
+  expectRemovalRoundTrip(icosahedron(), 11);
+  expectRemovalRoundTrip(grid(8), 12);
+  expectRemovalRoundTrip(cylinderBand(10, 4), 13);
+  expectRemovalRoundTrip(starOfFans(), 14);
+  expectRemovalRoundTrip(gridsSharingACorner(), 15);
+}
+
+TEST(HalfedgeMeshRemoval, RemovingTheMiddleOfAStripSplitsItsBorder) {
+  // A strip 0-1-2 over 3-4-5 of four faces. Removing (1,5,4) leaves (0,1,4) and (1,2,5)
+  // meeting only at vertex 1 (a bow-tie); removing (1,2,5) too isolates 2 and 5.
+  HalfedgeMesh m(6);
+  const FaceId a = m.addFace(V(0), V(1), V(4)).face;
+  const FaceId b = m.addFace(V(0), V(4), V(3)).face;
+  const FaceId c = m.addFace(V(1), V(2), V(5)).face;
+  const FaceId d = m.addFace(V(1), V(5), V(4)).face;
+  ASSERT_TRUE(a.valid() && b.valid() && c.valid() && d.valid());
+  m.removeFace(d);
+  ASSERT_VALID(m);
+  // Vertex 1 now has faces a and c meeting only at it: two gaps.
+  EXPECT_EQ(m.borderGapCount(V(1)), 2);
+  EXPECT_TRUE(m.isIsolated(V(5)) == false);
+  expectBorderMatches(m, {{0, 1, 4}, {0, 4, 3}, {1, 2, 5}});
+  m.removeFace(c);
+  ASSERT_VALID(m);
+  EXPECT_TRUE(m.isIsolated(V(2)));
+  EXPECT_TRUE(m.isIsolated(V(5)));
+  EXPECT_EQ(m.borderGapCount(V(1)), 1);
+  expectBorderMatches(m, {{0, 1, 4}, {0, 4, 3}});
 }
 
 }  // namespace
