@@ -104,7 +104,7 @@ void run(const Workload& w, int repeat) {
       (unsigned long long)(red.deleted_redundant + red.dropped_bow_tie),
       (unsigned long long)(mer.seeds + mer.stitched), (unsigned long long)mer.seeds,
       median(t_reduce) * 1e3, median(t_merge) * 1e3, rm * 1e3, median(t_index) * 1e3,
-      median(t_mesh) * 1e3, median(t_total) * 1e3, triangles / median(t_total) / 1e6);
+      median(t_mesh) * 1e3, median(t_total) * 1e3, static_cast<double>(triangles) / median(t_total) / 1e6);
 
   std::printf(
       "%-22s merge detail (last run): setup %.1f ms, seeds %.1f ms, stitch %.1f ms, repair %.1f "

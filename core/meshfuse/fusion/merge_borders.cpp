@@ -61,8 +61,8 @@ class Merger {
       const HalfedgeId h0 = mesh_.faceHalfedge(f);
       HalfedgeId hs[3] = {h0, mesh_.next(h0), mesh_.next(mesh_.next(h0))};
       for (HalfedgeId h : hs) {
-        const HalfedgeId t = HalfedgeMesh::twin(h);
-        if (mesh_.isBorder(t)) walk(t);
+        const HalfedgeId out = HalfedgeMesh::twin(h);
+        if (mesh_.isBorder(out)) walk(out);
       }
     }
     lap(r_.seconds_stitch);
@@ -350,12 +350,12 @@ class Merger {
   const FusionProblem& p_;
   const FaceFrames& frames_;
   BoxGrid& grid_;
+  HalfedgeMesh& mesh_;
   const std::vector<FaceFate>& fate_;
   const FusionOptions& o_;
   const uint32_t n_input_;
   const double max_gap2_, crease_cos_, normal_cos_, opposite_cos_;
 
-  HalfedgeMesh& mesh_;
   // Vertices on the border at the start: slot per vertex, and per slot its gaps and normal.
   std::vector<uint32_t> border_slot_, slot_vertex_;
   std::vector<uint16_t> slot_gaps_;

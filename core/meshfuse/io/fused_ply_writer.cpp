@@ -129,8 +129,12 @@ Status writeScanPly(const std::string& path, const ScanMesh& scan, const PlyWrit
 Status writeFileAtomically(const std::string& path, const std::string& bytes) {
   namespace fs = std::filesystem;
   const fs::path target(path);
-  const fs::path tmp = target.parent_path() /
-                       ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
+  // Built by appending: GCC 12 warns falsely (-Wrestrict, PR105329) on "." + std::string&&.
+  std::string tmp_name(1, '.');
+  tmp_name += target.filename().string();
+  tmp_name += ".tmp.";
+  tmp_name += std::to_string(::getpid());
+  const fs::path tmp = target.parent_path() / tmp_name;
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) return Status::ioError(path + ": cannot create: " + std::strerror(errno));
   const bool wrote = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();

@@ -103,7 +103,9 @@ TEST(BunnySplit, HoleFreeFusionClosesTheSeamAndKeepsTheInvariants) {
     const Fused f = fuse({noisy ? split->bottom_noisy : split->bottom, split->top}, o);
     const FuseReport& r = f.report;
     // Each of the 11,385 shared faces is an exactly redundant pair without noise: one copy goes.
-    if (!noisy) EXPECT_GE(r.inputs[0].deleted + r.inputs[1].deleted, 11385u);
+    if (!noisy) {
+      EXPECT_GE(r.inputs[0].deleted + r.inputs[1].deleted, 11385u);
+    }
     // The seam is closed: of the border edges reduce leaves beyond the zipper's own holes,
     // merge closes at least 95 % (85 % with noise).
     ASSERT_GT(r.border_edges_before, kZipperBorderEdges);
