@@ -78,7 +78,7 @@ std::vector<uint8_t> facesFarFromOtherScans(const std::vector<Vec3>& P,
           for (uint32_t g : it->second) {
             if (face_scan[g] == face_scan[f] || !q.overlaps(box[g])) continue;
             const TriangleRef tg{P[faces[g][0]], P[faces[g][1]], P[faces[g][2]]};
-            if (triangleSquaredDistance(tf, tg) <= r * r) {
+            if (trianglesWithin(tf, tg, r)) {
               far[f] = 0;
               break;
             }

@@ -2,6 +2,7 @@
 
 #include <CGAL/Box_intersection_d/Box_with_handle_d.h>
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/box_intersection_d.h>
 #include <CGAL/intersections.h>
 
@@ -18,6 +19,9 @@ using K = CGAL::Exact_predicates_exact_constructions_kernel;
 using P3 = K::Point_3;
 using T3 = K::Triangle_3;
 using S3 = K::Segment_3;
+// Exact predicates on double input (no constructions): cheap and exact.
+using Kp = CGAL::Exact_predicates_inexact_constructions_kernel;
+Kp::Point_3 toPred(const Vec3& p) { return Kp::Point_3(p.x, p.y, p.z); }
 struct OmTraits : public OpenMesh::DefaultTraits {};
 using OmMesh = OpenMesh::TriMesh_ArrayKernelT<OmTraits>;
 P3 toCgal(const Vec3& p) { return P3(p.x, p.y, p.z); }
@@ -63,29 +67,55 @@ bool cgalTrianglesIntersect(const TriangleRef& s, const TriangleRef& t) {
 
 namespace {
 
-// Does the intersection of faces i and j go beyond what they share?
+// Does the intersection of faces a and b go beyond the vertices and edges they share? Exact:
+// predicates where they decide (the common case), exact constructions otherwise.
 bool intersectsBeyondShared(const std::vector<Vec3>& P, const Triangle& a, const Triangle& b) {
   std::vector<uint32_t> shared;
   for (uint32_t u : a)
     for (uint32_t w : b)
       if (u == w) shared.push_back(u);
   if (shared.size() >= 3) return true;  // duplicate face
-  const T3 ta(toCgal(P[a[0]]), toCgal(P[a[1]]), toCgal(P[a[2]]));
-  const T3 tb(toCgal(P[b[0]]), toCgal(P[b[1]]), toCgal(P[b[2]]));
-  if (shared.empty()) return CGAL::do_intersect(ta, tb);
-  const auto res = CGAL::intersection(ta, tb);
-  if (!res) return false;  // cannot happen for triangles sharing a vertex
-  if (const P3* p = boost::get<P3>(&*res)) {
-    for (uint32_t v : shared)
-      if (*p == toCgal(P[v])) return false;
-    return true;
+  auto other = [&](const Triangle& t, uint32_t skip0, uint32_t skip1) {
+    std::vector<uint32_t> out;
+    for (uint32_t v : t)
+      if (v != skip0 && v != skip1) out.push_back(v);
+    return out;
+  };
+  if (shared.empty()) {
+    const Kp::Triangle_3 ta(toPred(P[a[0]]), toPred(P[a[1]]), toPred(P[a[2]]));
+    const Kp::Triangle_3 tb(toPred(P[b[0]]), toPred(P[b[1]]), toPred(P[b[2]]));
+    return CGAL::do_intersect(ta, tb);
   }
-  if (const S3* s = boost::get<S3>(&*res)) {
-    if (shared.size() != 2) return true;
-    const P3 u = toCgal(P[shared[0]]), w = toCgal(P[shared[1]]);
-    return !((s->source() == u && s->target() == w) || (s->source() == w && s->target() == u));
+  if (shared.size() == 2) {
+    // Sharing edge (u, v) with apexes p and q: non-coplanar triangles meet in exactly that
+    // edge; coplanar ones overlap iff p and q lie on the same side of the edge.
+    const auto u = toPred(P[shared[0]]), v = toPred(P[shared[1]]);
+    const auto p = toPred(P[other(a, shared[0], shared[1])[0]]);
+    const auto q = toPred(P[other(b, shared[0], shared[1])[0]]);
+    if (CGAL::orientation(u, v, p, q) != CGAL::COPLANAR) return false;
+    return CGAL::coplanar_orientation(u, v, p, q) == CGAL::POSITIVE;
   }
-  return true;  // a triangle or polygon: coplanar overlap
+  // Sharing one vertex w: if the triangles are not coplanar, what they share beyond w is a
+  // segment from w on their planes' common line; its far end lies on an edge opposite w.
+  const uint32_t w = shared[0];
+  const auto ao = other(a, w, w), bo = other(b, w, w);
+  const auto pw = toPred(P[w]);
+  const Kp::Triangle_3 ta(pw, toPred(P[ao[0]]), toPred(P[ao[1]]));
+  const Kp::Triangle_3 tb(pw, toPred(P[bo[0]]), toPred(P[bo[1]]));
+  const bool coplanar =
+      CGAL::orientation(pw, toPred(P[ao[0]]), toPred(P[ao[1]]), toPred(P[bo[0]])) ==
+          CGAL::COPLANAR &&
+      CGAL::orientation(pw, toPred(P[ao[0]]), toPred(P[ao[1]]), toPred(P[bo[1]])) == CGAL::COPLANAR;
+  if (!coplanar)
+    return CGAL::do_intersect(Kp::Segment_3(toPred(P[ao[0]]), toPred(P[ao[1]])), tb) ||
+           CGAL::do_intersect(Kp::Segment_3(toPred(P[bo[0]]), toPred(P[bo[1]])), ta);
+  // Coplanar: compute the intersection exactly; anything but the point w is an overlap.
+  const T3 ea(toCgal(P[a[0]]), toCgal(P[a[1]]), toCgal(P[a[2]]));
+  const T3 eb(toCgal(P[b[0]]), toCgal(P[b[1]]), toCgal(P[b[2]]));
+  const auto res = CGAL::intersection(ea, eb);
+  if (!res) return false;
+  if (const P3* pt = boost::get<P3>(&*res)) return !(*pt == toCgal(P[w]));
+  return true;
 }
 
 }  // namespace

@@ -46,24 +46,52 @@ void FaceFrames::build(const FusionProblem& p) {
   }
 }
 
-bool FacePriority::operator()(uint32_t f, uint32_t g) const {
-  const double qf = (*quality)[f], qg = (*quality)[g];
-  if (qf != qg) return qf > qg;
-  // Sorted vertex positions.
-  auto sorted = [&](uint32_t h) {
-    std::array<Vec3, 3> s;
-    for (int i = 0; i < 3; ++i) s[i] = problem->positions[frames->canonical[h][i]];
-    std::sort(s.begin(), s.end(), lexLess);
-    return s;
-  };
-  const auto sf = sorted(f), sg = sorted(g);
-  for (int i = 0; i < 3; ++i) {
-    if (lexLess(sf[i], sg[i])) return true;
-    if (lexLess(sg[i], sf[i])) return false;
+namespace {
+struct PriorityKey {
+  double quality;
+  std::array<Vec3, 3> sorted;
+  uint32_t scan, face;
+  bool operator<(const PriorityKey& o) const {
+    if (quality != o.quality) return quality > o.quality;
+    for (int i = 0; i < 3; ++i) {
+      if (lexLess(sorted[i], o.sorted[i])) return true;
+      if (lexLess(o.sorted[i], sorted[i])) return false;
+    }
+    if (scan != o.scan) return scan < o.scan;
+    return face < o.face;
   }
-  const uint32_t cf = problem->face_scan[f], cg = problem->face_scan[g];
-  if (cf != cg) return cf < cg;
-  return f < g;
+};
+}  // namespace
+
+void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const FaceFrames& frames,
+                    const std::vector<double>& quality) {
+  // By quality first (cheap, 16-byte pairs); runs of exactly equal quality, rare except for
+  // duplicated surfaces, are then ordered by the full key.
+  std::vector<std::pair<double, uint32_t>> by_quality(faces.size());
+  for (size_t i = 0; i < faces.size(); ++i) by_quality[i] = {-quality[faces[i]], faces[i]};
+  std::sort(by_quality.begin(), by_quality.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<PriorityKey> keys;
+  for (size_t i = 0; i < by_quality.size();) {
+    size_t j = i + 1;
+    while (j < by_quality.size() && by_quality[j].first == by_quality[i].first) ++j;
+    if (j - i > 1) {
+      keys.resize(j - i);
+      for (size_t m = i; m < j; ++m) {
+        const uint32_t f = by_quality[m].second;
+        PriorityKey& k = keys[m - i];
+        k.quality = quality[f];
+        for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[frames.canonical[f][v]];
+        std::sort(k.sorted.begin(), k.sorted.end(), lexLess);
+        k.scan = p.face_scan[f];
+        k.face = f;
+      }
+      std::sort(keys.begin(), keys.end());
+      for (size_t m = i; m < j; ++m) by_quality[m].second = keys[m - i].face;
+    }
+    i = j;
+  }
+  for (size_t i = 0; i < faces.size(); ++i) faces[i] = by_quality[i].second;
 }
 
 }  // namespace meshfuse

@@ -31,15 +31,10 @@ struct FaceFrames {
 // The face rotated so that its lexicographically smallest vertex comes first.
 Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions);
 
-// Total order "f is preferred over g" used for every tie-break: quality (higher first), then
-// the sorted vertex positions, then the scan, and the face index only for geometrically
-// identical faces of one scan.
-struct FacePriority {
-  const FusionProblem* problem;
-  const FaceFrames* frames;
-  const std::vector<double>* quality;
-
-  bool operator()(uint32_t f, uint32_t g) const;
-};
+// Sorts faces into priority order, the total order behind every tie-break: quality (higher
+// first), then the sorted vertex positions, then the scan, and the face index only for
+// geometrically identical faces of one scan.
+void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& problem,
+                    const FaceFrames& frames, const std::vector<double>& quality);
 
 }  // namespace meshfuse

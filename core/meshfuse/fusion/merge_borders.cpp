@@ -232,7 +232,20 @@ class Merger {
       if (dot(n, vertexNormal(v[i].index)) < crease_cos_) return false;
     }
     const OverlapTester tester(TriangleRef{pa, pb, pc}, kParallelCos, o_.min_gap);
-    const Aabb q = triangleBox(pa, pb, pc).inflated(o_.min_gap);
+    // What can clash: a triangle crossing the candidate (it meets the candidate's box), or one
+    // within min_gap of its plane that overlaps it in the projection along the normal's
+    // dominant axis k (interiorsOverlap): such a point lies within min_gap / |n_k| of the
+    // candidate along axis k. So the box grows along k only, plus rounding slack.
+    Aabb q = triangleBox(pa, pb, pc);
+    const int k = std::abs(n.x) >= std::abs(n.y) && std::abs(n.x) >= std::abs(n.z) ? 0
+                  : std::abs(n.y) >= std::abs(n.z)                                 ? 1
+                                                                                   : 2;
+    const double slack = 1e-9 * std::sqrt(longest2);
+    for (int axis = 0; axis < 3; ++axis) {
+      const double pad = (axis == k ? o_.min_gap / std::abs(n[axis]) : 0.0) + slack;
+      q.lo[axis] -= pad;
+      q.hi[axis] += pad;
+    }
     bool clash = false;
     grid_.forEachOverlapping(q, [&](const BoxGrid::Item& it) {
       if (clash) return;

@@ -48,7 +48,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
 
   // Only faces with some other scan in a nearby cell can be redundant; the rest are kept
   // untouched (invariant 2) without computing anything more for them. The set is a superset
-  // and only saves work: every decision below compares faces by FacePriority.
+  // and only saves work: every decision below follows the priority order (sortByPriority).
   std::vector<uint32_t> order;
   for (uint32_t f = 0; f < n; ++f)
     if (grid.anyOtherTagNear(frames.box[f].inflated(options.min_gap), p.face_scan[f]))
@@ -60,8 +60,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
         triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
                         p.sensing(t[1]), p.sensing(t[2]), options.quality);
   }
-  const FacePriority before{&p, &frames, &r.quality};
-  std::sort(order.begin(), order.end(), before);
+  sortByPriority(order, p, frames, r.quality);
   std::vector<uint32_t> rank(n, kNoIndex);
   for (uint32_t i = 0; i < order.size(); ++i) rank[order[i]] = i;
 
@@ -88,21 +87,29 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
 
   // Deleted faces leave the mesh; then vertices left with several fans keep the largest (ties:
   // the fan holding the face of best rank), in rounds decided from each round's start.
+  // `examine` lists each vertex once (marked in `listed`).
   std::vector<uint32_t> examine;
+  std::vector<uint8_t> listed(p.vertexCount(), 0);
+  auto list = [&](uint32_t v) {
+    if (!listed[v]) {
+      listed[v] = 1;
+      examine.push_back(v);
+    }
+  };
   for (uint32_t f = 0; f < n; ++f)
     if (r.fate[f] != FaceFate::kKept) {
       mesh.removeFace(FaceId(f));
-      for (uint32_t v : p.faces[f]) examine.push_back(v);
+      for (uint32_t v : p.faces[f]) list(v);
     }
   // Faces without a priority are far from other scans, where no bow-tie comes from reduce.
   auto repairRank = [&](FaceId f) {
     return rank[f.index] != kNoIndex ? rank[f.index] : n + f.index;
   };
+  std::vector<uint32_t> drop;
   while (!examine.empty()) {
-    std::sort(examine.begin(), examine.end());
-    examine.erase(std::unique(examine.begin(), examine.end()), examine.end());
-    std::vector<uint32_t> drop;
+    drop.clear();
     for (uint32_t v : examine) {
+      listed[v] = 0;
       if (mesh.borderGapCount(VertexId(v)) < 2) continue;
       const auto fans = fansAt(mesh, VertexId(v));
       if (fans.size() < 2) continue;
@@ -128,7 +135,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       mesh.removeFace(FaceId(f));
       r.fate[f] = FaceFate::kBowTie;
       ++r.dropped_bow_tie;
-      for (uint32_t v : p.faces[f]) examine.push_back(v);
+      for (uint32_t v : p.faces[f]) list(v);
     }
   }
   return r;

@@ -13,6 +13,8 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -177,13 +179,26 @@ class BoxGrid {
     const int64_t i = static_cast<int64_t>(v);
     return i - (static_cast<double>(i) > v);
   }
+  // v rounded to a float toward -inf / +inf (boxes are stored rounded outward). One ulp step by
+  // hand: nextafterf is a library call, and this is on every query's path. Coordinates here are
+  // relative to the grid origin, finite and far from float's range limits.
+  static float stepFloat(float f, bool up) {
+    if (f == 0.0f)
+      return up ? std::numeric_limits<float>::denorm_min()
+                : -std::numeric_limits<float>::denorm_min();
+    uint32_t bits;
+    std::memcpy(&bits, &f, 4);
+    bits += ((f > 0) == up) ? 1 : -1;
+    std::memcpy(&f, &bits, 4);
+    return f;
+  }
   static float roundDown(double v) {
-    float f = static_cast<float>(v);
-    return static_cast<double>(f) > v ? std::nextafter(f, -INFINITY) : f;
+    const float f = static_cast<float>(v);
+    return static_cast<double>(f) > v ? stepFloat(f, false) : f;
   }
   static float roundUp(double v) {
-    float f = static_cast<float>(v);
-    return static_cast<double>(f) < v ? std::nextafter(f, INFINITY) : f;
+    const float f = static_cast<float>(v);
+    return static_cast<double>(f) < v ? stepFloat(f, true) : f;
   }
   static uint64_t pack(int64_t x, int64_t y, int64_t z) {
     constexpr int64_t kOff = 1 << 20;

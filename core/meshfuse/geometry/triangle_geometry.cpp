@@ -252,10 +252,29 @@ bool beyondPlane(const TriangleRef& s, const TriangleRef& t, double r) {
   const double da = dot(t.a - s.a, n), db = dot(t.b - s.a, n), dc = dot(t.c - s.a, n);
   return (da > lim && db > lim && dc > lim) || (da < -lim && db < -lim && dc < -lim);
 }
+
+// True if t lies entirely beyond r outside one edge of s, measured in s's plane (the edge's
+// inward normal n x e): a separating axis, so the triangles are farther apart than r.
+bool beyondAnEdge(const TriangleRef& s, const TriangleRef& t, double r) {
+  const Vec3 n = cross(s.b - s.a, s.c - s.a);
+  const Vec3* v[3] = {&s.a, &s.b, &s.c};
+  for (int i = 0; i < 3; ++i) {
+    const Vec3& p = *v[i];
+    const Vec3 e = *v[(i + 1) % 3] - p;
+    const Vec3 axis = cross(n, e);  // points into s
+    const double len = norm(axis);
+    if (!(len > 0)) return false;
+    const double lim = -r * len;
+    if (dot(t.a - p, axis) < lim && dot(t.b - p, axis) < lim && dot(t.c - p, axis) < lim)
+      return true;
+  }
+  return false;
+}
 }  // namespace
 
 bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r) {
   if (beyondPlane(s, t, r) || beyondPlane(t, s, r)) return false;
+  if (beyondAnEdge(s, t, r) || beyondAnEdge(t, s, r)) return false;
   const double r2 = r * r;
   const Vec3 sv[3] = {s.a, s.b, s.c};
   const Vec3 tv[3] = {t.a, t.b, t.c};
@@ -286,6 +305,18 @@ OverlapTester::OverlapTester(const TriangleRef& s, double parallel_cos, double t
 }
 
 bool OverlapTester::overlaps(const TriangleRef& t0) const {
+  // Quick rejects on t as given; they also hold for its shrunk copy, which lies inside it.
+  {
+    const double u0 = std::min({t0.a[i0_], t0.b[i0_], t0.c[i0_]}),
+                 u1 = std::max({t0.a[i0_], t0.b[i0_], t0.c[i0_]});
+    const double v0 = std::min({t0.a[i1_], t0.b[i1_], t0.c[i1_]}),
+                 v1 = std::max({t0.a[i1_], t0.b[i1_], t0.c[i1_]});
+    if (u1 < lo_[0] || u0 > hi_[0] || v1 < lo_[1] || v0 > hi_[1]) return false;
+    const double da = dot(t0.a - s_.a, n_), db = dot(t0.b - s_.a, n_), dc = dot(t0.c - s_.a, n_);
+    if ((da > thickness_ && db > thickness_ && dc > thickness_) ||
+        (da < -thickness_ && db < -thickness_ && dc < -thickness_))
+      return false;
+  }
   const TriangleRef t = shrunk(t0, 1e-7);
   const double da = dot(t.a - s_.a, n_), db = dot(t.b - s_.a, n_), dc = dot(t.c - s_.a, n_);
   const double dmax = std::max({std::abs(da), std::abs(db), std::abs(dc)});
