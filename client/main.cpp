@@ -1,4 +1,6 @@
 // meshfuse: the command-line client. `fuse` runs locally; later subcommands talk to a server.
+#include <malloc.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -7,6 +9,11 @@
 #include "fuse_command.h"
 
 int main(int argc, char** argv) {
+  // A run allocates and frees large buffers phase after phase. Serve them from the heap and keep
+  // freed memory mapped, so later phases reuse pages instead of faulting in fresh ones (page
+  // faults were a quarter of the demo's time on a virtual machine).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   CLI::App app{
       "meshfuse - quality preserving fusion of 3D scan meshes (every output vertex is an "
       "original measurement)"};

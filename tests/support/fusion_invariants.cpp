@@ -249,7 +249,9 @@ InvariantCounts expectFusionInvariants(const std::vector<ScanMesh>& inputs, cons
     frames.build(p);
     const RedundancyTest test(p, frames, o);
     bad = 0;
-    for (const auto& [f, g] : nearBoxPairs(frames.box, o.min_gap)) {
+    std::vector<Aabb> boxes(p.faceCount());
+    for (uint32_t f = 0; f < p.faceCount(); ++f) boxes[f] = frames.box(p, f);
+    for (const auto& [f, g] : nearBoxPairs(boxes, o.min_gap)) {
       if (p.face_scan[f] == p.face_scan[g]) continue;
       ++counts.redundant_pairs_checked;
       if (test.redundant(f, g) && bad++ < kShow)

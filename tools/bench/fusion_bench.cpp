@@ -69,7 +69,9 @@ void run(const Workload& w, int repeat) {
   const FusionProblem p = buildProblem(scans, offsets);
   FaceFrames frames;
   frames.build(p);
-  const double cell = 1.5 * (w.options.min_gap + frames.median_edge);
+  const double cell = faceGridCell(w.options.min_gap, frames);
+  std::vector<Aabb> all_boxes(p.faceCount());
+  for (uint32_t f = 0; f < p.faceCount(); ++f) all_boxes[f] = frames.box(p, f);
 
   std::vector<double> t_index, t_reduce, t_merge, t_total, t_mesh;
   ReduceResult red;
@@ -78,13 +80,13 @@ void run(const Workload& w, int repeat) {
     BoxGrid grid, merge_grid;
     HalfedgeMesh mesh;
     t_mesh.push_back(seconds([&] { mesh = buildProblemMesh(p, nullptr); }));
-    t_index.push_back(seconds([&] { grid.build(frames.box, p.face_scan, cell); }));
+    t_index.push_back(seconds([&] { grid.build(all_boxes, p.face_scan, cell); }));
     t_reduce.push_back(seconds([&] { red = reduceOverlap(p, frames, grid, mesh, w.options); }));
     std::vector<Aabb> boxes;
     std::vector<uint32_t> ids, tags;
     for (uint32_t f = 0; f < p.faceCount(); ++f)
       if (red.fate[f] == FaceFate::kKept) {
-        boxes.push_back(frames.box[f]);
+        boxes.push_back(all_boxes[f]);
         ids.push_back(f);
         tags.push_back(p.face_scan[f]);
       }
@@ -104,7 +106,8 @@ void run(const Workload& w, int repeat) {
       (unsigned long long)(red.deleted_redundant + red.dropped_bow_tie),
       (unsigned long long)(mer.seeds + mer.stitched), (unsigned long long)mer.seeds,
       median(t_reduce) * 1e3, median(t_merge) * 1e3, rm * 1e3, median(t_index) * 1e3,
-      median(t_mesh) * 1e3, median(t_total) * 1e3, static_cast<double>(triangles) / median(t_total) / 1e6);
+      median(t_mesh) * 1e3, median(t_total) * 1e3,
+      static_cast<double>(triangles) / median(t_total) / 1e6);
 
   std::printf(
       "%-22s merge detail (last run): setup %.1f ms, seeds %.1f ms, stitch %.1f ms, repair %.1f "
@@ -119,12 +122,12 @@ void run(const Workload& w, int repeat) {
   const double g = w.options.min_gap;
   uint64_t found_grid = 0, found_kd = 0;
   BoxGrid grid;
-  const double t_grid_build = seconds([&] { grid.build(frames.box, p.face_scan, cell); });
+  const double t_grid_build = seconds([&] { grid.build(all_boxes, p.face_scan, cell); });
   const double t_grid = seconds([&] {
     for (uint32_t f : queries) {
-      const Aabb q = frames.box[f].inflated(g);
+      const Aabb q = all_boxes[f].inflated(g);
       grid.forEachOverlapping(q, [&](const BoxGrid::Item& it) {
-        if (it.tag != p.face_scan[f] && q.overlaps(frames.box[it.id])) ++found_grid;
+        if (it.tag != p.face_scan[f] && q.overlaps(all_boxes[it.id])) ++found_grid;
       });
     }
   });
@@ -137,14 +140,14 @@ void run(const Workload& w, int repeat) {
   std::vector<std::pair<uint32_t, double>> hits;
   const double t_kd = seconds([&] {
     for (uint32_t f : queries) {
-      const Aabb q = frames.box[f].inflated(g);
+      const Aabb q = all_boxes[f].inflated(g);
       // A triangle's box lies within sqrt(3) x its radius of its centroid.
       const double radius = std::sqrt(3.0) * (g + frames.radius[f] + max_radius);
       double c[3] = {frames.centroid[f].x, frames.centroid[f].y, frames.centroid[f].z};
       hits.clear();
       tree->radiusSearch(c, radius * radius, hits, nanoflann::SearchParams(0, 0.0, false));
       for (const auto& h : hits)
-        if (p.face_scan[h.first] != p.face_scan[f] && q.overlaps(frames.box[h.first])) ++found_kd;
+        if (p.face_scan[h.first] != p.face_scan[f] && q.overlaps(all_boxes[h.first])) ++found_kd;
     }
   });
   delete tree;

@@ -1,4 +1,5 @@
 #include "meshfuse/fusion/face_frames.h"
+#include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
 
@@ -13,10 +14,13 @@ Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions
 
 void FaceFrames::build(const FusionProblem& p) {
   const uint32_t n = p.faceCount();
+  reserveHuge(canonical, n);
+  reserveHuge(centroid, n);
+  reserveHuge(normal, n);
+  reserveHuge(radius, n);
   canonical.resize(n);
   centroid.resize(n);
   normal.resize(n);
-  box.resize(n);
   radius.resize(n);
   double longest2 = 0;
   std::vector<double> sample;
@@ -33,7 +37,6 @@ void FaceFrames::build(const FusionProblem& p) {
         std::sqrt(std::max({squaredDistance(centroid[f], a), squaredDistance(centroid[f], b),
                             squaredDistance(centroid[f], c)}));
     normal[f] = triangleNormal(a, b, c);
-    box[f] = triangleBox(a, b, c);
     const double e =
         std::max({squaredDistance(a, b), squaredDistance(b, c), squaredDistance(c, a)});
     longest2 = std::max(longest2, e);

@@ -3,6 +3,7 @@
 // derived number is the same whatever order a file lists its faces and vertices in.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -17,16 +18,26 @@ struct FaceFrames {
   std::vector<Triangle> canonical;  // faces rotated to canonical order
   std::vector<Vec3> centroid, normal;
   std::vector<double> radius;  // largest distance from the centroid to a vertex
-  std::vector<Aabb> box;
   double longest_edge = 0;
   double median_edge = 0;  // of a sample; sizes the grid cells only, never a decision
 
   void build(const FusionProblem& problem);
+  Aabb box(const FusionProblem& p, uint32_t f) const {
+    const Triangle& t = canonical[f];
+    return triangleBox(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]);
+  }
   TriangleRef triangle(const FusionProblem& p, uint32_t f) const {
     const Triangle& t = canonical[f];
     return {p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]};
   }
 };
+
+// Cell size of the face grid reduce and merge query: 2.5 x (min gap + the median edge), the
+// fastest of 1.0 .. 4.0 measured with meshfuse-bench on the bunny workloads. A speed choice
+// only: no decision depends on it.
+inline double faceGridCell(double min_gap, const FaceFrames& frames) {
+  return std::max(2.5 * (min_gap + frames.median_edge), 1e-9);
+}
 
 // The face rotated so that its lexicographically smallest vertex comes first.
 Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions);

@@ -1,4 +1,5 @@
 #include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
 #include <chrono>
@@ -97,11 +98,11 @@ FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint3
     any_intensity |= scans[s].attribute("intensity") != nullptr;
   }
   offsets[scans.size()] = static_cast<uint32_t>(nv);
-  p.positions.reserve(nv);
-  p.vertex_scan.reserve(nv);
-  p.faces.reserve(nf);
-  p.face_scan.reserve(nf);
-  if (any_intensity) p.vertex_intensity.reserve(nv);
+  reserveHuge(p.positions, nv);
+  reserveHuge(p.vertex_scan, nv);
+  reserveHuge(p.faces, nf);
+  reserveHuge(p.face_scan, nf);
+  if (any_intensity) reserveHuge(p.vertex_intensity, nv);
   for (size_t s = 0; s < scans.size(); ++s) {
     const ScanMesh& scan = scans[s];
     p.sensors.push_back(scan.sensor);
@@ -160,13 +161,18 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
   }
   for (uint32_t h = 0; h < mesh.halfedgeCount(); ++h)
     report.border_edges_input += mesh.isBorder(HalfedgeId(h));
+  report.seconds_mesh = secondsSince(t0);
+  auto t1 = std::chrono::steady_clock::now();
   FaceFrames frames;
   frames.build(problem);
+  report.seconds_frames = secondsSince(t1);
+  t1 = std::chrono::steady_clock::now();
   BoxGrid grid;
-  // Cell: 1.5 x (query radius + a typical edge), the fastest of those measured on the bunny; a
-  // speed choice only, results do not depend on it.
-  const double cell = std::max(1.5 * (options.min_gap + frames.median_edge), 1e-9);
-  grid.build(frames.box, problem.face_scan, cell);
+  const double cell = faceGridCell(options.min_gap, frames);
+  grid.buildWith(
+      problem.faceCount(), [&](uint32_t f) { return frames.box(problem, f); }, problem.face_scan,
+      cell);
+  report.seconds_index = secondsSince(t1);
   report.seconds_prepare = secondsSince(t0);
 
   if (progress) progress->beginPhase("reduce", 0);
@@ -179,18 +185,18 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
 
   if (progress) progress->beginPhase("merge", 0);
   t0 = std::chrono::steady_clock::now();
-  // Merge sees only the kept faces (and adds what it creates): a fresh, smaller grid.
-  std::vector<Aabb> kept_boxes;
+  // Merge sees only the kept faces (and adds what it creates): a fresh grid, built in the
+  // memory of the pruned one.
   std::vector<uint32_t> kept_ids, kept_scans;
   for (uint32_t f = 0; f < problem.faceCount(); ++f)
     if (red.fate[f] == FaceFate::kKept) {
-      kept_boxes.push_back(frames.box[f]);
       kept_ids.push_back(f);
       kept_scans.push_back(problem.face_scan[f]);
     }
-  BoxGrid merge_grid;
-  merge_grid.build(kept_boxes, kept_scans, cell, kept_ids);
-  const MergeResult mer = mergeBorders(problem, frames, merge_grid, mesh, red.fate, options);
+  grid.buildWith(
+      static_cast<uint32_t>(kept_ids.size()),
+      [&](uint32_t i) { return frames.box(problem, kept_ids[i]); }, kept_scans, cell, kept_ids);
+  const MergeResult mer = mergeBorders(problem, frames, grid, mesh, red.fate, options);
   report.seconds_merge = secondsSince(t0);
   if (progress) progress->endPhase();
   report.border_vertices = mer.border_vertices;
@@ -203,7 +209,7 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
   report.merge_candidates_tested = mer.candidates_tested;
 
   std::vector<FusedFace> out;
-  out.reserve(problem.faceCount() + mer.created.size());
+  reserveHuge(out, problem.faceCount() + mer.created.size());
   auto gid = [&](uint32_t v) {
     const uint32_t s = problem.vertex_scan[v];
     return globalVertexId(s, v - offsets[s]);

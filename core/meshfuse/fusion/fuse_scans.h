@@ -33,6 +33,8 @@ struct FuseReport {
   uint64_t border_edges_input = 0, border_edges_before = 0, border_edges_after = 0;
   uint64_t merge_candidates_tested = 0;
   double seconds_prepare = 0, seconds_reduce = 0, seconds_merge = 0;
+  // Parts of prepare: the half-edge mesh (with input repair), per-face frames, the face grid.
+  double seconds_mesh = 0, seconds_frames = 0, seconds_index = 0;
 };
 
 // A face of the fused mesh: vertex ids are global ((scan, source vertex) pairs packed by

@@ -1,4 +1,5 @@
 #include "meshfuse/fusion/reduce_overlap.h"
+#include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
 #include <cmath>
@@ -31,7 +32,6 @@ bool RedundancyTest::sameSide(uint32_t f, uint32_t g) const {
 
 bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
   if (problem->face_scan[f] == problem->face_scan[g]) return false;
-  if (!frames->box[f].inflated(min_gap).overlaps(frames->box[g])) return false;
   const double reach = min_gap + frames->radius[f] + frames->radius[g];
   if (squaredDistance(frames->centroid[f], frames->centroid[g]) > reach * reach) return false;
   if (!sameSide(f, g)) return false;
@@ -42,6 +42,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
                            HalfedgeMesh& mesh, const FusionOptions& options) {
   const uint32_t n = p.faceCount();
   ReduceResult r;
+  reserveHuge(r.quality, n);
   r.fate.assign(n, FaceFate::kKept);
   r.quality.assign(n, 0.0);
   const RedundancyTest test(p, frames, options);
@@ -51,7 +52,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   // and only saves work: every decision below follows the priority order (sortByPriority).
   std::vector<uint32_t> order;
   for (uint32_t f = 0; f < n; ++f)
-    if (grid.anyOtherTagNear(frames.box[f].inflated(options.min_gap), p.face_scan[f]))
+    if (grid.anyOtherTagNear(frames.box(p, f).inflated(options.min_gap), p.face_scan[f]))
       order.push_back(f);
   r.candidate_faces = order.size();
   for (uint32_t f : order) {
@@ -71,7 +72,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     const uint32_t rf = rank[f];
     // Faces are decided in priority order, so a face of higher priority than f, or one already
     // deleted, matters to no later query: it is pruned from the grid when met.
-    grid.pruneOverlapping(frames.box[f].inflated(options.min_gap), scan,
+    grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), scan,
                           [&](const BoxGrid::Item& it) {
                             const uint32_t g = it.id;
                             if (rank[g] <= rf || r.fate[g] != FaceFate::kKept) return false;

@@ -49,7 +49,7 @@ struct RedundancyTest {
   bool sameSide(uint32_t f, uint32_t g) const;
 };
 
-// grid: built over frames.box with tag = scan. Reduce prunes it as it goes (faces it is done
+// grid: built over the faces' boxes with tag = scan. Reduce prunes it as it goes (faces it is done
 // with leave their cells), so it is of no use afterwards. mesh: the problem's half-edge mesh
 // (face ids = face indices); the faces reduce deletes are removed from it.
 ReduceResult reduceOverlap(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,

@@ -1,4 +1,5 @@
 #include "meshfuse/geometry/box_grid.h"
+#include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
 #include <bit>
@@ -41,29 +42,21 @@ uint32_t BoxGrid::findOrAddSlot(uint64_t key) {
   return static_cast<uint32_t>(i);
 }
 
-void BoxGrid::build(std::span<const Aabb> boxes, std::span<const uint32_t> tags, double cell_size,
-                    std::span<const uint32_t> ids) {
+void BoxGrid::startBuild(const Aabb& all, uint32_t count, double cell_size) {
   cell_ = cell_size;
   inv_cell_ = 1.0 / cell_size;
-  Aabb all;
-  for (const Aabb& b : boxes) all.extend(b);
   origin_ = all.empty() ? Vec3{} : all.lo;
-  cells_.clear();
   used_cells_ = 0;
   items_.clear();
   extra_.clear();
   extra_next_.clear();
-  rehash(std::max<size_t>(16, std::bit_ceil(boxes.size() / 2 + 1)));
-  // Two passes over the cells each box touches: count per cell, then fill (CSR by cell).
-  std::vector<Item> made(boxes.size());
-  for (uint32_t i = 0; i < boxes.size(); ++i) {
-    made[i] = makeItem(ids.empty() ? i : ids[i], boxes[i], tags[i]);
-    forEachCellKey(made[i], [&](uint64_t key) {
-      Cell& c = cells_[findOrAddSlot(key)];
-      ++c.end;
-      c.addTag(tags[i]);
-    });
-  }
+  const size_t capacity = std::max<size_t>(16, std::bit_ceil(size_t{count} / 2 + 1));
+  reserveHuge(cells_, capacity);
+  cells_.assign(capacity, Cell{});  // reuses the memory of a previous build where it fits
+  mask_ = capacity - 1;
+}
+
+void BoxGrid::layOutCells() {
   uint32_t total = 0;
   for (Cell& c : cells_) {
     if (c.key == ~0ull) continue;
@@ -71,10 +64,12 @@ void BoxGrid::build(std::span<const Aabb> boxes, std::span<const uint32_t> tags,
     total += c.end;
     c.end = c.begin;
   }
+  reserveHuge(items_, total);
   items_.resize(total);
-  for (uint32_t i = 0; i < boxes.size(); ++i)
-    forEachCellKey(made[i], [&](uint64_t key) { items_[cells_[findSlot(key)].end++] = made[i]; });
-  // Group each cell's entries by tag (stable, so entries keep item order within a run).
+}
+
+// Groups each cell's entries by tag (stable, so entries keep item order within a run).
+void BoxGrid::groupRuns() {
   runs_.clear();
   for (Cell& c : cells_) {
     if (c.key == ~0ull) continue;

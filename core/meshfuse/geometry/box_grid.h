@@ -32,7 +32,35 @@ class BoxGrid {
 
   // Item i has box boxes[i], tag tags[i] and id ids[i] (or i if ids is empty).
   void build(std::span<const Aabb> boxes, std::span<const uint32_t> tags, double cell_size,
-             std::span<const uint32_t> ids = {});
+             std::span<const uint32_t> ids = {}) {
+    buildWith(
+        static_cast<uint32_t>(boxes.size()), [&](uint32_t i) { return boxes[i]; }, tags, cell_size,
+        ids);
+  }
+  // The same with item i's box given by box_of(i) (no array of boxes needed). Building again
+  // reuses the grid's memory.
+  template <typename BoxOf>
+  void buildWith(uint32_t count, BoxOf&& box_of, std::span<const uint32_t> tags, double cell_size,
+                 std::span<const uint32_t> ids = {}) {
+    Aabb all;
+    for (uint32_t i = 0; i < count; ++i) all.extend(box_of(i));
+    startBuild(all, count, cell_size);
+    // Two passes over the cells each box touches: count per cell, then fill (CSR by cell).
+    for (uint32_t i = 0; i < count; ++i) {
+      const Item it = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
+      forEachCellKey(it, [&](uint64_t key) {
+        Cell& c = cells_[findOrAddSlot(key)];
+        ++c.end;
+        c.addTag(it.tag);
+      });
+    }
+    layOutCells();
+    for (uint32_t i = 0; i < count; ++i) {
+      const Item it = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
+      forEachCellKey(it, [&](uint64_t key) { items_[cells_[findSlot(key)].end++] = it; });
+    }
+    groupRuns();
+  }
   // Cells are computed from the stored (float, relative) boxes, for items and queries alike, so
   // an item is always found in the cells it was entered in.
   // Adds an item after build (merge's created triangles).
@@ -221,6 +249,9 @@ class BoxGrid {
   uint32_t findOrAddSlot(uint64_t key);
   void rehash(size_t capacity);
   Item makeItem(uint32_t id, const Aabb& box, uint32_t tag) const;
+  void startBuild(const Aabb& all, uint32_t count, double cell_size);
+  void layOutCells();
+  void groupRuns();
   // fn(cell key) for every cell the item's (stored) box touches.
   template <typename Fn>
   void forEachCellKey(const Item& it, Fn&& fn) const {

@@ -1,4 +1,5 @@
 #include "meshfuse/io/fused_ply_writer.h"
+#include "meshfuse/common/huge_pages.h"
 
 #include <unistd.h>
 
@@ -188,7 +189,7 @@ Status writeFusedPly(const std::string& path, const std::vector<ScanMesh>& scans
     for (const auto& c : cols) feed[s].push_back(scans[s].attribute(c.input_name));
 
   std::string out;
-  out.reserve(static_cast<size_t>(count) * 32 + faces.size() * 20 + 4096);
+  reserveHuge(out, static_cast<size_t>(count) * 32 + faces.size() * 20 + 4096);
   appendHeaderStart(out, options);
   for (size_t s = 0; s < scans.size(); ++s)
     out += "comment input " + std::to_string(s) + " " + scans[s].file + "\n";

@@ -1,4 +1,5 @@
 #include "meshfuse/io/ply_reader.h"
+#include "meshfuse/common/huge_pages.h"
 
 #include <bit>
 #include <cctype>
@@ -397,6 +398,7 @@ class PlyParser {
     for (int a = 0; a < 3; ++a)
       if (axis_column_[a] < 0)
         return headerError(e, std::string("vertex element has no property ") + "xyz"[a]);
+    reserveHuge(mesh_.positions, e.count);
     mesh_.positions.resize(e.count);
     return Status::ok();
   }
@@ -499,7 +501,7 @@ class PlyParser {
         list = static_cast<int>(k);
     if (list < 0) return headerError(e, "face element has no vertex_indices list");
     if (!seen_vertex) return headerError(e, "face element comes before the vertex element");
-    mesh_.triangles.reserve(mesh_.triangles.size() + e.count);
+    reserveHuge(mesh_.triangles, mesh_.triangles.size() + e.count);
     // Scalar face properties become face attribute columns.
     std::vector<int> column(e.properties.size(), -1);
     for (size_t k = 0; k < e.properties.size(); ++k) {

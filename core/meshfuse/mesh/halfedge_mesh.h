@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "meshfuse/common/huge_pages.h"
 #include "meshfuse/common/status.h"
 #include "meshfuse/mesh/scan_mesh.h"
 
@@ -50,11 +51,11 @@ class HalfedgeMesh {
   explicit HalfedgeMesh(uint32_t vertex_count = 0) : vertex_out_(vertex_count, kNoIndex) {}
 
   void reserveFaces(size_t n) {
-    face_he_.reserve(n);
-    he_head_.reserve(n * 4);
-    he_next_.reserve(n * 4);
-    he_prev_.reserve(n * 4);
-    he_face_.reserve(n * 4);
+    reserveHuge(face_he_, n);
+    reserveHuge(he_head_, n * 4);
+    reserveHuge(he_next_, n * 4);
+    reserveHuge(he_prev_, n * 4);
+    reserveHuge(he_face_, n * 4);
   }
 
   struct AddResult {

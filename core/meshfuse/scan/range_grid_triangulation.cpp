@@ -1,4 +1,5 @@
 #include "meshfuse/scan/range_grid_triangulation.h"
+#include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
 #include <cmath>
@@ -41,7 +42,7 @@ Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGrid
 
   // Candidate triangles, all counter-clockwise in (col, row) grid space.
   std::vector<Triangle> tris;
-  tris.reserve(P.size() * 2);
+  reserveHuge(tris, P.size() * 2);
   auto edgesOk = [&](uint32_t a, uint32_t b, uint32_t c) {
     ++st.candidates;
     if (squaredDistance(P[a], P[b]) > max_edge2 || squaredDistance(P[b], P[c]) > max_edge2 ||
