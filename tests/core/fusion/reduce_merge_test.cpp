@@ -168,6 +168,35 @@ TEST(Reduce, OppositeFacingSurfacesAreNotRedundant) {
   EXPECT_EQ(rep.inputs[0].deleted + rep.inputs[1].deleted, 0u);
 }
 
+TEST(InputRepair, NonManifoldAndFlippedFacesAreDroppedNotFatal) {
+  // Strip A with a third face on one of its interior edges (non-manifold edge), a face wound
+  // against its neighbours, and an exact duplicate; strip B overlaps it. Fusion drops what does
+  // not fit a 2-manifold, says how many, and the result keeps every invariant.
+  ScanMesh a = testing::strip("A", 0, 0, 0, 4);
+  const uint32_t apex = a.vertexCount();
+  a.positions.push_back({1.5, 0.5, 0.7});
+  a.triangles.push_back({1, 6, apex});               // edge 1-6 already has two faces
+  a.triangles.push_back({a.triangles[5][0], a.triangles[5][2], a.triangles[5][1]});  // flipped copy
+  a.triangles.push_back(a.triangles[0]);             // duplicate
+  std::vector<ScanMesh> scans = {a, testing::strip("B", 3, 0, 0.0002, 4)};
+  const FusionOptions o = unitOptions(0.3, 1.5);
+  FuseReport rep;
+  auto fused = fuseScans(scans, o, rep);
+  ASSERT_TRUE(fused.isOk()) << fused.status().message();
+  EXPECT_EQ(rep.inputs[0].repaired_dropped, 3u);
+  EXPECT_EQ(rep.inputs[0].triangles, 8u);
+  EXPECT_EQ(rep.inputs[1].repaired_dropped, 0u);
+  // Which faces go must not depend on the file's face order: reversed, the same faces remain.
+  ScanMesh reversed = a;
+  std::reverse(reversed.triangles.begin(), reversed.triangles.end());
+  std::vector<ScanMesh> scans2 = {reversed, testing::strip("B", 3, 0, 0.0002, 4)};
+  FuseReport rep2;
+  auto fused2 = fuseScans(scans2, o, rep2);
+  ASSERT_TRUE(fused2.isOk());
+  EXPECT_EQ(facesOf(*fused, false), facesOf(*fused2, false));
+  expectInvariants(scans, *fused, o);
+}
+
 TEST(Merge, LadderAcrossAGapIsClosedWithSeedsAndStitches) {
   // A: [0,4] x [0,1]; B: [0,4] x [1.5,2.5]; gap 0.5 between y = 1 and y = 1.5. Every top
   // vertex of A and the vertex right above it in B are mutual nearest: 5 seeds. The four
