@@ -106,15 +106,24 @@ InvariantCounts expectFusionInvariants(const std::vector<ScanMesh>& inputs, cons
   std::set<std::pair<uint32_t, uint32_t>> provenance_seen;
   for (uint32_t v = 0; v < out.vertexCount(); ++v) {
     const uint32_t s = static_cast<uint32_t>(vscan->value(v));
-    const uint32_t i = static_cast<uint32_t>(vsrc->value(v));
+    const uint32_t source = static_cast<uint32_t>(vsrc->value(v));
     v_scan[v] = s;
+    // The input vertex with that source index (vertex = source index unless the scan keeps a
+    // source_index column, which is ascending).
+    uint32_t i = source;
+    if (s < inputs.size() && !inputs[s].source_index.empty()) {
+      const auto& idx = inputs[s].source_index;
+      const auto it = std::lower_bound(idx.begin(), idx.end(), source);
+      i = it != idx.end() && *it == source ? static_cast<uint32_t>(it - idx.begin()) : kNoIndex;
+    }
     v_src[v] = i;
     if (s >= inputs.size() || i >= inputs[s].vertexCount()) {
       if (bad++ < kShow)
-        ADD_FAILURE() << "vertex " << v << ": provenance (" << s << ", " << i << ") out of range";
+        ADD_FAILURE() << "vertex " << v << ": provenance (" << s << ", " << source
+                      << ") is no input vertex";
       continue;
     }
-    if (!provenance_seen.insert({s, i}).second && bad++ < kShow)
+    if (!provenance_seen.insert({s, source}).second && bad++ < kShow)
       ADD_FAILURE() << "vertex " << v << ": provenance (" << s << ", " << i << ") written twice";
     const Vec3& a = out.positions[v];
     const Vec3& b = inputs[s].positions[i];

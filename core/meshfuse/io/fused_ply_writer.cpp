@@ -226,7 +226,8 @@ Status writeFusedPly(const std::string& path, const std::vector<ScanMesh>& scans
       }
       const uint32_t sid = static_cast<uint32_t>(s);
       put(ScalarType::kUInt32, reinterpret_cast<const unsigned char*>(&sid), false);
-      put(ScalarType::kUInt32, reinterpret_cast<const unsigned char*>(&v), true);
+      const uint32_t source = scan.sourceIndex(v);
+      put(ScalarType::kUInt32, reinterpret_cast<const unsigned char*>(&source), true);
     }
   }
   for (const FusedFace& f : faces) {

@@ -1,7 +1,8 @@
 // Writes the fused mesh as PLY (binary little endian by default, or ascii):
 //   vertex: x y z in the inputs' own types (the widest where inputs differ), every other
 //           vertex property of the inputs by name, `uint scan_id` (0-based input index) and
-//           `uint source_vertex` (index in that input's vertex element);
+//           `uint source_vertex` (index in that input's vertex element, or for a PTX scan the
+//           point's position among its point lines: ScanMesh::sourceIndex);
 //   face:   `list uchar int vertex_indices`, `int scan_id` (input index, -1 if made by merge).
 // Only referenced vertices are written, ordered by (scan_id, source_vertex). An input property
 // already called scan_id or source_vertex (a fused mesh fused again) is kept as prior_scan_id /

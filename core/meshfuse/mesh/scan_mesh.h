@@ -78,11 +78,16 @@ struct ScanMesh {
   std::vector<AttributeColumn> face_attributes;
   std::optional<RangeGrid> grid;
   Sensor sensor;
+  // The point each vertex is in the source file, when that is not its index: a PTX scan keeps
+  // only points with a return, and source_index[v] is v's position among the scan's
+  // cols x rows point lines (no-return points counted). Empty: vertex v is point v.
+  std::vector<uint32_t> source_index;
 
   // Counters of what the reader had to drop (reported in the stats).
   uint64_t dropped_degenerate_faces = 0;  // repeated index or fewer than three vertices
 
   uint32_t vertexCount() const { return static_cast<uint32_t>(positions.size()); }
+  uint32_t sourceIndex(uint32_t v) const { return source_index.empty() ? v : source_index[v]; }
   const AttributeColumn* attribute(const std::string& name) const {
     for (const auto& a : attributes)
       if (a.name == name) return &a;

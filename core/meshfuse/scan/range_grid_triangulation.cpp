@@ -29,6 +29,42 @@ double medianNeighbourSpacing(const ScanMesh& scan, const RangeGrid& g) {
   return d[d.size() / 2];
 }
 
+// Median angle between the beams of grid neighbours, for a scanner at `origin`.
+double medianAngularStep(const ScanMesh& scan, const RangeGrid& g, const Vec3& origin) {
+  std::vector<double> a;
+  a.reserve(scan.positions.size() * 2);
+  auto angle = [&](uint32_t u, uint32_t v) {
+    const Vec3 du = scan.positions[u] - origin, dv = scan.positions[v] - origin;
+    return std::atan2(norm(cross(du, dv)), dot(du, dv));
+  };
+  for (uint32_t r = 0; r < g.rows; ++r)
+    for (uint32_t c = 0; c < g.cols; ++c) {
+      const uint32_t v = g.at(r, c);
+      if (v == kNoIndex) continue;
+      if (c + 1 < g.cols && g.at(r, c + 1) != kNoIndex) a.push_back(angle(v, g.at(r, c + 1)));
+      if (r + 1 < g.rows && g.at(r + 1, c) != kNoIndex) a.push_back(angle(v, g.at(r + 1, c)));
+    }
+  if (a.empty()) return 0;
+  std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+  return a[a.size() / 2];
+}
+
+// Does the scan cover the full circle: are the beams of the last and the first column as close
+// as those of neighbouring columns (median over the rows where both have a point)?
+bool coversFullCircle(const ScanMesh& scan, const RangeGrid& g, const Vec3& origin, double step) {
+  if (g.cols < 3 || !(step > 0)) return false;
+  std::vector<double> a;
+  for (uint32_t r = 0; r < g.rows; ++r) {
+    const uint32_t u = g.at(r, g.cols - 1), v = g.at(r, 0);
+    if (u == kNoIndex || v == kNoIndex) continue;
+    const Vec3 du = scan.positions[u] - origin, dv = scan.positions[v] - origin;
+    a.push_back(std::atan2(norm(cross(du, dv)), dot(du, dv)));
+  }
+  if (a.size() < 3) return false;
+  std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+  return a[a.size() / 2] < 1.5 * step;
+}
+
 }  // namespace
 
 Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGridStats* stats_out) {
@@ -36,26 +72,42 @@ Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGrid
   const RangeGrid& g = *scan.grid;
   RangeGridStats st;
   st.median_spacing = medianNeighbourSpacing(scan, g);
-  st.max_edge = o.max_edge > 0 ? o.max_edge : o.max_edge_factor * st.median_spacing;
+  const bool point_sensor = scan.sensor.kind == SensorKind::kViewpoint;
+  const Vec3 origin = scan.sensor.position;
+  if (point_sensor) st.angular_step = medianAngularStep(scan, g, origin);
+  // Fixed limit, or per triangle: factor x angular step x the farthest vertex's range.
+  const bool by_range = o.max_edge <= 0 && point_sensor;
+  st.max_edge =
+      o.max_edge > 0 ? o.max_edge : (by_range ? 0 : o.max_edge_factor * st.median_spacing);
   const double max_edge2 = st.max_edge * st.max_edge;
+  const double per_range = o.max_edge_factor * st.angular_step;
   const auto& P = scan.positions;
+  st.wrapped = point_sensor && o.wrap && coversFullCircle(scan, g, origin, st.angular_step);
 
   // Candidate triangles, all counter-clockwise in (col, row) grid space.
   std::vector<Triangle> tris;
   reserveHuge(tris, P.size() * 2);
   auto edgesOk = [&](uint32_t a, uint32_t b, uint32_t c) {
     ++st.candidates;
-    if (squaredDistance(P[a], P[b]) > max_edge2 || squaredDistance(P[b], P[c]) > max_edge2 ||
-        squaredDistance(P[c], P[a]) > max_edge2) {
+    double limit2 = max_edge2;
+    if (by_range) {
+      const double range =
+          std::max({distance(P[a], origin), distance(P[b], origin), distance(P[c], origin)});
+      limit2 = per_range * range * per_range * range;
+    }
+    if (squaredDistance(P[a], P[b]) > limit2 || squaredDistance(P[b], P[c]) > limit2 ||
+        squaredDistance(P[c], P[a]) > limit2) {
       ++st.rejected_long;
       return false;
     }
     return true;
   };
+  const uint32_t last_block = st.wrapped ? g.cols : g.cols - 1;  // block c joins c and c + 1
   for (uint32_t r = 0; r + 1 < g.rows; ++r)
-    for (uint32_t c = 0; c + 1 < g.cols; ++c) {
-      const uint32_t p00 = g.at(r, c), p01 = g.at(r, c + 1);
-      const uint32_t p10 = g.at(r + 1, c), p11 = g.at(r + 1, c + 1);
+    for (uint32_t c = 0; c < last_block; ++c) {
+      const uint32_t cn = c + 1 == g.cols ? 0 : c + 1;
+      const uint32_t p00 = g.at(r, c), p01 = g.at(r, cn);
+      const uint32_t p10 = g.at(r + 1, c), p11 = g.at(r + 1, cn);
       const int present =
           (p00 != kNoIndex) + (p01 != kNoIndex) + (p10 != kNoIndex) + (p11 != kNoIndex);
       if (present < 3) continue;

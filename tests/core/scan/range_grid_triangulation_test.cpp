@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <set>
 
 #include "meshfuse/io/conf_reader.h"
@@ -139,6 +141,68 @@ TEST(RangeGridTriangulation, ConnectedFansAroundAVertexAreKept) {
   ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
   EXPECT_EQ(s.triangles.size(), 6u);
   EXPECT_EQ(st.dropped_bow_tie, 0u);
+}
+
+// A terrestrial panorama: scanner at the origin, columns = azimuth in 1 degree steps, rows =
+// elevation from -10 degrees in 1 degree steps; every point at range 5 m except columns
+// [first_near, last_near], at 2 m (an object in front of the wall).
+ScanMesh panorama(uint32_t cols, uint32_t first_near, uint32_t last_near) {
+  ScanMesh s;
+  s.file = "panorama";
+  s.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  const uint32_t rows = 20;
+  RangeGrid g;
+  g.cols = cols;
+  g.rows = rows;
+  g.cell_vertex.assign(size_t(cols) * rows, kNoIndex);
+  const double deg = std::numbers::pi / 180;
+  for (uint32_t r = 0; r < rows; ++r)
+    for (uint32_t c = 0; c < cols; ++c) {
+      const double az = c * deg, el = (static_cast<double>(r) - 10) * deg;
+      const double range = c >= first_near && c <= last_near ? 2.0 : 5.0;
+      g.cell_vertex[size_t(r) * cols + c] = s.vertexCount();
+      s.positions.push_back({range * std::cos(el) * std::cos(az),
+                             range * std::cos(el) * std::sin(az), range * std::sin(el)});
+    }
+  s.grid = g;
+  s.sensor.kind = SensorKind::kViewpoint;
+  s.sensor.position = {0, 0, 0};
+  return s;
+}
+
+TEST(RangeGridTriangulation, FullCirclePanoramaWrapsAndDepthJumpsAreCut) {
+  ScanMesh s = panorama(360, 100, 120);
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
+  EXPECT_NEAR(st.angular_step, std::numbers::pi / 180, 1e-6);
+  EXPECT_TRUE(st.wrapped);
+  // 360 blocks per row pair (the last joins column 359 to 0), 19 row pairs, 2 triangles each;
+  // the blocks 99|100 and 120|121 span the 2 m -> 5 m jump and are rejected.
+  EXPECT_EQ(st.rejected_long, 2u * 19 * 2);
+  EXPECT_EQ(s.triangles.size(), 2u * 19 * 360 - 2u * 19 * 2);
+  for (const Triangle& t : s.triangles) {
+    const Vec3 c = (s.positions[t[0]] + s.positions[t[1]] + s.positions[t[2]]) / 3.0;
+    const Vec3 n = triangleNormal(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]]);
+    EXPECT_LT(dot(n, c), 0) << "normals face the scanner";
+  }
+  const auto mr = testing::openMeshCheck(s.positions, s.triangles);
+  EXPECT_EQ(mr.refused_faces, 0u);
+  EXPECT_EQ(mr.nonmanifold_vertices, 0u);
+}
+
+TEST(RangeGridTriangulation, HalfPanoramaDoesNotWrap) {
+  ScanMesh s = panorama(180, 200, 200);  // no near object
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
+  EXPECT_FALSE(st.wrapped);
+  EXPECT_EQ(s.triangles.size(), 2u * 19 * 179);
+  // With wrapping switched off a full circle stays open too.
+  ScanMesh full = panorama(360, 400, 400);
+  RangeGridOptions o;
+  o.wrap = false;
+  ASSERT_TRUE(triangulateRangeGrid(full, o, &st).isOk());
+  EXPECT_FALSE(st.wrapped);
+  EXPECT_EQ(full.triangles.size(), 2u * 19 * 359);
 }
 
 TEST(RangeGridTriangulation, BunnyScansAreManifoldAndFaceTheirSensor) {
