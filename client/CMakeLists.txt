@@ -1,5 +1,8 @@
 add_executable(meshfuse
   main.cpp
+  cli_common.cpp
+  convert_command.cpp
+  eval_command.cpp
   fuse_command.cpp
   terminal_progress.cpp
 )

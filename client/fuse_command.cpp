@@ -11,6 +11,7 @@
 #include "meshfuse/io/conf_reader.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/scan/load_scan.h"
+#include "cli_common.h"
 #include "terminal_progress.h"
 
 namespace meshfuse::cli {
@@ -27,7 +28,7 @@ struct FuseArgs {
   std::string reduce_rule = "hole-free";
   double normal_angle = 60, opposite_angle = 150, max_crease = 90;
   double max_edge = 0, max_edge_factor = 4, max_beam_angle = 85;
-  double distance_max = 100, intensity_max = 1;
+  double distance_max = 30, intensity_max = 1;
   std::string stats_json;
   bool ascii = false, quiet = false;
 };
@@ -36,27 +37,7 @@ double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-int fail(int code, const std::string& message) {
-  std::fprintf(stderr, "meshfuse fuse: %s\n", message.c_str());
-  return code;
-}
-
-int exitCodeFor(const Status& st) { return st.code() == StatusCode::kIoError ? 1 : 2; }
-
-// Numeric checks whose message fits on a line (CLI11's own print the bounds with all digits of
-// DBL_MAX).
-CLI::Validator numberAtLeast(double lo, bool inclusive, const char* name) {
-  return CLI::Validator(
-      [lo, inclusive](std::string& in) -> std::string {
-        double v;
-        if (CLI::detail::lexical_cast(in, v) && (inclusive ? v >= lo : v > lo)) return {};
-        return "must be a number " + std::string(inclusive ? ">= " : "> ") +
-               CLI::detail::to_string(lo) + ", not '" + in + "'";
-      },
-      name);
-}
-const CLI::Validator kNonNegative = numberAtLeast(0, true, "NONNEGATIVE");
-const CLI::Validator kPositive = numberAtLeast(0, false, "POSITIVE");
+int fail(int code, const std::string& message) { return cli::fail("fuse", code, message); }
 
 int runFuse(const FuseArgs& a) {
   const auto t_start = std::chrono::steady_clock::now();
@@ -85,43 +66,32 @@ int runFuse(const FuseArgs& a) {
   opt.quality.distance_max = a.distance_max;
   opt.quality.intensity_max = a.intensity_max;
 
-  Registration reg;
-  LoadOptions load;
-  load.grid.max_edge = a.max_edge;
-  load.grid.max_edge_factor = a.max_edge_factor;
-  load.grid.max_beam_angle_deg = a.max_beam_angle;
-  std::vector<std::string> inputs = a.inputs;
-  if (!a.conf.empty()) {
-    auto r = readConf(a.conf);
-    if (!r.isOk()) return fail(exitCodeFor(r.status()), r.status().message());
-    reg = std::move(r).value();
-    load.registration = &reg;
-    if (inputs.empty())
-      for (const auto& e : reg.entries) inputs.push_back(reg.resolve(e));
-  }
-  if (inputs.size() < 2) return fail(2, "need at least two inputs (or --conf listing them)");
   {
     namespace fs = std::filesystem;
     std::error_code ec;
-    for (const auto& in : inputs)
+    for (const auto& in : a.inputs)
       if (fs::equivalent(in, a.output, ec))
         return fail(2, a.output + ": output would overwrite an input");
   }
-
+  RangeGridOptions grid;
+  grid.max_edge = a.max_edge;
+  grid.max_edge_factor = a.max_edge_factor;
+  grid.max_beam_angle_deg = a.max_beam_angle;
   TerminalProgress progress(!a.quiet);
-  std::vector<ScanMesh> scans;
-  std::vector<LoadReport> loads(inputs.size());
-  double read_s = 0, tri_s = 0;
-  progress.beginPhase("read", inputs.size());
-  for (size_t i = 0; i < inputs.size(); ++i) {
-    auto s = loadScan(inputs[i], load, &loads[i]);
-    if (!s.isOk()) return fail(exitCodeFor(s.status()), s.status().message());
-    scans.push_back(std::move(s).value());
-    read_s += loads[i].seconds_read;
-    tri_s += loads[i].seconds_triangulate;
-    progress.advance(i + 1);
+  LoadedInputs loaded;
+  if (int rc = loadInputs("fuse", a.inputs, a.conf, grid, progress, loaded)) return rc;
+  std::vector<ScanMesh>& scans = loaded.scans;
+  const std::vector<LoadReport>& loads = loaded.reports;
+  const double read_s = loaded.seconds_read, tri_s = loaded.seconds_triangulate;
+  if (scans.size() < 2)
+    return fail(2, "need at least two scans (two inputs, a multi-scan PTX, or a --conf listing them)");
+  {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    for (const auto& e : loaded.registration.entries)
+      if (fs::equivalent(loaded.registration.resolve(e), a.output, ec))
+        return fail(2, a.output + ": output would overwrite an input");
   }
-  progress.endPhase();
 
   FuseReport report;
   auto fused = fuseScans(scans, opt, report, &progress);
@@ -210,7 +180,7 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "fuse",
       "Fuse registered scans into one triangle mesh whose vertices are all original "
-      "measurements.\nInputs: PLY meshes or Stanford range-grid PLYs (with --conf).");
+      "measurements.\nInputs: PLY meshes, Stanford range-grid PLYs (with --conf), Leica PTX (each scan its own input).");
   cmd->add_option("inputs", args->inputs,
                   "input scans IN1 IN2 [IN...] (default with --conf: every bmesh in it)");
   cmd->add_option("-o,--output", args->output,
@@ -260,7 +230,7 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 90.0));
   cmd->add_option("--distance-max", args->distance_max,
-                  "metres; range at which the distance quality reaches 0")
+                  "metres; range at which the distance quality reaches 0 (about the longest range of the survey: noise grows with range, and a term that barely changes over the survey lets orientation and area outvote it)")
       ->capture_default_str()
       ->check(kPositive);
   cmd->add_option("--intensity-max", args->intensity_max,

@@ -6,6 +6,8 @@
 #include <exception>
 #include <string>
 
+#include "convert_command.h"
+#include "eval_command.h"
 #include "fuse_command.h"
 
 int main(int argc, char** argv) {
@@ -25,6 +27,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "meshfuse 0.1.0");
   int exit_code = 0;
   meshfuse::cli::addFuseCommand(app, exit_code);
+  meshfuse::cli::addConvertCommand(app, exit_code);
+  meshfuse::cli::addEvalCommand(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -3,12 +3,14 @@ add_library(meshfuse_core STATIC
   meshfuse/mesh/scalar_type.cpp
   meshfuse/mesh/halfedge_mesh.cpp
   meshfuse/mesh/fan_repair.cpp
+  meshfuse/mesh/mesh_stats.cpp
   meshfuse/geometry/triangle_geometry.cpp
   meshfuse/geometry/uniform_grid.cpp
   meshfuse/geometry/box_grid.cpp
   meshfuse/io/ply_reader.cpp
   meshfuse/io/conf_reader.cpp
   meshfuse/io/fused_ply_writer.cpp
+  meshfuse/io/ptx.cpp
   meshfuse/scan/range_grid_triangulation.cpp
   meshfuse/scan/registration.cpp
   meshfuse/scan/load_scan.cpp
@@ -17,6 +19,13 @@ add_library(meshfuse_core STATIC
   meshfuse/fusion/reduce_overlap.cpp
   meshfuse/fusion/merge_borders.cpp
   meshfuse/fusion/fuse_scans.cpp
+  meshfuse/scene/scene_description.cpp
+  meshfuse/scene/scene.cpp
+  meshfuse/scene/relief.cpp
+  meshfuse/scene/scene_json.cpp
+  meshfuse/scene/hall_layout.cpp
+  meshfuse/eval/mesh_evaluation.cpp
 )
 target_include_directories(meshfuse_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshfuse_core PRIVATE meshfuse_warnings)
+target_link_libraries(meshfuse_core PRIVATE nlohmann_json::nlohmann_json)

@@ -14,3 +14,8 @@ target_link_libraries(meshfuse-bunny-split PRIVATE meshfuse_experiments meshfuse
 find_package(nanoflann CONFIG REQUIRED)
 add_executable(meshfuse-bench bench/fusion_bench.cpp)
 target_link_libraries(meshfuse-bench PRIVATE meshfuse_experiments meshfuse_warnings CLI11::CLI11 nanoflann::nanoflann)
+
+add_executable(meshfuse-ptx-bench bench/ptx_bench.cpp)
+target_link_libraries(meshfuse-ptx-bench PRIVATE meshfuse_core meshfuse_warnings CLI11::CLI11)
+
+add_subdirectory(scansim)

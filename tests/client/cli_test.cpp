@@ -132,8 +132,8 @@ TEST(Cli, MissingOrUnregisteredInputsAndTooFewInputs) {
   expectOneLineFailure({"fuse", "--conf", fixture("good/grids.conf"), "-o", out, gridA(), unlisted},
                        2, {"unlisted_scan.ply", "not listed"}, out_dir);
 
-  expectOneLineFailure({"fuse", "-o", out, gridA()}, 2, {"at least two inputs"}, out_dir);
-  expectOneLineFailure({"fuse", "-o", out}, 2, {"at least two inputs"}, out_dir);
+  expectOneLineFailure({"fuse", "-o", out, gridA()}, 2, {"at least two scans"}, out_dir);
+  expectOneLineFailure({"fuse", "-o", out}, 2, {"at least two scans"}, out_dir);
 }
 
 TEST(Cli, BadOptionsFailWithOneLine) {

@@ -36,7 +36,7 @@ Result<QualityWeights> parseQualityWeights(const std::string& text);
 
 struct QualityOptions {
   QualityWeights weights = *qualityPreset("tls");
-  double distance_max = 100.0;  // metres at which the distance term reaches 0
+  double distance_max = 30.0;  // metres at which the distance term reaches 0
   double intensity_max = 1.0;   // intensity at which the intensity term reaches 1
   double area_edge = 0.005;     // metres; the fusion sets it to max_gap
 };

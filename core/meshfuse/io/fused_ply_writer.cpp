@@ -162,6 +162,8 @@ Status writeFusedPly(const std::string& path, const std::vector<ScanMesh>& scans
   for (size_t s = 0; s < scans.size(); ++s) remap[s].assign(scans[s].vertexCount(), kNoIndex);
   for (const FusedFace& f : faces)
     for (uint64_t g : f.v) remap[scanOf(g)][vertexOf(g)] = 0;
+  if (options.all_vertices)
+    for (auto& m : remap) std::fill(m.begin(), m.end(), 0u);
   uint32_t count = 0;
   for (auto& m : remap)
     for (uint32_t& v : m)

@@ -21,6 +21,7 @@ namespace meshfuse {
 
 struct PlyWriteOptions {
   bool ascii = false;
+  bool all_vertices = false;  // write every input vertex, referenced or not (convert --points-only)
   std::vector<std::string> comments;
 };
 

@@ -1,8 +1,11 @@
 #include "meshfuse/scan/load_scan.h"
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 
 #include "meshfuse/io/ply_reader.h"
+#include "meshfuse/io/ptx.h"
 #include "meshfuse/scan/registration.h"
 
 namespace meshfuse {
@@ -39,6 +42,45 @@ Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options, L
     return Status::invalid(path + (scan.grid ? ": range grid yields no triangles"
                                              : ": no triangles (no faces and no range_grid)"));
   return scan;
+}
+
+bool isPtxPath(const std::string& path) {
+  if (path.size() < 4) return false;
+  std::string ext = path.substr(path.size() - 4);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".ptx";
+}
+
+Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptions& options,
+                                        std::vector<LoadReport>* reports) {
+  std::vector<ScanMesh> scans;
+  if (!isPtxPath(path)) {
+    LoadReport rep;
+    auto s = loadScan(path, options, &rep);
+    if (!s.isOk()) return s.status();
+    scans.push_back(std::move(s).value());
+    if (reports) reports->push_back(rep);
+    return scans;
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  auto read = readPtxScans(path);
+  if (!read.isOk()) return read.status();
+  scans = std::move(read).value();
+  const double read_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (size_t k = 0; k < scans.size(); ++k) {
+    LoadReport rep;
+    rep.seconds_read = read_s / static_cast<double>(scans.size());
+    t0 = std::chrono::steady_clock::now();
+    MESHFUSE_RETURN_IF_ERROR(triangulateRangeGrid(scans[k], options.grid, &rep.grid));
+    rep.triangulated = true;
+    rep.seconds_triangulate =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (scans[k].triangles.empty())
+      return Status::invalid(scans[k].file + ": range grid yields no triangles");
+    if (reports) reports->push_back(rep);
+  }
+  return scans;
 }
 
 }  // namespace meshfuse

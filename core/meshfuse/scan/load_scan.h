@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "meshfuse/common/status.h"
 #include "meshfuse/io/conf_reader.h"
@@ -21,10 +22,18 @@ struct LoadReport {
   double seconds_read = 0, seconds_triangulate = 0;
 };
 
-// Reads `path`; registers it if a .conf is given (p_world = R(q)^T p + t, rounded to the file's
-// type); gives it a sensor (Stanford scans: a view direction); triangulates a range grid when
-// the file has no faces. Fails on a file with neither faces nor a range grid.
+// Reads a PLY `path`; registers it if a .conf is given (p_world = R(q)^T p + t, rounded to the
+// file's type); gives it a sensor (Stanford scans: a view direction); triangulates a range grid
+// when the file has no faces. Fails on a file with neither faces nor a range grid.
 Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options,
                           LoadReport* report = nullptr);
+
+// Every scan of a file: a PLY (one scan, as loadScan) or a Leica PTX (`.ptx`, any number of
+// scans, each registered by its own header and triangulated as a range grid with a point
+// sensor; a .conf does not apply to them). One report per scan.
+Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptions& options,
+                                        std::vector<LoadReport>* reports = nullptr);
+
+bool isPtxPath(const std::string& path);
 
 }  // namespace meshfuse

@@ -1,0 +1,62 @@
+#include "cli_common.h"
+
+#include <cstdio>
+
+namespace meshfuse::cli {
+
+int fail(const char* command, int code, const std::string& message) {
+  std::fprintf(stderr, "meshfuse %s: %s\n", command, message.c_str());
+  return code;
+}
+
+int exitCodeFor(const Status& st) { return st.code() == StatusCode::kIoError ? 1 : 2; }
+
+namespace {
+CLI::Validator numberAtLeast(double lo, bool inclusive, const char* name) {
+  return CLI::Validator(
+      [lo, inclusive](std::string& in) -> std::string {
+        double v;
+        if (CLI::detail::lexical_cast(in, v) && (inclusive ? v >= lo : v > lo)) return {};
+        return "must be a number " + std::string(inclusive ? ">= " : "> ") +
+               CLI::detail::to_string(lo) + ", not '" + in + "'";
+      },
+      name);
+}
+}  // namespace
+
+const CLI::Validator kNonNegative = numberAtLeast(0, true, "NONNEGATIVE");
+const CLI::Validator kPositive = numberAtLeast(0, false, "POSITIVE");
+
+int loadInputs(const char* command, std::vector<std::string> inputs, const std::string& conf,
+               const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out) {
+  LoadOptions load;
+  load.grid = grid;
+  if (!conf.empty()) {
+    auto r = readConf(conf);
+    if (!r.isOk()) return fail(command, exitCodeFor(r.status()), r.status().message());
+    out.registration = std::move(r).value();
+    load.registration = &out.registration;
+    if (inputs.empty())
+      for (const auto& e : out.registration.entries) inputs.push_back(out.registration.resolve(e));
+  }
+  progress.beginPhase("read", inputs.size());
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    // PTX scans carry their own registration; a .conf registers the PLY inputs.
+    LoadOptions this_load = load;
+    if (isPtxPath(inputs[i])) this_load.registration = nullptr;
+    std::vector<LoadReport> reports;
+    auto scans = loadScans(inputs[i], this_load, &reports);
+    if (!scans.isOk()) return fail(command, exitCodeFor(scans.status()), scans.status().message());
+    for (size_t k = 0; k < scans->size(); ++k) {
+      out.scans.push_back(std::move((*scans)[k]));
+      out.reports.push_back(reports[k]);
+      out.seconds_read += reports[k].seconds_read;
+      out.seconds_triangulate += reports[k].seconds_triangulate;
+    }
+    progress.advance(i + 1);
+  }
+  progress.endPhase();
+  return 0;
+}
+
+}  // namespace meshfuse::cli

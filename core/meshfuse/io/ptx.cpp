@@ -1,0 +1,768 @@
+// Leica PTX reading and writing (see ptx.h for the format).
+//
+// The reader is a pipeline of three small pieces: LineSource hands out whole lines from a
+// fixed-size chunk buffer (a line split by a chunk boundary is moved to the buffer's front and
+// completed by the next read), splitTokens cuts a line at blanks, and parseNumber is
+// std::from_chars with PTX's optional leading '+'. Nothing depends on the locale, and no
+// allocation depends on a count the file claims: columns and grids grow with the points
+// actually read, so a lying header cannot make the reader reserve gigabytes.
+#include "meshfuse/io/ptx.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <string_view>
+
+namespace meshfuse {
+namespace {
+
+constexpr size_t kMaxLineBytes = 64 * 1024;
+constexpr uint64_t kMaxPoints = std::numeric_limits<uint32_t>::max();  // source_index is 32-bit
+constexpr int kHeaderLines = 10;
+
+bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+
+bool isBlankLine(std::string_view line) {
+  for (char c : line)
+    if (!isBlank(c)) return false;
+  return true;
+}
+
+// Splits at blanks; returns the number of tokens, of which the first `max` are stored.
+int splitTokens(std::string_view line, std::string_view* out, int max) {
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  int n = 0;
+  while (true) {
+    while (p != end && isBlank(*p)) ++p;
+    if (p == end) return n;
+    const char* b = p;
+    while (p != end && !isBlank(*p)) ++p;
+    if (n < max) out[n] = std::string_view(b, static_cast<size_t>(p - b));
+    ++n;
+  }
+}
+
+enum class NumberParse { kOk, kBad, kOutOfRange };
+
+// std::from_chars over the whole token, also accepting one leading '+' (from_chars does not).
+template <typename T>
+NumberParse parseNumber(std::string_view token, T& value) {
+  const char* p = token.data();
+  const char* const end = p + token.size();
+  if (p != end && *p == '+') {
+    ++p;
+    if (p == end || *p == '+' || *p == '-') return NumberParse::kBad;
+  }
+  const auto [q, ec] = std::from_chars(p, end, value);
+  if (ec == std::errc::result_out_of_range && q == end) return NumberParse::kOutOfRange;
+  return ec == std::errc() && q == end ? NumberParse::kOk : NumberParse::kBad;
+}
+
+std::string quoted(std::string_view token) {
+  constexpr size_t kShown = 40;
+  std::string s = "'";
+  s += token.substr(0, kShown);
+  if (token.size() > kShown) s += "...";
+  return s + "'";
+}
+
+std::string scanName(uint32_t index) { return "scan #" + std::to_string(index); }
+
+// Row-vector convention: world = [x y z 1] * M. The reader's one formula; the writer runs it
+// too, to pick local coordinates that come back as close as possible.
+Vec3 toWorld(const double (&m)[4][4], const Vec3& l) {
+  return {l.x * m[0][0] + l.y * m[1][0] + l.z * m[2][0] + m[3][0],
+          l.x * m[0][1] + l.y * m[1][1] + l.z * m[2][1] + m[3][1],
+          l.x * m[0][2] + l.y * m[1][2] + l.z * m[2][2] + m[3][2]};
+}
+
+// The file as a sequence of lines, read `chunk` bytes at a time. The buffer holds at most one
+// chunk plus one unfinished line.
+class LineSource {
+ public:
+  LineSource() = default;
+  LineSource(const LineSource&) = delete;
+  LineSource& operator=(const LineSource&) = delete;
+  ~LineSource() {
+    if (file_) std::fclose(file_);
+  }
+
+  Status open(const std::string& path, size_t chunk) {
+    path_ = path;
+    chunk_ = std::clamp<size_t>(chunk, 1, size_t(1) << 30);
+    file_ = std::fopen(path.c_str(), "rb");
+    if (!file_) {
+      const int err = errno;
+      const std::string msg = path + ": cannot open: " + std::strerror(err);
+      return err == ENOENT ? Status::notFound(msg) : Status::ioError(msg);
+    }
+    std::setvbuf(file_, nullptr, _IONBF, 0);  // our buffer is the only one
+    // Allocated once: a line carried over is at most kMaxLineBytes, then one chunk.
+    buf_ = std::make_unique_for_overwrite<char[]>(kMaxLineBytes + chunk_);
+    return Status::ok();
+  }
+
+  // The next line, without its '\n', stays valid until the next peek() or consume(); `have` is
+  // false at the end of the file. A last line without '\n' counts as a line.
+  Status peek(std::string_view& line, bool& have) {
+    while (!peeked_) {
+      const size_t pending = end_ - begin_;
+      const void* nl = scanned_ < pending
+                           ? std::memchr(buf_.get() + begin_ + scanned_, '\n', pending - scanned_)
+                           : nullptr;
+      if (nl) {
+        line_end_ = static_cast<size_t>(static_cast<const char*>(nl) - buf_.get());
+        next_begin_ = line_end_ + 1;
+        peeked_ = true;
+      } else if (eof_) {
+        if (pending == 0) {
+          have = false;
+          return Status::ok();
+        }
+        line_end_ = next_begin_ = end_;
+        peeked_ = true;
+      } else {
+        scanned_ = pending;
+        if (pending > kMaxLineBytes)
+          return Status::invalid(path_ + ": line " + std::to_string(line_ + 1) +
+                                 ": line longer than " + std::to_string(kMaxLineBytes) +
+                                 " bytes (not PTX text)");
+        MESHFUSE_RETURN_IF_ERROR(fill());
+      }
+    }
+    line = std::string_view(buf_.get() + begin_, line_end_ - begin_);
+    have = true;
+    return Status::ok();
+  }
+
+  void consume() {
+    assert(peeked_);
+    bytes_ += next_begin_ - begin_;
+    begin_ = next_begin_;
+    peeked_ = false;
+    scanned_ = 0;
+    ++line_;
+  }
+
+  uint64_t linesConsumed() const { return line_; }
+  uint64_t bytesConsumed() const { return bytes_; }
+
+ private:
+  Status fill() {
+    const size_t keep = end_ - begin_;
+    if (begin_ > 0) {
+      std::memmove(buf_.get(), buf_.get() + begin_, keep);
+      begin_ = 0;
+      end_ = keep;
+    }
+    const size_t n = std::fread(buf_.get() + end_, 1, chunk_, file_);
+    end_ += n;
+    if (n < chunk_) {
+      if (std::ferror(file_))
+        return Status::ioError(path_ + ": read failed after line " + std::to_string(line_) + ": " +
+                               std::strerror(errno));
+      eof_ = true;
+    }
+    return Status::ok();
+  }
+
+  std::string path_;
+  FILE* file_ = nullptr;
+  size_t chunk_ = 1;
+  std::unique_ptr<char[]> buf_;
+  size_t begin_ = 0, end_ = 0;  // unconsumed bytes
+  size_t scanned_ = 0;          // bytes after begin_ known to hold no '\n'
+  bool peeked_ = false;
+  size_t line_end_ = 0, next_begin_ = 0;
+  bool eof_ = false;
+  uint64_t line_ = 0;  // lines consumed
+  uint64_t bytes_ = 0;
+};
+
+class PtxFileReader final : public PtxReader {
+ public:
+  Status open(const std::string& path, const PtxReadOptions& options) {
+    path_ = path;
+    return src_.open(path, options.chunk_bytes);
+  }
+
+  Result<bool> nextScan(PtxScanHeader& header) override {
+    if (!failed_.isOk()) return failed_;
+    if (in_scan_) {
+      while (true) {
+        Result<bool> more = nextColumn(skipped_);
+        if (!more.isOk()) return more.status();
+        if (!*more) break;
+      }
+    }
+    std::string_view line;
+    bool have = false;
+    while (true) {
+      MESHFUSE_RETURN_IF_ERROR(remember(src_.peek(line, have)));
+      if (!have || !isBlankLine(line)) break;
+      src_.consume();
+    }
+    if (!have) {
+      if (scans_ == 0)
+        return fail(src_.linesConsumed() + 1, "no scan in the file (empty, or only blank lines)");
+      return false;
+    }
+    MESHFUSE_RETURN_IF_ERROR(readHeader());
+    // The first point line decides whether the scan has colour (a missing or malformed one is
+    // reported by nextColumn).
+    MESHFUSE_RETURN_IF_ERROR(remember(src_.peek(line, have)));
+    std::string_view tokens[8];
+    header_.has_rgb = have && splitTokens(line, tokens, 8) == 7;
+    values_per_point_ = 0;
+    columns_done_ = 0;
+    in_scan_ = true;
+    ++scans_;
+    header = header_;
+    return true;
+  }
+
+  Result<bool> nextColumn(std::vector<PtxPoint>& column) override {
+    if (!failed_.isOk()) return failed_;
+    if (!in_scan_) return false;
+    if (columns_done_ == header_.cols) {
+      in_scan_ = false;
+      return false;
+    }
+    column.clear();
+    // Grows with the points read, not with what the header claims.
+    column.reserve(std::min<size_t>(header_.rows, 4096));
+    std::string_view line;
+    bool have = false;
+    for (uint32_t r = 0; r < header_.rows; ++r) {
+      MESHFUSE_RETURN_IF_ERROR(remember(src_.peek(line, have)));
+      if (!have) {
+        const uint64_t done = uint64_t(columns_done_) * header_.rows + r;
+        const uint64_t total = uint64_t(header_.cols) * header_.rows;
+        return fail(src_.linesConsumed(),
+                    "truncated: the file ends inside " + scanName(header_.index_in_file) +
+                        " (header at line " + std::to_string(header_.header_line) + ") after " +
+                        std::to_string(done) + " of " + std::to_string(total) + " points");
+      }
+      column.emplace_back();
+      MESHFUSE_RETURN_IF_ERROR(parsePoint(line, column.back()));
+      src_.consume();
+    }
+    ++columns_done_;
+    return true;
+  }
+
+  uint64_t bytesRead() const override { return src_.bytesConsumed(); }
+
+ private:
+  Status fail(uint64_t line, const std::string& msg) {
+    failed_ = Status::invalid(path_ + ": line " + std::to_string(line) + ": " + msg);
+    return failed_;
+  }
+  Status remember(Status st) {
+    if (!st.isOk()) failed_ = st;
+    return st;
+  }
+
+  // The 10 header lines. For a scan after the first, a first line that is no column count is
+  // reported as data after the previous scan.
+  Status readHeader() {
+    PtxScanHeader h;
+    h.index_in_file = scans_;
+    h.header_line = src_.linesConsumed() + 1;
+    const std::string scan = scanName(scans_);
+    const auto headerError = [&](uint64_t line, const std::string& msg) {
+      if (scans_ > 0 && line == h.header_line)
+        return fail(line, "data after " + scanName(scans_ - 1) + " is not a scan header: " + msg);
+      return fail(line, scan + " header: " + msg);
+    };
+    static constexpr const char* kWhat[kHeaderLines] = {
+        "column count",    "row count",      "scanner position", "scanner x axis",
+        "scanner y axis",  "scanner z axis", "transform row 1",  "transform row 2",
+        "transform row 3", "transform row 4"};
+    uint64_t counts[2] = {0, 0};
+    double values[kHeaderLines - 2][4] = {};
+    for (int k = 0; k < kHeaderLines; ++k) {
+      std::string_view line;
+      bool have = false;
+      MESHFUSE_RETURN_IF_ERROR(remember(src_.peek(line, have)));
+      const uint64_t line_no = src_.linesConsumed() + 1;
+      if (!have) {
+        const std::string msg = "truncated: the file ends after " + std::to_string(k) + " of " +
+                                std::to_string(kHeaderLines) + " header lines";
+        if (scans_ > 0)
+          return fail(src_.linesConsumed(),
+                      "data after " + scanName(scans_ - 1) + " is not a full scan header: " + msg);
+        return fail(src_.linesConsumed(), scan + " header: " + msg);
+      }
+      const int want = k < 2 ? 1 : k < 6 ? 3 : 4;
+      std::string_view tokens[4];
+      const int n = splitTokens(line, tokens, 4);
+      if (n != want)
+        return headerError(line_no, std::string(kWhat[k]) + ": " + std::to_string(want) +
+                                        (want == 1 ? " value" : " values") + " expected, found " +
+                                        std::to_string(n));
+      if (k < 2) {
+        if (parseNumber(tokens[0], counts[k]) != NumberParse::kOk)
+          return headerError(line_no, std::string("bad ") + kWhat[k] + " " + quoted(tokens[0]) +
+                                          " (a positive integer expected)");
+        if (counts[k] == 0) return headerError(line_no, std::string(kWhat[k]) + " is 0");
+        if (counts[k] > kMaxPoints)
+          return headerError(
+              line_no, std::string(kWhat[k]) + " " + std::to_string(counts[k]) + " is absurd");
+        if (k == 1 && counts[0] * counts[1] > kMaxPoints)
+          return headerError(line_no, "cols x rows = " + std::to_string(counts[0]) + " x " +
+                                          std::to_string(counts[1]) +
+                                          " points is more than 2^32-1 (absurd)");
+      } else {
+        for (int i = 0; i < want; ++i) {
+          double& v = values[k - 2][i];
+          if (parseNumber(tokens[i], v) != NumberParse::kOk || !std::isfinite(v))
+            return headerError(line_no,
+                               std::string("bad number ") + quoted(tokens[i]) + " in " + kWhat[k]);
+        }
+        if (k >= 6) {
+          const double expected = k == 9 ? 1.0 : 0.0;
+          if (values[k - 2][3] != expected)
+            return headerError(line_no, std::string(kWhat[k]) + " ends in " + quoted(tokens[3]) +
+                                            ", not " + (k == 9 ? "1" : "0") +
+                                            " (the last column must be 0 0 0 1)");
+        }
+      }
+      src_.consume();
+    }
+    h.cols = static_cast<uint32_t>(counts[0]);
+    h.rows = static_cast<uint32_t>(counts[1]);
+    h.scanner = {values[0][0], values[0][1], values[0][2]};
+    for (int a = 0; a < 3; ++a) h.axes[a] = {values[1 + a][0], values[1 + a][1], values[1 + a][2]};
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) h.transform[i][j] = values[4 + i][j];
+    header_ = h;
+    return Status::ok();
+  }
+
+  Status pointError(const std::string& msg) { return fail(src_.linesConsumed() + 1, msg); }
+
+  Status parsePoint(std::string_view line, PtxPoint& p) {
+    std::string_view tokens[7];
+    const int n = splitTokens(line, tokens, 7);
+    if (n != 4 && n != 7)
+      return pointError("point line has " + std::to_string(n) +
+                        " values (x y z intensity [r g b] expected)");
+    if (values_per_point_ == 0) {
+      values_per_point_ = n;
+      first_point_line_ = src_.linesConsumed() + 1;
+    } else if (n != values_per_point_) {
+      return pointError("point line has " + std::to_string(n) + " values but " +
+                        scanName(header_.index_in_file) + " has " +
+                        std::to_string(values_per_point_) + " per point (from line " +
+                        std::to_string(first_point_line_) + ")");
+    }
+    double xyz[3];
+    for (int i = 0; i < 3; ++i) {
+      const NumberParse r = parseNumber(tokens[i], xyz[i]);
+      if (r == NumberParse::kBad) return pointError("bad number " + quoted(tokens[i]));
+      if (r == NumberParse::kOutOfRange || !std::isfinite(xyz[i]))
+        return pointError(std::string("NaN or infinite coordinate ") + "xyz"[i] + " " +
+                          quoted(tokens[i]));
+    }
+    const NumberParse r = parseNumber(tokens[3], p.intensity);
+    if (r == NumberParse::kBad) return pointError("bad number " + quoted(tokens[3]));
+    if (r == NumberParse::kOutOfRange)
+      return pointError("intensity " + quoted(tokens[3]) + " outside the float range");
+    if (!std::isfinite(p.intensity))
+      return pointError("NaN or infinite intensity " + quoted(tokens[3]));
+    if (n == 7) {
+      for (int i = 0; i < 3; ++i) {
+        int c = 0;
+        const NumberParse rc = parseNumber(tokens[4 + i], c);
+        if (rc == NumberParse::kBad)
+          return pointError("bad colour value " + quoted(tokens[4 + i]) +
+                            " (an integer 0..255 expected)");
+        if (rc == NumberParse::kOutOfRange || c < 0 || c > 255)
+          return pointError("colour value " + quoted(tokens[4 + i]) + " outside 0..255");
+        p.rgb[i] = static_cast<uint8_t>(c);
+      }
+    }
+    p.valid = !(xyz[0] == 0 && xyz[1] == 0 && xyz[2] == 0);
+    if (p.valid) p.position = toWorld(header_.transform, {xyz[0], xyz[1], xyz[2]});
+    return Status::ok();
+  }
+
+  std::string path_;
+  LineSource src_;
+  Status failed_;  // sticky: once set, every call returns it
+  PtxScanHeader header_;
+  bool in_scan_ = false;
+  uint32_t scans_ = 0;  // headers read
+  uint32_t columns_done_ = 0;
+  int values_per_point_ = 0;  // 4 or 7, set by the scan's first point line
+  uint64_t first_point_line_ = 0;
+  std::vector<PtxPoint> skipped_;
+};
+
+// ---- writer ----
+
+// Flushed once it holds kWriteBuffer bytes; the slack takes the one header or point written
+// after the check (a header is 28 numbers of at most 24 characters).
+constexpr size_t kWriteBuffer = size_t(1) << 20;
+constexpr size_t kWriteSlack = 1024;
+
+class PtxFileWriter final : public PtxWriter {
+ public:
+  PtxFileWriter(std::string path, std::string tmp, FILE* file, bool rgb)
+      : path_(std::move(path)), tmp_(std::move(tmp)), file_(file), rgb_(rgb) {
+    buf_.resize(kWriteBuffer + kWriteSlack);
+  }
+  PtxFileWriter(const PtxFileWriter&) = delete;
+  PtxFileWriter& operator=(const PtxFileWriter&) = delete;
+  ~PtxFileWriter() override {
+    if (file_) std::fclose(file_);
+    if (!committed_) std::remove(tmp_.c_str());
+  }
+
+  Status beginScan(const PtxScanHeader& h) override {
+    MESHFUSE_RETURN_IF_ERROR(usable());
+    if (in_scan_ && columns_written_ < header_.cols)
+      return invalid(scanName(scans_ - 1) + " has " + std::to_string(columns_written_) + " of " +
+                     std::to_string(header_.cols) + " columns; it must be complete first");
+    if (h.cols == 0 || h.rows == 0 || uint64_t(h.cols) * h.rows > kMaxPoints)
+      return invalid("cols x rows = " + std::to_string(h.cols) + " x " + std::to_string(h.rows) +
+                     " (each at least 1, at most 2^32-1 points)");
+    bool finite = isFinite(h.scanner);
+    for (const Vec3& a : h.axes) finite = finite && isFinite(a);
+    for (const auto& row : h.transform)
+      for (double v : row) finite = finite && std::isfinite(v);
+    if (!finite) return invalid("header with a NaN or infinite number");
+    for (int i = 0; i < 4; ++i)
+      if (h.transform[i][3] != (i == 3 ? 1.0 : 0.0))
+        return invalid("transform's last column is not 0 0 0 1");
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        double d = 0;
+        for (int k = 0; k < 3; ++k) d += h.transform[i][k] * h.transform[j][k];
+        if (std::abs(d - (i == j ? 1.0 : 0.0)) > 1e-9)
+          return invalid("transform is not rigid (rotation rows not orthonormal)");
+      }
+    header_ = h;
+    in_scan_ = true;
+    columns_written_ = 0;
+    ++scans_;
+
+    put(h.cols);
+    newline();
+    put(h.rows);
+    newline();
+    putVec(h.scanner);
+    for (const Vec3& a : h.axes) putVec(a);
+    for (const auto& row : h.transform) {
+      for (int j = 0; j < 4; ++j) {
+        if (j) blank();
+        put(row[j]);
+      }
+      newline();
+    }
+    return flushIfFull();
+  }
+
+  Status writeColumn(const std::vector<PtxPoint>& column) override {
+    MESHFUSE_RETURN_IF_ERROR(usable());
+    if (!in_scan_ || columns_written_ == header_.cols)
+      return invalid("writeColumn without a scan that needs one (call beginScan)");
+    if (column.size() != header_.rows)
+      return invalid("column of " + std::to_string(column.size()) + " points, the scan has " +
+                     std::to_string(header_.rows) + " rows");
+    // Checked before anything is written, so a refused column leaves the file as it was.
+    for (size_t r = 0; r < column.size(); ++r) {
+      const PtxPoint& p = column[r];
+      if (!p.valid) continue;
+      if (!isFinite(p.position) || !std::isfinite(p.intensity))
+        return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
+                       ": NaN or infinite point");
+      if (toLocal(p.position) == Vec3{0, 0, 0})
+        return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
+                       ": point at the scanner would read back as no return");
+    }
+    for (const PtxPoint& p : column) {
+      if (!p.valid) {
+        const std::string_view none = rgb_ ? "0 0 0 0 0 0 0\n" : "0 0 0 0\n";
+        std::memcpy(buf_.data() + used_, none.data(), none.size());
+        used_ += none.size();
+      } else {
+        const Vec3 local = toLocal(p.position);
+        put(local.x);
+        blank();
+        put(local.y);
+        blank();
+        put(local.z);
+        blank();
+        put(p.intensity);
+        if (rgb_)
+          for (uint8_t c : p.rgb) {
+            blank();
+            put(unsigned(c));
+          }
+        newline();
+      }
+      MESHFUSE_RETURN_IF_ERROR(flushIfFull());
+    }
+    ++columns_written_;
+    return Status::ok();
+  }
+
+  Status commit() override {
+    MESHFUSE_RETURN_IF_ERROR(usable());
+    if (scans_ == 0) return invalid("no scan written");
+    if (columns_written_ < header_.cols)
+      return invalid(scanName(scans_ - 1) + " has " + std::to_string(columns_written_) + " of " +
+                     std::to_string(header_.cols) + " columns");
+    MESHFUSE_RETURN_IF_ERROR(flush());
+    FILE* f = file_;
+    file_ = nullptr;
+    if (std::fclose(f) != 0)
+      return failed_ = Status::ioError(path_ + ": write failed: " + std::strerror(errno));
+    std::error_code ec;
+    std::filesystem::rename(tmp_, path_, ec);
+    if (ec) return failed_ = Status::ioError(path_ + ": cannot rename into place: " + ec.message());
+    committed_ = true;
+    return Status::ok();
+  }
+
+ private:
+  Status invalid(const std::string& msg) const { return Status::invalid(path_ + ": " + msg); }
+  Status usable() const {
+    if (!failed_.isOk()) return failed_;
+    if (committed_) return invalid("already committed");
+    return Status::ok();
+  }
+
+  // Row-vector convention: world = local * R + t, so local = (world - t) * R^T. Rounding
+  // in that product and in the reader's toWorld can add up to ~1e-9 m when local coordinates
+  // reach 1e6 m; two steps of iterative refinement against toWorld itself bring the round trip
+  // down to the spacing of doubles (~1e-10 m at 1e6 m).
+  Vec3 toLocal(const Vec3& w) const {
+    Vec3 local = rotateBack(w - translation());
+    double best = roundTripError(local, w);
+    for (int step = 0; step < 2 && best > 0; ++step) {
+      const Vec3 refined = local + rotateBack(w - toWorld(header_.transform, local));
+      const double e = roundTripError(refined, w);
+      if (e >= best) break;
+      local = refined;
+      best = e;
+    }
+    return local;
+  }
+  Vec3 translation() const {
+    return {header_.transform[3][0], header_.transform[3][1], header_.transform[3][2]};
+  }
+  Vec3 rotateBack(const Vec3& d) const {
+    const auto& m = header_.transform;
+    return {d.x * m[0][0] + d.y * m[0][1] + d.z * m[0][2],
+            d.x * m[1][0] + d.y * m[1][1] + d.z * m[1][2],
+            d.x * m[2][0] + d.y * m[2][1] + d.z * m[2][2]};
+  }
+  double roundTripError(const Vec3& local, const Vec3& w) const {
+    const Vec3 e = toWorld(header_.transform, local) - w;
+    return std::max({std::abs(e.x), std::abs(e.y), std::abs(e.z)});
+  }
+
+  // Shortest round-trip digits; plain decimals for everyday magnitudes (100000, not 1e+05),
+  // exponents only for the very small and the very large.
+  void put(double v) {
+    const double a = std::abs(v);
+    const auto fmt =
+        v == 0 || (a >= 1e-5 && a < 1e15) ? std::chars_format::fixed : std::chars_format::general;
+    char* p = buf_.data() + used_;
+    const auto res = std::to_chars(p, buf_.data() + buf_.size(), v, fmt);
+    assert(res.ec == std::errc());
+    used_ = static_cast<size_t>(res.ptr - buf_.data());
+  }
+  void put(float v) {
+    const float a = std::abs(v);
+    const auto fmt =
+        v == 0 || (a >= 1e-5f && a < 1e7f) ? std::chars_format::fixed : std::chars_format::general;
+    char* p = buf_.data() + used_;
+    const auto res = std::to_chars(p, buf_.data() + buf_.size(), v, fmt);
+    assert(res.ec == std::errc());
+    used_ = static_cast<size_t>(res.ptr - buf_.data());
+  }
+  void put(unsigned v) {
+    char* p = buf_.data() + used_;
+    used_ = static_cast<size_t>(std::to_chars(p, buf_.data() + buf_.size(), v).ptr - buf_.data());
+  }
+  void putVec(const Vec3& v) {
+    put(v.x);
+    blank();
+    put(v.y);
+    blank();
+    put(v.z);
+    newline();
+  }
+  void blank() { buf_[used_++] = ' '; }
+  void newline() { buf_[used_++] = '\n'; }
+
+  Status flushIfFull() { return used_ >= kWriteBuffer ? flush() : Status::ok(); }
+  Status flush() {
+    if (used_ > 0 && std::fwrite(buf_.data(), 1, used_, file_) != used_)
+      return failed_ = Status::ioError(path_ + ": write failed: " + std::strerror(errno));
+    used_ = 0;
+    return Status::ok();
+  }
+
+  std::string path_, tmp_;
+  FILE* file_;
+  bool rgb_;
+  std::vector<char> buf_;
+  size_t used_ = 0;
+  Status failed_;
+  bool committed_ = false;
+  PtxScanHeader header_;
+  bool in_scan_ = false;
+  uint32_t scans_ = 0;
+  uint32_t columns_written_ = 0;
+};
+
+// One scan of the reader as a ScanMesh (see readPtxScans in ptx.h).
+// `max_points` bounds what the file can still hold (a point line takes at least 8 bytes), so
+// a header's claim reserves no more memory than the file's size justifies.
+Result<ScanMesh> readScanMesh(PtxReader& reader, const PtxScanHeader& h, const std::string& path,
+                              uint64_t max_points, std::vector<PtxPoint>& column) {
+  ScanMesh mesh;
+  mesh.file = h.index_in_file == 0 ? path : path + "#" + std::to_string(h.index_in_file);
+  mesh.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  mesh.sensor.kind = SensorKind::kViewpoint;
+  mesh.sensor.position = h.scanner;
+  std::vector<float> intensity;
+  std::vector<uint8_t> rgb[3];
+  std::vector<uint32_t> column_major;  // the file's order
+  const size_t expected = std::min<uint64_t>(uint64_t(h.cols) * h.rows, max_points);
+  column_major.reserve(expected);
+  mesh.positions.reserve(expected);
+  mesh.source_index.reserve(expected);
+  intensity.reserve(expected);
+  if (h.has_rgb)
+    for (auto& c : rgb) c.reserve(expected);
+  uint32_t c = 0;
+  while (true) {
+    Result<bool> more = reader.nextColumn(column);
+    if (!more.isOk()) return more.status();
+    if (!*more) break;
+    for (uint32_t r = 0; r < h.rows; ++r) {
+      const PtxPoint& p = column[r];
+      if (!p.valid) {
+        column_major.push_back(kNoIndex);
+        continue;
+      }
+      column_major.push_back(mesh.vertexCount());
+      mesh.positions.push_back(p.position);
+      mesh.source_index.push_back(c * h.rows + r);
+      intensity.push_back(p.intensity);
+      if (h.has_rgb)
+        for (int i = 0; i < 3; ++i) rgb[i].push_back(p.rgb[i]);
+    }
+    ++c;
+  }
+  RangeGrid grid;
+  grid.cols = h.cols;
+  grid.rows = h.rows;
+  grid.cell_vertex.resize(column_major.size());
+  for (uint32_t col = 0; col < h.cols; ++col)
+    for (uint32_t row = 0; row < h.rows; ++row)
+      grid.cell_vertex[size_t(row) * h.cols + col] = column_major[size_t(col) * h.rows + row];
+  mesh.grid = std::move(grid);
+
+  const auto addColumn = [&](const char* name, ScalarType type, const void* data, size_t n) {
+    AttributeColumn a;
+    a.name = name;
+    a.type = type;
+    a.bytes.resize(n * scalarSize(type));
+    if (n) std::memcpy(a.bytes.data(), data, a.bytes.size());
+    mesh.attributes.push_back(std::move(a));
+  };
+  addColumn("intensity", ScalarType::kFloat32, intensity.data(), intensity.size());
+  if (h.has_rgb) {
+    addColumn("red", ScalarType::kUInt8, rgb[0].data(), rgb[0].size());
+    addColumn("green", ScalarType::kUInt8, rgb[1].data(), rgb[1].size());
+    addColumn("blue", ScalarType::kUInt8, rgb[2].data(), rgb[2].size());
+  }
+  return mesh;
+}
+
+}  // namespace
+
+PtxScanHeader rigidPtxHeader(uint32_t cols, uint32_t rows, const double (&r)[3][3],
+                             const Vec3& scanner) {
+  PtxScanHeader h;
+  h.cols = cols;
+  h.rows = rows;
+  h.scanner = scanner;
+  for (int i = 0; i < 3; ++i) {
+    h.axes[i] = {r[i][0], r[i][1], r[i][2]};
+    for (int j = 0; j < 3; ++j) h.transform[i][j] = r[i][j];
+  }
+  h.transform[3][0] = scanner.x;
+  h.transform[3][1] = scanner.y;
+  h.transform[3][2] = scanner.z;
+  h.transform[3][3] = 1;
+  return h;
+}
+
+Result<std::unique_ptr<PtxReader>> PtxReader::open(const std::string& path) {
+  return open(path, PtxReadOptions{});
+}
+
+Result<std::unique_ptr<PtxReader>> PtxReader::open(const std::string& path,
+                                                   const PtxReadOptions& options) {
+  auto reader = std::make_unique<PtxFileReader>();
+  MESHFUSE_RETURN_IF_ERROR(reader->open(path, options));
+  return std::unique_ptr<PtxReader>(std::move(reader));
+}
+
+Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path, bool rgb) {
+  namespace fs = std::filesystem;
+  static std::atomic<uint64_t> counter{0};
+  const fs::path target(path);
+  // Built by appending: GCC 12 warns falsely (-Wrestrict, PR105329) on "." + std::string&&.
+  std::string tmp_name(1, '.');
+  tmp_name += target.filename().string();
+  tmp_name += ".tmp.";
+  tmp_name += std::to_string(::getpid());
+  tmp_name += '.';
+  tmp_name += std::to_string(counter++);
+  const std::string tmp = (target.parent_path() / tmp_name).string();
+  FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) return Status::ioError(path + ": cannot create: " + std::strerror(errno));
+  std::setvbuf(f, nullptr, _IONBF, 0);  // the writer buffers
+  return std::unique_ptr<PtxWriter>(std::make_unique<PtxFileWriter>(path, tmp, f, rgb));
+}
+
+Result<std::vector<ScanMesh>> readPtxScans(const std::string& path) {
+  auto opened = PtxReader::open(path);
+  if (!opened.isOk()) return opened.status();
+  PtxReader& reader = *opened.value();
+  std::error_code ec;
+  const uint64_t file_size = std::filesystem::file_size(path, ec);
+  std::vector<ScanMesh> scans;
+  PtxScanHeader header;
+  std::vector<PtxPoint> column;
+  while (true) {
+    Result<bool> more = reader.nextScan(header);
+    if (!more.isOk()) return more.status();
+    if (!*more) break;
+    const uint64_t left = ec || file_size < reader.bytesRead() ? 0 : file_size - reader.bytesRead();
+    Result<ScanMesh> scan = readScanMesh(reader, header, path, left / 8, column);
+    if (!scan.isOk()) return scan.status();
+    scans.push_back(std::move(scan).value());
+  }
+  return scans;
+}
+
+}  // namespace meshfuse
