@@ -28,9 +28,11 @@ const CLI::Validator kNonNegative = numberAtLeast(0, true, "NONNEGATIVE");
 const CLI::Validator kPositive = numberAtLeast(0, false, "POSITIVE");
 
 int loadInputs(const char* command, std::vector<std::string> inputs, const std::string& conf,
-               const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out) {
+               const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out,
+               bool triangulate) {
   LoadOptions load;
   load.grid = grid;
+  load.triangulate = triangulate;
   if (!conf.empty()) {
     auto r = readConf(conf);
     if (!r.isOk()) return fail(command, exitCodeFor(r.status()), r.status().message());

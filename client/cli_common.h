@@ -29,8 +29,9 @@ struct LoadedInputs {
 };
 
 // Loads `inputs` (or, when empty and a .conf is given, every scan it lists). Returns 0, or the
-// exit code after printing the error.
+// exit code after printing the error. triangulate = false: points only (LoadOptions).
 int loadInputs(const char* command, std::vector<std::string> inputs, const std::string& conf,
-               const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out);
+               const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out,
+               bool triangulate = true);
 
 }  // namespace meshfuse::cli

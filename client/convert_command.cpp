@@ -24,14 +24,21 @@ int runConvert(const ConvertArgs& a) {
     std::error_code ec;
     if (fs::equivalent(a.input, a.output, ec))
       return fail("convert", 2, a.output + ": output would overwrite the input");
+    if (!a.conf.empty() && fs::equivalent(a.conf, a.output, ec))
+      return fail("convert", 2, a.output + ": output would overwrite the --conf file");
   }
+  // A PTX scan carries its own registration; a .conf given with one would be silently unused.
+  if (!a.conf.empty() && isPtxPath(a.input))
+    return fail("convert", 2,
+                "--conf registers PLY inputs; " + a.input + " is a PTX, registered by its headers");
   RangeGridOptions grid;
   grid.max_edge = a.max_edge;
   grid.max_edge_factor = a.max_edge_factor;
   grid.max_beam_angle_deg = a.max_beam_angle;
   TerminalProgress progress(!a.quiet);
   LoadedInputs in;
-  if (int rc = loadInputs("convert", {a.input}, a.conf, grid, progress, in)) return rc;
+  if (int rc = loadInputs("convert", {a.input}, a.conf, grid, progress, in, !a.points_only))
+    return rc;
   // The faces as the fusion would see them: triangulated, input repair applied.
   std::vector<FusedFace> faces;
   uint64_t repaired = 0;
@@ -64,12 +71,17 @@ void addConvertCommand(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<ConvertArgs>();
   CLI::App* cmd = app.add_subcommand(
       "convert",
-      "Write one input as meshfuse sees it: registered, triangulated, with the provenance and\n"
-      "attribute columns of `fuse` (every scan of a multi-scan PTX gets its own scan_id).");
+      "Write one input as meshfuse sees it: registered, triangulated and repaired as `fuse`\n"
+      "does, with the provenance and attribute columns of `fuse` (every scan of a multi-scan\n"
+      "PTX gets its own scan_id). Only the vertices of faces are written, unless --points-only.");
   cmd->add_option("input", args->input, "PLY mesh, Stanford range-grid PLY (with --conf) or PTX")->required();
-  cmd->add_option("-o,--output", args->output, "output PLY")->required();
+  cmd->add_option("-o,--output", args->output,
+                  "output PLY (written to a temporary name, then renamed)")
+      ->required();
   cmd->add_option("--conf", args->conf, "Stanford .conf registration for a PLY input");
-  cmd->add_flag("--points-only", args->points_only, "vertices only (every point with a return), no faces");
+  cmd->add_flag("--points-only", args->points_only,
+                "every vertex (for a PTX every point with a return), no faces; nothing is "
+                "triangulated");
   cmd->add_option("--max-edge", args->max_edge, "metres; see `fuse --help`")->capture_default_str()->check(kNonNegative);
   cmd->add_option("--max-edge-factor", args->max_edge_factor, "see `fuse --help`")->capture_default_str()->check(kPositive);
   cmd->add_option("--max-beam-angle", args->max_beam_angle, "degrees; see `fuse --help`")

@@ -4,16 +4,19 @@
 #include "eval_command.h"
 
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "cli_common.h"
+#include "meshfuse/eval/mesh_evaluation.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/io/ply_reader.h"
-#include "meshfuse/eval/mesh_evaluation.h"
 #include "meshfuse/mesh/mesh_stats.h"
 #include "meshfuse/scene/scene.h"
 
@@ -33,11 +36,58 @@ nlohmann::ordered_json toJson(const ErrorSummary& s) {
   return {{"vertices", s.count}, {"mean", s.mean}, {"rms", s.rms}, {"p95", s.p95}, {"max", s.max}};
 }
 
+// "X,Y,Z": three finite numbers and nothing else (sscanf would take "1,2,3junk" or "1,2,3,4").
 bool parseStation(const std::string& text, Vec3& p) {
-  return std::sscanf(text.c_str(), "%lf,%lf,%lf", &p.x, &p.y, &p.z) == 3 && isFinite(p);
+  const char* s = text.c_str();
+  for (int a = 0; a < 3; ++a) {
+    if (a > 0 && *s++ != ',') return false;
+    while (*s == ' ') ++s;
+    if (*s == '+' && (std::isdigit(static_cast<unsigned char>(s[1])) || s[1] == '.'))
+      ++s;  // from_chars takes "-1" but not "+1"
+    const char* begin = s;
+    while (*s && *s != ',' && *s != ' ') ++s;
+    const auto [end, ec] = std::from_chars(begin, s, p[a]);
+    if (ec != std::errc() || end != s || begin == s) return false;
+    while (*s == ' ') ++s;
+  }
+  return *s == '\0' && isFinite(p);
+}
+
+// The scene file's "stations" (scansim writes [x, y, z, yaw_deg] per station): absent means
+// none; anything else malformed is an error naming the entry, not a silently smaller list.
+Status stationsFromScene(const std::string& text, const std::string& file, std::vector<Vec3>& out) {
+  const auto j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object() || !j.contains("stations")) return Status::ok();
+  const auto& list = j["stations"];
+  if (!list.is_array()) return Status::invalid(file + ": stations: must be an array");
+  for (size_t i = 0; i < list.size(); ++i) {
+    const auto& s = list[i];
+    bool ok = s.is_array() && (s.size() == 3 || s.size() == 4);
+    for (size_t k = 0; ok && k < s.size(); ++k) ok = s[k].is_number();
+    Vec3 p;
+    if (ok) p = {s[0].get<double>(), s[1].get<double>(), s[2].get<double>()};
+    if (!ok || !isFinite(p))
+      return Status::invalid(file + ": stations[" + std::to_string(i) +
+                             "]: must be [x, y, z] or [x, y, z, yaw_deg], numbers");
+    out.push_back(p);
+  }
+  return Status::ok();
+}
+
+bool sameFile(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  return a == b || std::filesystem::equivalent(a, b, ec);
 }
 
 int runEval(const EvalArgs& a) {
+  // Outputs never overwrite an input or each other.
+  for (const std::string* out : {&a.json, &a.cells_csv}) {
+    if (out->empty()) continue;
+    for (const std::string* in : {&a.mesh, &a.scene})
+      if (sameFile(*out, *in)) return fail("eval", 2, *out + ": output would overwrite an input");
+  }
+  if (!a.json.empty() && sameFile(a.json, a.cells_csv))
+    return fail("eval", 2, a.json + ": given as both --json and --cells-csv");
   auto mesh = readPly(a.mesh);
   if (!mesh.isOk()) return fail("eval", exitCodeFor(mesh.status()), mesh.status().message());
   auto text = readWholeFile(a.scene);
@@ -51,12 +101,25 @@ int runEval(const EvalArgs& a) {
     if (!parseStation(s, p)) return fail("eval", 2, "--station must be X,Y,Z, not '" + s + "'");
     stations.push_back(p);
   }
-  if (stations.empty()) {
-    const auto j = nlohmann::json::parse(*text, nullptr, false);
-    if (j.is_object() && j.contains("stations") && j["stations"].is_array())
-      for (const auto& s : j["stations"])
-        if (s.is_array() && s.size() >= 3 && s[0].is_number() && s[1].is_number() && s[2].is_number())
-          stations.push_back({s[0].get<double>(), s[1].get<double>(), s[2].get<double>()});
+  {
+    std::vector<Vec3> listed;
+    const Status st = stationsFromScene(*text, a.scene, listed);
+    if (!st.isOk()) return fail("eval", 2, st.message());
+    if (stations.empty()) stations = std::move(listed);
+  }
+  {
+    // Cells are numbered with 21 bits per axis (mesh_evaluation.cpp): the scene must fit.
+    const double reach = std::ldexp(1.0, 20) * a.cell;
+    const Aabb b = scene->bounds();
+    for (int k = 0; k < 3; ++k)
+      if (!(b.lo[k] > -reach && b.hi[k] < reach)) {
+        char msg[160];
+        std::snprintf(msg, sizeof msg,
+                      "--cell %g is too small for this scene (at most 2^20 cells from the origin "
+                      "per axis)",
+                      a.cell);
+        return fail("eval", 2, msg);
+      }
   }
   EvalOptions eo;
   eo.stations = stations;
@@ -149,10 +212,17 @@ void addEvalCommand(CLI::App& app, int& exit_code) {
       "Measure a mesh against the ground truth of a simulated scene (the .scene.json scansim\n"
       "writes): per-vertex distance to the true surface, overall, per scan and where two or\n"
       "more stations overlap; and mesh statistics.");
-  cmd->add_option("mesh", args->mesh, "PLY mesh (a fused result, or `convert` output)")->required();
-  cmd->add_option("--scene", args->scene, "scene JSON written by meshfuse-scansim")->required();
+  cmd->add_option("mesh", args->mesh,
+                  "PLY mesh (a fused result, or `convert` output); with faces, only the vertices "
+                  "they use are measured")
+      ->required();
+  cmd->add_option("--scene", args->scene, "scene JSON written by meshfuse-scansim")
+      ->required()
+      ->option_text("FILE REQUIRED");
   cmd->add_option("--station", args->stations,
-                  "X,Y,Z of a scanner station, for the overlap region (default: the scene file's)");
+                  "a scanner station, for the overlap region; repeat for every station "
+                  "(default: the scene file's \"stations\")")
+      ->option_text("X,Y,Z ...");
   cmd->add_option("--visibility-tolerance", args->visibility_tolerance,
                   "metres; a surface point counts as seen from a station if nothing is hit closer than this before it")
       ->capture_default_str()
@@ -165,7 +235,10 @@ void addEvalCommand(CLI::App& app, int& exit_code) {
                   "write every cell's error (all vertices: scan -1, then per scan) as CSV; cell "
                   "centres in x, y, z")
       ->option_text("FILE");
-  cmd->add_option("--json", args->json, "write the results as JSON");
+  cmd->add_option("--json", args->json,
+                  "write the results as JSON: mesh, scene, stations, error_m {all, overlap, "
+                  "single, by_scan, overlap_cells} (metres), stats (mesh statistics)")
+      ->option_text("FILE");
   cmd->add_flag("-q,--quiet", args->quiet, "no table on stdout");
   cmd->callback([args, &exit_code]() { exit_code = runEval(*args); });
 }

@@ -27,6 +27,7 @@ struct FuseArgs {
   std::string weights;
   std::string reduce_rule = "hole-free";
   double normal_angle = 60, opposite_angle = 150, max_crease = 90;
+  int quality_rings = 2;
   double max_edge = 0, max_edge_factor = 4, max_beam_angle = 85;
   double distance_max = 30, intensity_max = 1;
   std::string stats_json;
@@ -47,6 +48,7 @@ int runFuse(const FuseArgs& a) {
   opt.normal_angle_deg = a.normal_angle;
   opt.opposite_angle_deg = a.opposite_angle;
   opt.max_crease_deg = a.max_crease;
+  opt.quality_rings = a.quality_rings;
   if (a.reduce_rule == "paper")
     opt.reduce_rule = ReduceRule::kPaper;
   else if (a.reduce_rule == "hole-free")
@@ -145,6 +147,7 @@ int runFuse(const FuseArgs& a) {
                     {"area", opt.quality.weights.area},
                     {"pointedness", opt.quality.weights.pointedness}}},
                   {"reduce_rule", a.reduce_rule},
+                  {"quality_rings", a.quality_rings},
                   {"normal_angle", a.normal_angle},
                   {"opposite_angle", a.opposite_angle},
                   {"max_crease", a.max_crease}};
@@ -229,6 +232,11 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "degrees; range-grid triangles more oblique to the beam are rejected")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 90.0));
+  cmd->add_option("--quality-rings", args->quality_rings,
+                  "reduce compares qualities averaged over this many vertex rings (0: per "
+                  "triangle, as in the paper); keeps seams between equally good scans clean")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 8));
   cmd->add_option("--distance-max", args->distance_max,
                   "metres; range at which the distance quality reaches 0 (about the longest range of the survey: noise grows with range, and a term that barely changes over the survey lets orientation and area outvote it)")
       ->capture_default_str()

@@ -1,21 +1,34 @@
 #!/usr/bin/env bash
-# The main job with its defaults: fuse the 10 Stanford bunny range scans (registered by
-# bun.conf) into one mesh whose every vertex is an original measurement, then draw it.
-# Output in out/bunny/: fused.ply, fused.png (merge's triangles red), stats.json.
+# The main job, no download needed: a virtual terrestrial laser scanner (meshfuse-scansim)
+# scans an analytic hall from three stations (about 4 M points, deterministic), meshfuse fuses
+# the multi-scan PTX with the tls weights, and meshfuse eval measures the result against the
+# hall's exact surfaces, next to the plain union of the scans. Output in out/hall/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-ninja -C build meshfuse meshfuse-render
-data="${MESHFUSE_DATA:-../shared/data}"
-conf="$data/stanford-bunny/data/bun.conf"
-if [ ! -f "$conf" ]; then
-  echo "meshfuse demo: $conf not found. Get bunny.tar.gz from The Stanford 3D Scanning Repository" >&2
-  echo "(http://graphics.stanford.edu/data/3Dscanrep/), unpack it as <DIR>/stanford-bunny/{data,reconstruction}," >&2
-  echo "and run again with MESHFUSE_DATA=<DIR>." >&2
-  exit 2
-fi
-mkdir -p out/bunny
-build/client/meshfuse fuse --conf "$conf" -o out/bunny/fused.ply --stats-json out/bunny/stats.json
-build/tools/meshfuse-render out/bunny/fused.ply -o out/bunny/fused.png --view 0,10
-echo "meshfuse demo: wrote out/bunny/fused.ply, out/bunny/fused.png, out/bunny/stats.json"
+ninja -C build meshfuse meshfuse-scansim meshfuse-render
+out=out/hall
+mkdir -p "$out"
+bin=build/client/meshfuse
+
+# Three stations, 0.2 degree steps (35 mm between points at 10 m); range noise grows with
+# range: 0.5 mm + 1e-5 d^2 (0.75 mm at 5 m, 4.5 mm at 20 m).
+build/tools/scansim/meshfuse-scansim -o "$out/hall.ptx" --scene-json "$out/hall.scene.json" \
+  --station 5,4,1.5 --station 25,12,1.5 --station 15,8,1.5 \
+  --h-step-deg 0.2 --v-step-deg 0.2 --k 1e-5
+"$bin" fuse "$out/hall.ptx" -o "$out/fused.ply" --preset tls --min-gap 0.02 --max-gap 0.08 \
+  --stats-json "$out/stats.json"
+"$bin" convert "$out/hall.ptx" -o "$out/union.ply" -q
+echo
+echo "== fused (tls weights) against the true surfaces =="
+"$bin" eval "$out/fused.ply" --scene "$out/hall.scene.json" --json "$out/eval.json"
+echo
+echo "== for comparison: the union of the three scans, nothing fused =="
+"$bin" eval "$out/union.ply" --scene "$out/hall.scene.json" --json "$out/eval-union.json"
+# The whole hall from above the south-west corner, and a detail: relief 0 of the default hall
+# (on the west wall, see reliefs[0] in hall.scene.json), merge's triangles in red.
+build/tools/meshfuse-render "$out/fused.ply" -o "$out/fused.png" --view 0,10
+build/tools/meshfuse-render "$out/fused.ply" -o "$out/relief.png" --center 0,6.68,2.31 --extent 2.2 --view 90,0
+echo
+echo "meshfuse demo: wrote $out/{hall.ptx,hall.scene.json,fused.ply,stats.json,eval.json,fused.png,relief.png}"

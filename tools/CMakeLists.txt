@@ -1,9 +1,9 @@
 find_package(PNG REQUIRED)
 
 # Experiment fixtures shared by tools, tests and benchmarks.
-add_library(meshfuse_experiments STATIC experiments/bunny_split.cpp)
+add_library(meshfuse_experiments STATIC experiments/bunny_split.cpp experiments/tls_claim.cpp)
 target_include_directories(meshfuse_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(meshfuse_experiments PUBLIC meshfuse_core PRIVATE meshfuse_warnings)
+target_link_libraries(meshfuse_experiments PUBLIC meshfuse_core meshfuse_scansim PRIVATE meshfuse_warnings)
 
 add_executable(meshfuse-render render_mesh.cpp)
 target_link_libraries(meshfuse-render PRIVATE meshfuse_core meshfuse_warnings CLI11::CLI11 PNG::PNG)
@@ -19,3 +19,6 @@ add_executable(meshfuse-ptx-bench bench/ptx_bench.cpp)
 target_link_libraries(meshfuse-ptx-bench PRIVATE meshfuse_core meshfuse_warnings CLI11::CLI11)
 
 add_subdirectory(scansim)
+
+add_executable(meshfuse-tls-claim tls_claim_main.cpp)
+target_link_libraries(meshfuse-tls-claim PRIVATE meshfuse_experiments meshfuse_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)

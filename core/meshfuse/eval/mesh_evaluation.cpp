@@ -123,8 +123,19 @@ MeshEvaluation evaluateMesh(const std::vector<Vec3>& positions, const std::vecto
 
   CellErrors& c = out.overlap_cells;
   double mse_sum = 0, best_sum = 0, worst_sum = 0;
-  for (const auto& [key, a] : cell_all) {
-    if (a.n < options.min_cell_vertices) continue;
+  if (options.reference_cells) {
+    for (uint64_t key : *options.reference_cells)
+      if (cell_all.count(key))
+        out.cell_keys.push_back(key);
+      else
+        ++c.missing_cells;
+  } else {
+    for (const auto& [key, a] : cell_all)
+      if (a.n >= options.min_cell_vertices) out.cell_keys.push_back(key);
+    std::sort(out.cell_keys.begin(), out.cell_keys.end());
+  }
+  for (uint64_t key : out.cell_keys) {
+    const Sums& a = cell_all[key];
     ++c.cells;
     mse_sum += a.sq / static_cast<double>(a.n);
     double best = INFINITY, worst = -INFINITY, most_mse = 0;

@@ -34,7 +34,9 @@ struct ErrorSummary {
 ErrorSummary summarizeErrors(std::vector<double> errors);
 
 struct CellErrors {
-  uint64_t cells = 0;             // cells with at least min_cell_vertices vertices
+  uint64_t cells = 0;             // cells with at least min_cell_vertices vertices (or reference
+                                  // cells with any)
+  uint64_t missing_cells = 0;     // reference cells without a vertex of the mesh
   double rms = 0;                 // over those cells, each weighing the same
   uint64_t multi_scan_cells = 0;  // cells where two or more scans have min_cell_vertices
   // Over the same cells: per cell the best (worst) RMS among the scans with min_cell_vertices
@@ -49,6 +51,10 @@ struct EvalOptions {
   uint32_t min_cell_vertices = 8;
   unsigned threads = 0;                // 0: hardware concurrency
   bool keep_cells = false;             // fill MeshEvaluation::cells
+  // Measure on these cells (MeshEvaluation::cell_keys of another mesh, sorted) instead of the
+  // mesh's own, so that meshes of different density are compared on the same surface: a
+  // reference cell counts if the mesh has any vertex there, and is missing if it has none.
+  const std::vector<uint64_t>* reference_cells = nullptr;
 };
 
 // One cell's errors for one scan (scan -1: all the mesh's vertices in the cell).
@@ -65,6 +71,7 @@ struct MeshEvaluation {
   ErrorSummary overlap, single;
   CellErrors overlap_cells;  // the overlap's cells (all vertices' if there are no stations)
   std::vector<CellRecord> cells;  // with keep_cells, sorted by (ix, iy, iz, scan)
+  std::vector<uint64_t> cell_keys;  // the cells overlap_cells is over, sorted
   std::map<int64_t, ErrorSummary> by_scan;
   MeshStats stats;
   uint64_t created_faces = 0;  // faces whose scan_id is negative

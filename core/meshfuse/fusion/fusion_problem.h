@@ -39,6 +39,11 @@ struct FusionOptions {
   double opposite_angle_deg = 150;  // beams farther apart than this: "opposite directions"
   double max_crease_deg = 90;       // a created face may bend at most this much against a neighbour
   ReduceRule reduce_rule = ReduceRule::kHoleFree;
+  // Reduce compares qualities averaged over this many vertex rings of each face's own scan
+  // (0: each face's own quality, as in the paper). A face's noisy terms (the orientation of a
+  // noisy normal, the pointedness of one triangle) then no longer decide alone where two scans
+  // of about equal quality meet, so the seam is a line, not a patchwork of islands and holes.
+  int quality_rings = 2;
   QualityOptions quality;
 };
 

@@ -38,6 +38,74 @@ bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
   return trianglesWithin(frames->triangle(*problem, f), frames->triangle(*problem, g), min_gap);
 }
 
+namespace {
+
+// The faces sharing a vertex with f (f included), sorted by id.
+void closedRing(const FusionProblem& p, const HalfedgeMesh& mesh, uint32_t f,
+                std::vector<uint32_t>& out) {
+  out.clear();
+  for (uint32_t v : p.faces[f]) {
+    const HalfedgeId start = mesh.outgoing(VertexId(v));
+    if (!start.valid()) continue;
+    HalfedgeId h = start;
+    do {
+      if (!mesh.isBorder(h)) out.push_back(mesh.face(h).index);
+      h = mesh.nextOutgoing(h);
+    } while (h != start);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+}
+
+// quality[f] for every f of `faces`: the raw quality averaged `rings` times over closed vertex
+// rings. Faces up to `rings` rings away get a raw quality first (only they are needed). Sums
+// run over sorted values, so the result does not depend on face numbering.
+template <class Raw>
+void smoothQuality(const FusionProblem& p, const HalfedgeMesh& mesh,
+                   const std::vector<uint32_t>& faces, int rings, const Raw& raw,
+                   std::vector<double>& quality) {
+  const uint32_t n = p.faceCount();
+  // level[g]: rings from the nearest candidate (0 for candidates), kUnseen beyond `rings`.
+  constexpr uint8_t kUnseen = 255;
+  std::vector<uint8_t> level(n, kUnseen);
+  std::vector<uint32_t> all = faces, frontier = faces, next, ring;
+  for (uint32_t f : faces) level[f] = 0;
+  for (int k = 1; k <= rings; ++k) {
+    next.clear();
+    for (uint32_t f : frontier) {
+      closedRing(p, mesh, f, ring);
+      for (uint32_t g : ring)
+        if (level[g] == kUnseen) {
+          level[g] = static_cast<uint8_t>(k);
+          next.push_back(g);
+          all.push_back(g);
+        }
+    }
+    frontier.swap(next);
+  }
+  std::vector<double> q(n, 0.0), smoothed(n, 0.0), values;
+  for (uint32_t f : all) q[f] = raw(f);
+  // Pass k averages the faces within rings - k of a candidate: what the next pass reads.
+  for (int pass = 1; pass <= rings; ++pass) {
+    for (uint32_t f : all) {
+      if (level[f] > rings - pass) continue;
+      closedRing(p, mesh, f, ring);
+      values.clear();
+      for (uint32_t g : ring)
+        if (level[g] != kUnseen) values.push_back(q[g]);
+      std::sort(values.begin(), values.end());
+      double sum = 0;
+      for (double v : values) sum += v;
+      smoothed[f] = sum / static_cast<double>(values.size());
+    }
+    for (uint32_t f : all)
+      if (level[f] <= rings - pass) q[f] = smoothed[f];
+  }
+  for (uint32_t f : faces) quality[f] = q[f];
+}
+
+}  // namespace
+
 ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid,
                            HalfedgeMesh& mesh, const FusionOptions& options) {
   const uint32_t n = p.faceCount();
@@ -55,11 +123,15 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     if (grid.anyOtherTagNear(frames.box(p, f).inflated(options.min_gap), p.face_scan[f]))
       order.push_back(f);
   r.candidate_faces = order.size();
-  for (uint32_t f : order) {
+  auto rawQuality = [&](uint32_t f) {
     const Triangle& t = frames.canonical[f];
-    r.quality[f] =
-        triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
-                        p.sensing(t[1]), p.sensing(t[2]), options.quality);
+    return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]],
+                           p.sensing(t[0]), p.sensing(t[1]), p.sensing(t[2]), options.quality);
+  };
+  if (options.quality_rings <= 0) {
+    for (uint32_t f : order) r.quality[f] = rawQuality(f);
+  } else {
+    smoothQuality(p, mesh, order, options.quality_rings, rawQuality, r.quality);
   }
   sortByPriority(order, p, frames, r.quality);
   std::vector<uint32_t> rank(n, kNoIndex);

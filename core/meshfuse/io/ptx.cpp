@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -409,6 +410,198 @@ class PtxFileReader final : public PtxReader {
   std::vector<PtxPoint> skipped_;
 };
 
+// ---- shortest round-trip decimals ----
+//
+// std::to_chars(v, chars_format::fixed) without a precision writes the shortest decimal that
+// reads back as v (C++ [charconv.to.chars]: the fewest digits; among those, the one nearest to
+// v; remaining ties to even). libstdc++ finds it with Ryu; with the four numbers of a point
+// line that is more than everything else the scan simulator does per point. For the
+// magnitudes scans hold the same digits come from exact integer arithmetic, without loops over
+// digits or divisions by variables: v = 4m / 2^shift exactly, so at a decimal scale 10^p that
+// gives 17 to 18 significant digits (9 to 10 for float), v and the ends of its rounding interval
+// (v -+ half an ulp, the lower half gap halved at a power of two; closed for even m, as
+// round-to-nearest-even reads them back as v) are 128-bit (64-bit) integers shifted right by
+// `shift`. The shortest decimal is the multiple of the largest power of ten inside that
+// interval nearest to v (ties to even). The digits are then made eight at a time (SWAR, as in
+// D. Lemire, "Converting integers to fixed-digit representations quickly", 2021) and placed
+// by shifts in registers, without branches on the data in the common cases, so the processor
+// can overlap the numbers of a line. Outside those magnitudes (and for 0) the writer calls std::to_chars;
+// a program comparing the two over every float in range and 2e8 doubles found no difference.
+
+static_assert(std::endian::native == std::endian::little, "eightDigits puts the first digit low");
+
+constexpr uint64_t kPow10[20] = {1ull,
+                                 10ull,
+                                 100ull,
+                                 1000ull,
+                                 10000ull,
+                                 100000ull,
+                                 1000000ull,
+                                 10000000ull,
+                                 100000000ull,
+                                 1000000000ull,
+                                 10000000000ull,
+                                 100000000000ull,
+                                 1000000000000ull,
+                                 10000000000000ull,
+                                 100000000000000ull,
+                                 1000000000000000ull,
+                                 10000000000000000ull,
+                                 100000000000000000ull,
+                                 1000000000000000000ull,
+                                 10000000000000000000ull};
+
+__extension__ typedef unsigned __int128 Uint128;  // a GCC and Clang extension
+
+// The eight decimal digits of x < 1e8 (with leading zeros) as ASCII, first digit in the low
+// byte.
+inline uint64_t eightDigits(uint64_t x) {
+  const uint64_t merged = (x / 10000) | ((x % 10000) << 32);
+  const uint64_t top = ((merged * 10486) >> 20) & ((uint64_t(0x7f) << 32) | 0x7f);
+  const uint64_t bottom = merged - 100 * top;
+  const uint64_t hundreds = (bottom << 16) + top;
+  uint64_t tens = (hundreds * 103) >> 10;
+  tens &= (uint64_t(0xf) << 48) | (uint64_t(0xf) << 32) | (uint64_t(0xf) << 16) | 0xf;
+  tens += (hundreds - 10 * tens) << 8;
+  return tens | 0x3030303030303030ull;
+}
+
+// Stores 24 characters of the 48-character string `w` (eight per word), from character
+// `from` (0 <= from <= 24) on, at out. The words are moved in registers: reading the string
+// back from memory at an odd offset right after storing it would stall on store forwarding.
+inline void storeFrom(char* out, const uint64_t (&w)[6], int from) {
+  const int q = from >> 3, r = (from & 7) * 8;
+  for (int i = 0; i < 3; ++i) {
+    // (x << 1) << (63 - r) is x << (64 - r), and 0 for r = 0 (a shift by 64 is undefined).
+    const uint64_t word = (w[q + i] >> r) | ((w[q + i + 1] << 1) << (63 - r));
+    std::memcpy(out + 8 * i, &word, 8);
+  }
+}
+
+// Fixed notation of +-digits * 10^exponent (1 <= digits < 1e18, not a multiple of 10; -19 <=
+// exponent <= 16), as std::to_chars writes it. Stores up to 48 bytes at out (the caller's
+// buffer has that room); returns the end of the number. Branch-free but for integers: the
+// signs and magnitudes of a scan's coordinates are not predictable.
+char* writeFixedDecimal(char* out, bool negative, uint64_t digits, int exponent) {
+  constexpr uint64_t kZeros = 0x3030303030303030ull;
+  const uint64_t high = digits / 100000000, top = high / 100000000;
+  // The 24 digit places of `digits` with leading zeros, then zeros.
+  const uint64_t w[6] = {eightDigits(top), eightDigits(high - top * 100000000),
+                         eightDigits(digits - high * 100000000), kZeros, kZeros, kZeros};
+  const int bits = 64 - std::countl_zero(digits);
+  int n = (bits * 1233) >> 12;  // the number of digits: this or one more
+  n += digits >= kPow10[n];
+  *out = '-';
+  out += negative;
+  if (exponent >= 0) {  // an integer: the digits, then zeros
+    storeFrom(out, w, 24 - n);
+    std::memset(out + n, '0', 16);
+    return out + n + exponent;
+  }
+  // With at least one digit before the point, taken from the leading zeros: 0.0012.
+  const int f = -exponent;
+  const int shown = std::max(n, f + 1);
+  const int whole = shown - f;
+  storeFrom(out, w, 24 - shown);
+  out[whole] = '.';
+  storeFrom(out + whole + 1, w, 24 - f);
+  return out + shown + 1;
+}
+
+// The shortest decimal's digits, from the candidates' range [c_lo, c_hi] at scale 10^p
+// (integers) and v = iv + fv / 2^shift at that scale; `j` is set to its power of ten relative
+// to the scale. The common case for measured values - one digit or none to drop - is decided
+// with bitwise logic instead of branches (which the data makes unpredictable); more go through
+// a loop.
+inline uint64_t shortestDigits(uint64_t c_lo, uint64_t c_hi, uint64_t iv, uint64_t fv,
+                               int shift, int& j) {
+  const uint64_t l1 = (c_lo + 9) / 10, h1 = c_hi / 10;
+  const bool drop1 = l1 <= h1;
+  if (drop1 & ((l1 + 9) / 10 <= h1 / 10)) [[unlikely]] {
+    // Drop digits while the interval still holds a multiple of the next power of ten; keep
+    // v = t 10^j + r (+ fv / 2^shift) on the way. Then the nearest multiple, ties to even.
+    uint64_t t = iv, r = 0, unit = 1;
+    j = 0;
+    while (true) {
+      const uint64_t l = (c_lo + 9) / 10, h = c_hi / 10;
+      if (l > h) break;
+      c_lo = l;
+      c_hi = h;
+      const uint64_t q = t / 10;
+      r += (t - 10 * q) * unit;
+      t = q;
+      unit *= 10;
+      ++j;
+    }
+    const Uint128 rest = (Uint128(r) << shift) | fv;
+    const Uint128 half = Uint128(unit) << (shift - 1);
+    const uint64_t up = rest > half || (rest == half && (t & 1));
+    return std::clamp(t + up, c_lo, c_hi);
+  }
+  // Nearest at 10^0: compare the fraction with one half; at 10^1: the last digit with 5.
+  const uint64_t half = uint64_t(1) << (shift - 1);
+  const uint64_t up0 = (fv > half) | ((fv == half) & iv);
+  const uint64_t t1 = iv / 10, r1 = iv - 10 * t1;
+  const uint64_t up1 = (r1 > 5) | ((r1 == 5) & ((fv != 0) | t1));
+  const uint64_t d0 = std::min(std::max(iv + (up0 & 1), c_lo), c_hi);
+  const uint64_t d1 = std::min(std::max(t1 + (up1 & 1), l1), h1);
+  j = drop1;
+  return drop1 ? d1 : d0;
+}
+
+// std::to_chars(out, ..., v, chars_format::fixed) for 1e-2 <= |v| < 1e15 (stores up to 48
+// bytes at out); nullptr otherwise.
+char* shortestFixed(char* out, double v) {
+  const double a = std::fabs(v);
+  if (!(a >= 1e-2 && a < 1e15)) return nullptr;
+  const auto bits = std::bit_cast<uint64_t>(v);
+  const int be = static_cast<int>((bits >> 52) & 0x7ff);
+  const uint64_t frac = bits & ((uint64_t(1) << 52) - 1);
+  const uint64_t m = frac | (uint64_t(1) << 52);
+  const int shift = 1077 - be;                // v = 4m / 2^shift, shift in [5, 61]
+  const int k = ((be - 1023) * 78913) >> 18;  // floor(log10 a) or one less
+  const int p = 16 - k;                       // v 10^p in [1e16, 1e18), p in [2, 19]
+  const uint64_t scale = kPow10[p];
+  const Uint128 x = Uint128(scale) * (4 * m);
+  const Uint128 lo = x - Uint128(scale) * (frac == 0 ? 1 : 2);
+  const Uint128 hi = x + Uint128(scale) * 2;
+  const bool closed = (m & 1) == 0;
+  const uint64_t mask = (uint64_t(1) << shift) - 1;
+  const uint64_t c_lo =
+      static_cast<uint64_t>(lo >> shift) + ((static_cast<uint64_t>(lo) & mask) != 0 || !closed);
+  const uint64_t c_hi =
+      static_cast<uint64_t>(hi >> shift) - ((static_cast<uint64_t>(hi) & mask) == 0 && !closed);
+  int j = 0;
+  const uint64_t d = shortestDigits(c_lo, c_hi, static_cast<uint64_t>(x >> shift),
+                                    static_cast<uint64_t>(x) & mask, shift, j);
+  return writeFixedDecimal(out, v < 0, d, j - p);
+}
+
+// std::to_chars(out, ..., v, chars_format::fixed) for 1e-2 <= |v| < 1e7 (stores up to 48
+// bytes at out); nullptr otherwise.
+char* shortestFixed(char* out, float v) {
+  const float a = std::fabs(v);
+  if (!(a >= 1e-2f && a < 1e7f)) return nullptr;
+  const auto bits = std::bit_cast<uint32_t>(v);
+  const int be = static_cast<int>((bits >> 23) & 0xff);
+  const uint64_t frac = bits & ((uint32_t(1) << 23) - 1);
+  const uint64_t m = frac | (uint64_t(1) << 23);
+  const int shift = 152 - be;                // v = 4m / 2^shift, shift in [2, 32]
+  const int k = ((be - 127) * 78913) >> 18;  // floor(log10 a) or one less
+  const int p = 8 - k;                       // v 10^p in [1e8, 1e10), p in [2, 11]
+  const uint64_t scale = kPow10[p];
+  const uint64_t x = scale * (4 * m);  // < 2^26 1e11 < 2^63
+  const uint64_t lo = x - scale * (frac == 0 ? 1 : 2);
+  const uint64_t hi = x + scale * 2;
+  const bool closed = (m & 1) == 0;
+  const uint64_t mask = (uint64_t(1) << shift) - 1;
+  const uint64_t c_lo = (lo >> shift) + ((lo & mask) != 0 || !closed);
+  const uint64_t c_hi = (hi >> shift) - ((hi & mask) == 0 && !closed);
+  int j = 0;
+  const uint64_t d = shortestDigits(c_lo, c_hi, x >> shift, x & mask, shift, j);
+  return writeFixedDecimal(out, v < 0, d, j - p);
+}
+
 // ---- writer ----
 
 // Flushed once it holds kWriteBuffer bytes; the slack takes the one header or point written
@@ -480,24 +673,28 @@ class PtxFileWriter final : public PtxWriter {
     if (column.size() != header_.rows)
       return invalid("column of " + std::to_string(column.size()) + " points, the scan has " +
                      std::to_string(header_.rows) + " rows");
-    // Checked before anything is written, so a refused column leaves the file as it was.
+    // Checked before anything is written, so a refused column leaves the file as it was. The
+    // local coordinates are kept for writing (one column's worth).
+    local_.resize(column.size());
     for (size_t r = 0; r < column.size(); ++r) {
       const PtxPoint& p = column[r];
       if (!p.valid) continue;
       if (!isFinite(p.position) || !std::isfinite(p.intensity))
         return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
                        ": NaN or infinite point");
-      if (toLocal(p.position) == Vec3{0, 0, 0})
+      local_[r] = toLocal(p.position);
+      if (local_[r] == Vec3{0, 0, 0})
         return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
                        ": point at the scanner would read back as no return");
     }
-    for (const PtxPoint& p : column) {
+    for (size_t r = 0; r < column.size(); ++r) {
+      const PtxPoint& p = column[r];
       if (!p.valid) {
         const std::string_view none = rgb_ ? "0 0 0 0 0 0 0\n" : "0 0 0 0\n";
         std::memcpy(buf_.data() + used_, none.data(), none.size());
         used_ += none.size();
       } else {
-        const Vec3 local = toLocal(p.position);
+        const Vec3& local = local_[r];
         put(local.x);
         blank();
         put(local.y);
@@ -575,8 +772,13 @@ class PtxFileWriter final : public PtxWriter {
   }
 
   // Shortest round-trip digits; plain decimals for everyday magnitudes (100000, not 1e+05),
-  // exponents only for the very small and the very large.
+  // exponents only for the very small and the very large. shortestFixed writes the same
+  // characters as std::to_chars for the magnitudes scans mostly hold, faster.
   void put(double v) {
+    if (char* end = shortestFixed(buf_.data() + used_, v)) {
+      used_ = static_cast<size_t>(end - buf_.data());
+      return;
+    }
     const double a = std::abs(v);
     const auto fmt =
         v == 0 || (a >= 1e-5 && a < 1e15) ? std::chars_format::fixed : std::chars_format::general;
@@ -586,6 +788,10 @@ class PtxFileWriter final : public PtxWriter {
     used_ = static_cast<size_t>(res.ptr - buf_.data());
   }
   void put(float v) {
+    if (char* end = shortestFixed(buf_.data() + used_, v)) {
+      used_ = static_cast<size_t>(end - buf_.data());
+      return;
+    }
     const float a = std::abs(v);
     const auto fmt =
         v == 0 || (a >= 1e-5f && a < 1e7f) ? std::chars_format::fixed : std::chars_format::general;
@@ -622,6 +828,7 @@ class PtxFileWriter final : public PtxWriter {
   bool rgb_;
   std::vector<char> buf_;
   size_t used_ = 0;
+  std::vector<Vec3> local_;  // the column being written, in scanner-local coordinates
   Status failed_;
   bool committed_ = false;
   PtxScanHeader header_;

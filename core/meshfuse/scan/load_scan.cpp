@@ -31,6 +31,7 @@ Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options, L
     scan.sensor = stanfordSensor(RigidTransform{});
   }
   rep.seconds_read = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!options.triangulate) return scan;
   if (scan.triangles.empty() && scan.grid) {
     t0 = std::chrono::steady_clock::now();
     MESHFUSE_RETURN_IF_ERROR(triangulateRangeGrid(scan, options.grid, &rep.grid));
@@ -71,6 +72,10 @@ Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptio
   for (size_t k = 0; k < scans.size(); ++k) {
     LoadReport rep;
     rep.seconds_read = read_s / static_cast<double>(scans.size());
+    if (!options.triangulate) {
+      if (reports) reports->push_back(rep);
+      continue;
+    }
     t0 = std::chrono::steady_clock::now();
     MESHFUSE_RETURN_IF_ERROR(triangulateRangeGrid(scans[k], options.grid, &rep.grid));
     rep.triangulated = true;

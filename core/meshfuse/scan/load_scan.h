@@ -14,6 +14,9 @@ namespace meshfuse {
 struct LoadOptions {
   const Registration* registration = nullptr;  // every input must be in it when given
   RangeGridOptions grid;
+  // false: the points are all that is wanted (convert --points-only), so range grids are not
+  // triangulated and a scan without triangles is no error.
+  bool triangulate = true;
 };
 
 struct LoadReport {
@@ -24,7 +27,8 @@ struct LoadReport {
 
 // Reads a PLY `path`; registers it if a .conf is given (p_world = R(q)^T p + t, rounded to the
 // file's type); gives it a sensor (Stanford scans: a view direction); triangulates a range grid
-// when the file has no faces. Fails on a file with neither faces nor a range grid.
+// when the file has no faces. Fails on a file with neither faces nor a range grid (unless
+// options.triangulate is false).
 Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options,
                           LoadReport* report = nullptr);
 

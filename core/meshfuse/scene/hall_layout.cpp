@@ -78,6 +78,45 @@ Status checkOptions(const HallOptions& o) {
   MESHFUSE_RETURN_IF_ERROR(count(o.windows_per_long_wall, 1000, "windows per long wall"));
   MESHFUSE_RETURN_IF_ERROR(count(o.furniture_boxes, 1000, "furniture boxes"));
   MESHFUSE_RETURN_IF_ERROR(count(o.relief_patches, 100, "relief patches"));
+
+  // Combinations that cannot make a hall, named by their options: otherwise validation names
+  // the windows or columns they make, or placement a relief or box that then no longer fits.
+  const auto num = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return std::string(buf);
+  };
+  if (o.windows_per_long_wall > 0) {
+    // The first window's u0, as the layout below computes it; validation wants it at least the
+    // recess depth from the wall's end (and then the windows are apart, too).
+    const double u0 = o.length * 0.5 / o.windows_per_long_wall - 0.5 * o.window_width;
+    if (!(u0 >= o.window_depth))
+      return Status::invalid(
+          "window width must be at most " +
+          num(o.length / o.windows_per_long_wall - 2 * o.window_depth) + " m for " +
+          std::to_string(o.windows_per_long_wall) + " windows per long wall of a " +
+          num(o.length) + " m hall (window depth " + num(o.window_depth) + " m from the ends)");
+    if (!(o.window_sill + o.window_height < o.height))
+      return Status::invalid("window sill + window height must be below the hall height (" +
+                             num(o.height) + " m)");
+  }
+  if (o.columns_per_side > 0) {
+    double relief_amplitude = 0;
+    if (o.relief_patches > 0)
+      for (const Tier& t : kReliefTiers) relief_amplitude += t.amplitude;
+    if (!(o.column_wall_gap > relief_amplitude))
+      return Status::invalid("column wall gap must be more than " + num(relief_amplitude) +
+                             " m (columns must not touch the walls or their reliefs)");
+    if (!(2 * o.column_radius < o.length / (o.columns_per_side + 1)))
+      return Status::invalid("column radius must be below " +
+                             num(0.5 * o.length / (o.columns_per_side + 1)) + " m for " +
+                             std::to_string(o.columns_per_side) + " columns per side of a " +
+                             num(o.length) + " m hall (columns must not touch)");
+    if (!(o.width - 2 * (o.column_wall_gap + o.column_radius) > 2 * o.column_radius))
+      return Status::invalid("column radius and column wall gap too large for a " +
+                             num(o.width) + " m wide hall: the columns along the two long walls "
+                             "would touch");
+  }
   return Status::ok();
 }
 

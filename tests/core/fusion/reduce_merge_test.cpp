@@ -96,6 +96,46 @@ TEST(Reduce, OverlappingStripsDeleteTheWorseCopyAndMergeClosesTheGap) {
   expectInvariants(scans, *fused, o);
 }
 
+TEST(Reduce, QualityRingsLetAFaceBeJudgedWithItsNeighbours) {
+  // Scan B: two equilateral faces b1, b2 and a poorly shaped neighbour b3 sharing vertices with
+  // both. Scan A: one small face a1 just above b3 only. Per face, a1 beats b3; averaged over
+  // b3's closed vertex ring (b1, b2, b3) B's surface beats a1.
+  ScanMesh B;
+  B.file = "B";
+  B.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  B.positions = {{0, 0, 0}, {1, 0, 0}, {0.5, 0.866, 0}, {1.5, 0.866, 0}, {3, 0.3, 0}};
+  B.triangles = {{0, 1, 2}, {1, 3, 2}, {1, 4, 3}};
+  ScanMesh A;
+  A.file = "A";
+  A.position_type = B.position_type;
+  A.positions = {{2.2, 0.2, 0.0001}, {2.6, 0.25, 0.0001}, {2.4, 0.45, 0.0001}};
+  A.triangles = {{0, 1, 2}};
+  FusionOptions o = unitOptions(0.2, 0.5);
+  const VertexSensing none{};
+  auto quality = [&](const ScanMesh& s, const Triangle& t) {
+    return triangleQuality(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]], none, none,
+                           none, o.quality);
+  };
+  const double qa = quality(A, A.triangles[0]), qb3 = quality(B, B.triangles[2]);
+  const double ring_b3 =
+      (quality(B, B.triangles[0]) + quality(B, B.triangles[1]) + qb3) / 3;  // all share vertex 1
+  ASSERT_GT(qa, qb3);
+  ASSERT_GT(ring_b3, qa);
+
+  for (int rings : {0, 1}) {
+    std::vector<ScanMesh> scans = {A, B};
+    o.quality_rings = rings;
+    FuseReport rep;
+    auto fused = fuseScans(scans, o, rep);
+    ASSERT_TRUE(fused.isOk());
+    const auto kept = facesOf(*fused, false);
+    EXPECT_TRUE(kept.count(inputFace(1, B.triangles[0])));
+    EXPECT_TRUE(kept.count(inputFace(1, B.triangles[1])));
+    EXPECT_EQ(kept.count(inputFace(1, B.triangles[2])), rings == 0 ? 0u : 1u) << rings;
+    EXPECT_EQ(kept.count(inputFace(0, A.triangles[0])), rings == 0 ? 1u : 0u) << rings;
+  }
+}
+
 TEST(Reduce, PaperRuleCanOpenAHoleTheHoleFreeRuleDoesNot) {
   // Three triangles, all near each other: b1 and b2 from scan B (sharing an edge), a1 from
   // scan A lying just above both. Shapes are chosen so quality(b1) > quality(a1) > quality(b2).
@@ -113,6 +153,7 @@ TEST(Reduce, PaperRuleCanOpenAHoleTheHoleFreeRuleDoesNot) {
   A.positions = {{0.3, 0.1, 0.0001}, {1.3, 0.2, 0.0001}, {0.8, 0.7, 0.0001}};
   A.triangles = {{0, 1, 2}};
   FusionOptions o = unitOptions(0.2, 0.5);
+  o.quality_rings = 0;  // the rules compare each triangle's own quality here
   const QualityOptions& q = o.quality;
   const VertexSensing none{};
   auto quality = [&](const ScanMesh& s, const Triangle& t) {
