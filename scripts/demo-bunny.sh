@@ -5,8 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-ninja -C build meshfuse meshfuse-render
+build="${BUILD_DIR:-build}"
+# A fresh build directory uses Ninja; an existing one keeps its generator.
+[ -f "$build/CMakeCache.txt" ] || cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$build" --target meshfuse meshfuse-render
 data="${MESHFUSE_DATA:-../shared/data}"
 conf="$data/stanford-bunny/data/bun.conf"
 if [ ! -f "$conf" ]; then
@@ -16,6 +18,6 @@ if [ ! -f "$conf" ]; then
   exit 2
 fi
 mkdir -p out/bunny
-build/client/meshfuse fuse --conf "$conf" -o out/bunny/fused.ply --stats-json out/bunny/stats.json
-build/tools/meshfuse-render out/bunny/fused.ply -o out/bunny/fused.png --view 0,10
+"$build"/client/meshfuse fuse --conf "$conf" -o out/bunny/fused.ply --stats-json out/bunny/stats.json
+"$build"/tools/meshfuse-render out/bunny/fused.ply -o out/bunny/fused.png --view 0,10
 echo "meshfuse demo: wrote out/bunny/fused.ply, out/bunny/fused.png, out/bunny/stats.json"
