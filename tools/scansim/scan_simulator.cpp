@@ -1,5 +1,6 @@
 // The scanner model of scan_simulator.h. The hot path is one column: the column's azimuth is
-// computed once and the rows' elevations are tabled, so a pixel costs one ray cast, three hash
+// computed once and the rows' elevations are tabled, and the scene's solids along the column's
+// floor-plan line are found once (a RayFan), so a pixel costs one ray cast, three hash
 // calls and one inverse normal CDF (Acklam's rational approximation, relative error < 1.2e-9,
 // which needs one uniform instead of Box-Muller's two and is branch-light in the centre).
 #include "scan_simulator.h"
@@ -179,12 +180,18 @@ void ScanSimulator::beam(const Station& st, uint32_t col, double& cos_az, double
   sin_az = std::sin(az);
 }
 
-void ScanSimulator::measure(const Vec3& origin, const Vec3& dir, uint64_t key, Pixel& px) const {
+void ScanSimulator::measure(const Vec3& origin, const RayFan* fan, const Vec3& dir, uint64_t key,
+                            Pixel& px) const {
   const SensorModel& m = settings_.sensor;
-  px = Pixel{};
+  // px = Pixel{} field by field: compilers make `rep stos` of the whole, slow to start.
   px.dir = dir;
+  px.hit = px.returned = false;
+  px.true_range = px.range = px.sigma = px.cos_incidence = 0;
+  px.surface = 0;
+  px.point = PtxPoint{};
   SceneHit hit;
-  if (!scene_.intersect(origin, dir, hit) || hit.t > m.max_range) return;
+  const bool any = fan ? scene_.intersect(*fan, dir, hit) : scene_.intersect(origin, dir, hit);
+  if (!any || hit.t > m.max_range) return;
   px.hit = true;
   px.true_range = hit.t;
   px.surface = hit.surface;
@@ -213,7 +220,7 @@ Pixel ScanSimulator::pixel(const Station& st, uint32_t station_index, uint32_t c
   beam(st, col, ca, sa);
   const Vec3 dir{cos_el_[row] * ca, cos_el_[row] * sa, sin_el_[row]};
   Pixel px;
-  measure(st.position, dir,
+  measure(st.position, nullptr, dir,
           splitmix64(columnKey(settings_.sensor.seed, station_index, col) ^ row), px);
   return px;
 }
@@ -224,11 +231,14 @@ uint32_t ScanSimulator::column(const Station& st, uint32_t station_index, uint32
   beam(st, col, ca, sa);
   const uint64_t ckey = columnKey(settings_.sensor.seed, station_index, col);
   out.resize(grid_.rows);
+  // The column's rays share the origin and the azimuth (cos_el >= 0 for elevations in
+  // [-90, 90]): a fan. pixel() casts each ray alone, and gives the same answers.
+  const RayFan fan = scene_.fan(st.position, ca, sa);
   uint32_t returns = 0;
   Pixel px;
   for (uint32_t r = 0; r < grid_.rows; ++r) {
     const Vec3 dir{cos_el_[r] * ca, cos_el_[r] * sa, sin_el_[r]};
-    measure(st.position, dir, splitmix64(ckey ^ r), px);
+    measure(st.position, &fan, dir, splitmix64(ckey ^ r), px);
     out[r] = px.point;
     returns += px.returned ? 1 : 0;
   }

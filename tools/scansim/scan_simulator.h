@@ -95,7 +95,9 @@ class ScanSimulator {
 
  private:
   void beam(const Station& station, uint32_t col, double& cos_az, double& sin_az) const;
-  void measure(const Vec3& origin, const Vec3& dir, uint64_t key, Pixel& px) const;
+  // fan: the column's RayFan, or nullptr to cast the ray alone.
+  void measure(const Vec3& origin, const RayFan* fan, const Vec3& dir, uint64_t key,
+               Pixel& px) const;
 
   Scene scene_;
   ScanSettings settings_;

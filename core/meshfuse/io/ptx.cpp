@@ -415,18 +415,21 @@ class PtxFileReader final : public PtxReader {
 // std::to_chars(v, chars_format::fixed) without a precision writes the shortest decimal that
 // reads back as v (C++ [charconv.to.chars]: the fewest digits; among those, the one nearest to
 // v; remaining ties to even). libstdc++ finds it with Ryu; with the four numbers of a point
-// line that is more than everything else the scan simulator does per point. For the
+// line that took more time than everything else the scan simulator does per point. For the
 // magnitudes scans hold the same digits come from exact integer arithmetic, without loops over
-// digits or divisions by variables: v = 4m / 2^shift exactly, so at a decimal scale 10^p that
-// gives 17 to 18 significant digits (9 to 10 for float), v and the ends of its rounding interval
-// (v -+ half an ulp, the lower half gap halved at a power of two; closed for even m, as
-// round-to-nearest-even reads them back as v) are 128-bit (64-bit) integers shifted right by
-// `shift`. The shortest decimal is the multiple of the largest power of ten inside that
-// interval nearest to v (ties to even). The digits are then made eight at a time (SWAR, as in
+// digits or divisions by variables: v = 4m / 2^shift exactly, so at the decimal scale 10^p
+// that gives exactly 17 significant digits (9 for float), v and the ends of its rounding
+// interval (v -+ half an ulp, the lower half gap halved at a power of two; closed for even m,
+// as round-to-nearest-even reads them back as v) are a 128-bit (64-bit) product shifted right
+// by `shift`. The shortest decimal is the multiple of the largest power of ten inside that
+// interval nearest to v (ties to even). v's digits are made eight at a time (SWAR, as in
 // D. Lemire, "Converting integers to fixed-digit representations quickly", 2021) and placed
-// by shifts in registers, without branches on the data in the common cases, so the processor
-// can overlap the numbers of a line. Outside those magnitudes (and for 0) the writer calls std::to_chars;
-// a program comparing the two over every float in range and 2e8 doubles found no difference.
+// with fixed-size copies; the common cases decide without branches on the data. The writer
+// decomposes the four numbers of a line before finishing any, so that their dependency chains
+// overlap. Outside those magnitudes (and for 0) it calls std::to_chars. A program comparing
+// the two over every float in range and 2e8 doubles (random bits, uniform values, short
+// decimals and their neighbours, powers of two and ten) found no difference; the scansim test
+// compares them on a PTX file.
 
 static_assert(std::endian::native == std::endian::little, "eightDigits puts the first digit low");
 
@@ -451,7 +454,14 @@ constexpr uint64_t kPow10[20] = {1ull,
                                  1000000000000000000ull,
                                  10000000000000000000ull};
 
+// 10^(i - 3) for i in [0, 18]: exact from 10^0 on; 0.1, 0.01 and 0.001 round up, so a double
+// compares >= them exactly when it is >= the power of ten itself.
+constexpr double kPow10Double[19] = {1e-3, 1e-2, 1e-1, 1e0,  1e1,  1e2,  1e3,  1e4,  1e5, 1e6,
+                                     1e7,  1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+
 __extension__ typedef unsigned __int128 Uint128;  // a GCC and Clang extension
+
+constexpr uint64_t kZeroChars = 0x3030303030303030ull;  // "00000000"
 
 // The eight decimal digits of x < 1e8 (with leading zeros) as ASCII, first digit in the low
 // byte.
@@ -466,35 +476,27 @@ inline uint64_t eightDigits(uint64_t x) {
   return tens | 0x3030303030303030ull;
 }
 
-// Stores 24 characters of the 48-character string `w` (eight per word), from character
-// `from` (0 <= from <= 24) on, at out. The words are moved in registers: reading the string
-// back from memory at an odd offset right after storing it would stall on store forwarding.
-inline void storeFrom(char* out, const uint64_t (&w)[6], int from) {
-  const int q = from >> 3, r = (from & 7) * 8;
-  for (int i = 0; i < 3; ++i) {
-    // (x << 1) << (63 - r) is x << (64 - r), and 0 for r = 0 (a shift by 64 is undefined).
-    const uint64_t word = (w[q + i] >> r) | ((w[q + i + 1] << 1) << (63 - r));
-    std::memcpy(out + 8 * i, &word, 8);
-  }
-}
-
 // Fixed notation of +-digits * 10^exponent (1 <= digits < 1e18, not a multiple of 10; -19 <=
 // exponent <= 16), as std::to_chars writes it. Stores up to 48 bytes at out (the caller's
-// buffer has that room); returns the end of the number. Branch-free but for integers: the
-// signs and magnitudes of a scan's coordinates are not predictable.
+// buffer has that room); returns the end of the number.
 char* writeFixedDecimal(char* out, bool negative, uint64_t digits, int exponent) {
-  constexpr uint64_t kZeros = 0x3030303030303030ull;
+  // The 24 digit places of `digits` with leading zeros, then a tail the 24-byte copies read.
+  char chars[48];
   const uint64_t high = digits / 100000000, top = high / 100000000;
-  // The 24 digit places of `digits` with leading zeros, then zeros.
-  const uint64_t w[6] = {eightDigits(top), eightDigits(high - top * 100000000),
-                         eightDigits(digits - high * 100000000), kZeros, kZeros, kZeros};
+  const uint64_t words[6] = {eightDigits(top),
+                             eightDigits(high - top * 100000000),
+                             eightDigits(digits - high * 100000000),
+                             kZeroChars,
+                             kZeroChars,
+                             kZeroChars};
+  std::memcpy(chars, words, sizeof chars);
   const int bits = 64 - std::countl_zero(digits);
   int n = (bits * 1233) >> 12;  // the number of digits: this or one more
   n += digits >= kPow10[n];
   *out = '-';
   out += negative;
   if (exponent >= 0) {  // an integer: the digits, then zeros
-    storeFrom(out, w, 24 - n);
+    std::memcpy(out, chars + 24 - n, 24);
     std::memset(out + n, '0', 16);
     return out + n + exponent;
   }
@@ -502,104 +504,171 @@ char* writeFixedDecimal(char* out, bool negative, uint64_t digits, int exponent)
   const int f = -exponent;
   const int shown = std::max(n, f + 1);
   const int whole = shown - f;
-  storeFrom(out, w, 24 - shown);
+  std::memcpy(out, chars + 24 - shown, 24);
   out[whole] = '.';
-  storeFrom(out + whole + 1, w, 24 - f);
+  std::memcpy(out + whole + 1, chars + 24 - f, 24);
   return out + shown + 1;
 }
 
-// The shortest decimal's digits, from the candidates' range [c_lo, c_hi] at scale 10^p
-// (integers) and v = iv + fv / 2^shift at that scale; `j` is set to its power of ten relative
-// to the scale. The common case for measured values - one digit or none to drop - is decided
-// with bitwise logic instead of branches (which the data makes unpredictable); more go through
-// a loop.
-inline uint64_t shortestDigits(uint64_t c_lo, uint64_t c_hi, uint64_t iv, uint64_t fv,
-                               int shift, int& j) {
-  const uint64_t l1 = (c_lo + 9) / 10, h1 = c_hi / 10;
-  const bool drop1 = l1 <= h1;
-  if (drop1 & ((l1 + 9) / 10 <= h1 / 10)) [[unlikely]] {
-    // Drop digits while the interval still holds a multiple of the next power of ten; keep
-    // v = t 10^j + r (+ fv / 2^shift) on the way. Then the nearest multiple, ties to even.
-    uint64_t t = iv, r = 0, unit = 1;
-    j = 0;
-    while (true) {
-      const uint64_t l = (c_lo + 9) / 10, h = c_hi / 10;
-      if (l > h) break;
-      c_lo = l;
-      c_hi = h;
-      const uint64_t q = t / 10;
-      r += (t - 10 * q) * unit;
-      t = q;
-      unit *= 10;
-      ++j;
-    }
-    const Uint128 rest = (Uint128(r) << shift) | fv;
-    const Uint128 half = Uint128(unit) << (shift - 1);
-    const uint64_t up = rest > half || (rest == half && (t & 1));
-    return std::clamp(t + up, c_lo, c_hi);
+// The digits of the shortest decimal when two or more digits are dropped (short decimals such
+// as 0.25 or 1.5): the multiple of the largest power of ten in [c_lo, c_hi] nearest to
+// v = iv + fv / 2^shift, ties to even; `j` is set to that power.
+uint64_t shortestDigitsDropping(uint64_t c_lo, uint64_t c_hi, uint64_t iv, uint64_t fv, int shift,
+                                int& j) {
+  // Drop digits while the interval still holds a multiple of the next power of ten; keep
+  // v = t 10^j + r (+ fv / 2^shift) on the way.
+  uint64_t t = iv, r = 0, unit = 1;
+  j = 0;
+  while (true) {
+    const uint64_t l = (c_lo + 9) / 10, h = c_hi / 10;
+    if (l > h) break;
+    c_lo = l;
+    c_hi = h;
+    const uint64_t q = t / 10;
+    r += (t - 10 * q) * unit;
+    t = q;
+    unit *= 10;
+    ++j;
   }
-  // Nearest at 10^0: compare the fraction with one half; at 10^1: the last digit with 5.
-  const uint64_t half = uint64_t(1) << (shift - 1);
-  const uint64_t up0 = (fv > half) | ((fv == half) & iv);
-  const uint64_t t1 = iv / 10, r1 = iv - 10 * t1;
-  const uint64_t up1 = (r1 > 5) | ((r1 == 5) & ((fv != 0) | t1));
-  const uint64_t d0 = std::min(std::max(iv + (up0 & 1), c_lo), c_hi);
-  const uint64_t d1 = std::min(std::max(t1 + (up1 & 1), l1), h1);
-  j = drop1;
-  return drop1 ? d1 : d0;
+  const Uint128 rest = (Uint128(r) << shift) | fv;
+  const Uint128 half = Uint128(unit) << (shift - 1);
+  const uint64_t up = rest > half || (rest == half && (t & 1));
+  return std::clamp(t + up, c_lo, c_hi);
 }
 
-// std::to_chars(out, ..., v, chars_format::fixed) for 1e-2 <= |v| < 1e15 (stores up to 48
-// bytes at out); nullptr otherwise.
-char* shortestFixed(char* out, double v) {
+// A number on its way to its shortest decimal: v = iv + fv / 2^shift at scale 10^p, iv with
+// exactly `digits` digits, which `chars` holds ending at place 24 (then a tail); the integers
+// of v's rounding interval are [c_lo, c_hi]; last3 = iv mod 1000.
+struct DecimalParts {
+  char chars[48];
+  uint64_t c_lo, c_hi, iv, fv;
+  uint32_t last3;
+  int digits, shift, p;
+  bool negative;
+};
+
+// The ends of the rounding interval [v - lo_gap, v + hi_gap] (gaps in units of 2^-shift of the
+// scale) as the integers inside it; closed for an even mantissa.
+inline void intervalIntegers(DecimalParts& d, uint64_t lo_gap, uint64_t hi_gap, bool closed) {
+  const uint64_t mask = (uint64_t(1) << d.shift) - 1;
+  const uint64_t up = d.fv + hi_gap;  // both < 2^61
+  d.c_hi = d.iv + (up >> d.shift) - ((up & mask) == 0 && !closed);
+  const auto down = static_cast<int64_t>(d.fv) - static_cast<int64_t>(lo_gap);
+  d.c_lo = d.iv + static_cast<uint64_t>(down >> d.shift) +
+           ((static_cast<uint64_t>(down) & mask) != 0 || !closed);
+}
+
+// The shortest decimal of `d` in fixed notation (stores up to 48 bytes at out). The interval
+// is narrow (at most 22 units at the scale for doubles, 120 for floats), so the common case
+// for measured values - up to two digits to drop - needs only iv's last three digits: with
+// iv - last3 (a multiple of 1000) taken away, and 1000 added to stay positive, everything is a
+// small integer. It is decided by selection, not branches (the data makes them unpredictable),
+// and reuses iv's characters: the result is iv, iv / 10 or iv / 100, maybe plus one, and that
+// never carries (it would end in 0, and then a shorter decimal would lie in the interval).
+inline char* finishShortest(char* out, const DecimalParts& d) {
+  const uint32_t r = d.last3 + 1000;
+  const auto lo = static_cast<uint32_t>(r + (d.c_lo - d.iv));  // c_lo - iv >= -61
+  const auto hi = static_cast<uint32_t>(r + (d.c_hi - d.iv));
+  const uint32_t l1 = (lo + 9) / 10, h1 = hi / 10, l2 = (lo + 99) / 100, h2 = hi / 100;
+  const bool drop1 = l1 <= h1, drop2 = l2 <= h2;  // drop2 implies drop1
+  const int j = drop1 + drop2;
+  const int f = d.p - j;  // digits after the point
+  if (((lo + 999) / 1000 <= hi / 1000) | (f < 1)) [[unlikely]] {
+    int jj = 0;
+    const uint64_t digits = shortestDigitsDropping(d.c_lo, d.c_hi, d.iv, d.fv, d.shift, jj);
+    return writeFixedDecimal(out, d.negative, digits, jj - d.p);
+  }
+  // Nearest multiple of 10^j: at 10^0 the fraction against one half, at 10^j the last j
+  // digits against 5 10^(j - 1) (fv breaks the tie but for fv = 0: then to even).
+  const uint64_t half = uint64_t(1) << (d.shift - 1);
+  const uint32_t up0 = (d.fv > half) | ((d.fv == half) & r);
+  const uint32_t t1 = r / 10, r1 = r - 10 * t1, t2 = r / 100, r2 = r - 100 * t2;
+  const uint32_t up1 = (r1 > 5) | ((r1 == 5) & ((d.fv != 0) | t1));
+  const uint32_t up2 = (r2 > 50) | ((r2 == 50) & ((d.fv != 0) | t2));
+  const uint32_t inc0 = std::min(std::max(r + (up0 & 1), lo), hi) - r;
+  const uint32_t inc1 = std::min(std::max(t1 + (up1 & 1), l1), h1) - t1;
+  const uint32_t inc2 = std::min(std::max(t2 + (up2 & 1), l2), h2) - t2;
+  const uint32_t inc = drop2 ? inc2 : (drop1 ? inc1 : inc0);  // 0 or 1
+  const int n = d.digits - j, end = 24 - j;
+  // With at least one digit before the point, taken from the leading zeros: 0.0012.
+  const int shown = std::max(n, f + 1), whole = shown - f;
+  *out = '-';
+  out += d.negative;
+  std::memcpy(out, d.chars + end - shown, 24);
+  out[whole] = '.';
+  std::memcpy(out + whole + 1, d.chars + end - f, 24);
+  out[shown] = static_cast<char>(out[shown] + inc);
+  return out + shown + 1;
+}
+
+// The first half of shortestFixed: false unless 1e-2 <= |v| < 1e15.
+inline bool decomposeDecimal(double v, DecimalParts& d) {
   const double a = std::fabs(v);
-  if (!(a >= 1e-2 && a < 1e15)) return nullptr;
+  if (!(a >= 1e-2 && a < 1e15)) return false;
   const auto bits = std::bit_cast<uint64_t>(v);
   const int be = static_cast<int>((bits >> 52) & 0x7ff);
   const uint64_t frac = bits & ((uint64_t(1) << 52) - 1);
   const uint64_t m = frac | (uint64_t(1) << 52);
-  const int shift = 1077 - be;                // v = 4m / 2^shift, shift in [5, 61]
-  const int k = ((be - 1023) * 78913) >> 18;  // floor(log10 a) or one less
-  const int p = 16 - k;                       // v 10^p in [1e16, 1e18), p in [2, 19]
-  const uint64_t scale = kPow10[p];
+  d.shift = 1077 - be;                        // v = 4m / 2^shift, shift in [5, 61]
+  const int k = ((be - 1023) * 78913) >> 18;  // floor(log10 a) or one less, in [-2, 14]
+  d.p = 16 - k - (a >= kPow10Double[k + 4]);  // v 10^p in [1e16, 1e17): 17 digits; p <= 18
+  const uint64_t scale = kPow10[d.p];
   const Uint128 x = Uint128(scale) * (4 * m);
-  const Uint128 lo = x - Uint128(scale) * (frac == 0 ? 1 : 2);
-  const Uint128 hi = x + Uint128(scale) * 2;
-  const bool closed = (m & 1) == 0;
-  const uint64_t mask = (uint64_t(1) << shift) - 1;
-  const uint64_t c_lo =
-      static_cast<uint64_t>(lo >> shift) + ((static_cast<uint64_t>(lo) & mask) != 0 || !closed);
-  const uint64_t c_hi =
-      static_cast<uint64_t>(hi >> shift) - ((static_cast<uint64_t>(hi) & mask) == 0 && !closed);
-  int j = 0;
-  const uint64_t d = shortestDigits(c_lo, c_hi, static_cast<uint64_t>(x >> shift),
-                                    static_cast<uint64_t>(x) & mask, shift, j);
-  return writeFixedDecimal(out, v < 0, d, j - p);
+  d.iv = static_cast<uint64_t>(x >> d.shift);
+  d.fv = static_cast<uint64_t>(x) & ((uint64_t(1) << d.shift) - 1);
+  // Half an ulp is 2 scale in these units (a quarter below a power of two).
+  intervalIntegers(d, frac == 0 ? scale : 2 * scale, 2 * scale, (m & 1) == 0);
+  d.digits = 17;
+  d.negative = v < 0;
+  const uint64_t top = d.iv / kPow10[16], high = d.iv / kPow10[8];
+  const uint64_t low = d.iv - high * kPow10[8];
+  d.last3 = static_cast<uint32_t>(low % 1000);
+  const uint64_t words[6] = {(kZeroChars >> 8) | ((0x30 + top) << 56),
+                             eightDigits(high - top * kPow10[8]),
+                             eightDigits(low),
+                             kZeroChars,
+                             kZeroChars,
+                             kZeroChars};
+  std::memcpy(d.chars, words, sizeof d.chars);
+  return true;
 }
 
-// std::to_chars(out, ..., v, chars_format::fixed) for 1e-2 <= |v| < 1e7 (stores up to 48
-// bytes at out); nullptr otherwise.
-char* shortestFixed(char* out, float v) {
+// The first half of shortestFixed: false unless 1e-2 <= |v| < 1e7.
+inline bool decomposeDecimal(float v, DecimalParts& d) {
   const float a = std::fabs(v);
-  if (!(a >= 1e-2f && a < 1e7f)) return nullptr;
+  if (!(a >= 1e-2f && a < 1e7f)) return false;
   const auto bits = std::bit_cast<uint32_t>(v);
   const int be = static_cast<int>((bits >> 23) & 0xff);
   const uint64_t frac = bits & ((uint32_t(1) << 23) - 1);
   const uint64_t m = frac | (uint64_t(1) << 23);
-  const int shift = 152 - be;                // v = 4m / 2^shift, shift in [2, 32]
-  const int k = ((be - 127) * 78913) >> 18;  // floor(log10 a) or one less
-  const int p = 8 - k;                       // v 10^p in [1e8, 1e10), p in [2, 11]
-  const uint64_t scale = kPow10[p];
-  const uint64_t x = scale * (4 * m);  // < 2^26 1e11 < 2^63
-  const uint64_t lo = x - scale * (frac == 0 ? 1 : 2);
-  const uint64_t hi = x + scale * 2;
-  const bool closed = (m & 1) == 0;
-  const uint64_t mask = (uint64_t(1) << shift) - 1;
-  const uint64_t c_lo = (lo >> shift) + ((lo & mask) != 0 || !closed);
-  const uint64_t c_hi = (hi >> shift) - ((hi & mask) == 0 && !closed);
-  int j = 0;
-  const uint64_t d = shortestDigits(c_lo, c_hi, x >> shift, x & mask, shift, j);
-  return writeFixedDecimal(out, v < 0, d, j - p);
+  d.shift = 152 - be;                                // v = 4m / 2^shift, shift in [2, 32]
+  const int k = ((be - 127) * 78913) >> 18;          // floor(log10 a) or one less, in [-3, 6]
+  d.p = 8 - k - (double(a) >= kPow10Double[k + 4]);  // v 10^p in [1e8, 1e9): 9 digits
+  const uint64_t scale = kPow10[d.p];
+  const uint64_t x = scale * (4 * m);  // < 2^26 1e10 < 2^63
+  d.iv = x >> d.shift;
+  d.fv = x & ((uint64_t(1) << d.shift) - 1);
+  intervalIntegers(d, frac == 0 ? scale : 2 * scale, 2 * scale, (m & 1) == 0);
+  d.digits = 9;
+  d.negative = v < 0;
+  const uint64_t top = d.iv / kPow10[8];
+  const uint64_t low = d.iv - top * kPow10[8];
+  d.last3 = static_cast<uint32_t>(low % 1000);
+  const uint64_t words[6] = {kZeroChars,       (kZeroChars >> 8) | ((0x30 + top) << 56),
+                             eightDigits(low), kZeroChars,
+                             kZeroChars,       kZeroChars};
+  std::memcpy(d.chars, words, sizeof d.chars);
+  return true;
+}
+
+// std::to_chars(out, ..., v, chars_format::fixed) for 1e-2 <= |v| < 1e15 (doubles) or 1e7
+// (floats), storing up to 48 bytes at out; nullptr otherwise. A caller with several numbers
+// gets them faster by decomposing all first and then finishing each: their dependency chains
+// (multiplications one after another) then overlap.
+template <typename T>
+char* shortestFixed(char* out, T v) {
+  DecimalParts d;
+  return decomposeDecimal(v, d) ? finishShortest(out, d) : nullptr;
 }
 
 // ---- writer ----
@@ -695,13 +764,24 @@ class PtxFileWriter final : public PtxWriter {
         used_ += none.size();
       } else {
         const Vec3& local = local_[r];
-        put(local.x);
-        blank();
-        put(local.y);
-        blank();
-        put(local.z);
-        blank();
-        put(p.intensity);
+        DecimalParts parts[4];
+        if (decomposeDecimal(local.x, parts[0]) & decomposeDecimal(local.y, parts[1]) &
+            decomposeDecimal(local.z, parts[2]) & decomposeDecimal(p.intensity, parts[3])) {
+          char* out = buf_.data() + used_;
+          for (int i = 0; i < 4; ++i) {
+            out = finishShortest(out, parts[i]);
+            *out++ = ' ';
+          }
+          used_ = static_cast<size_t>(out - buf_.data()) - 1;
+        } else {
+          put(local.x);
+          blank();
+          put(local.y);
+          blank();
+          put(local.z);
+          blank();
+          put(p.intensity);
+        }
         if (rgb_)
           for (uint8_t c : p.rgb) {
             blank();

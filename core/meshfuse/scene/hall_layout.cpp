@@ -91,11 +91,11 @@ Status checkOptions(const HallOptions& o) {
     // recess depth from the wall's end (and then the windows are apart, too).
     const double u0 = o.length * 0.5 / o.windows_per_long_wall - 0.5 * o.window_width;
     if (!(u0 >= o.window_depth))
-      return Status::invalid(
-          "window width must be at most " +
-          num(o.length / o.windows_per_long_wall - 2 * o.window_depth) + " m for " +
-          std::to_string(o.windows_per_long_wall) + " windows per long wall of a " +
-          num(o.length) + " m hall (window depth " + num(o.window_depth) + " m from the ends)");
+      return Status::invalid("window width must be at most " +
+                             num(o.length / o.windows_per_long_wall - 2 * o.window_depth) +
+                             " m for " + std::to_string(o.windows_per_long_wall) +
+                             " windows per long wall of a " + num(o.length) +
+                             " m hall (window depth " + num(o.window_depth) + " m from the ends)");
     if (!(o.window_sill + o.window_height < o.height))
       return Status::invalid("window sill + window height must be below the hall height (" +
                              num(o.height) + " m)");
@@ -113,8 +113,8 @@ Status checkOptions(const HallOptions& o) {
                              std::to_string(o.columns_per_side) + " columns per side of a " +
                              num(o.length) + " m hall (columns must not touch)");
     if (!(o.width - 2 * (o.column_wall_gap + o.column_radius) > 2 * o.column_radius))
-      return Status::invalid("column radius and column wall gap too large for a " +
-                             num(o.width) + " m wide hall: the columns along the two long walls "
+      return Status::invalid("column radius and column wall gap too large for a " + num(o.width) +
+                             " m wide hall: the columns along the two long walls "
                              "would touch");
   }
   return Status::ok();

@@ -11,6 +11,10 @@
 //      (each cell lists the objects whose footprint box overlaps it) is walked along the ray's
 //      projection (Amanatides-Woo) until the next cell starts beyond the best hit so far.
 // A ray thus tests the few objects near its path and one face, whatever the scene's size.
+// The walk keeps a mailbox of the objects it tried: an object spans several cells, and a relief
+// search is costly. A scanner column's rays share their floor-plan line, so a RayFan finds the
+// objects along it once, ordered by where the line enters their footprints; its rays then go
+// down that short list instead of walking the grid, and get the same answers (intersectFan).
 // Origins outside the room (inside a recess, behind a wall) are rare and take the brute-force
 // path, which tries every primitive and is also the oracle the tests compare against. Both
 // paths call the same primitive functions, so they agree to the bit.
@@ -26,6 +30,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <tuple>
 
 #include "meshfuse/scene/relief.h"
 
@@ -34,6 +39,7 @@ namespace meshfuse {
 namespace {
 
 constexpr double kMinT = 1e-9;
+constexpr uint32_t kNoPrimitive = 0xffffffffu;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kGridCell = 2.0;  // metres; on the default hall 2-4 m cells cast 10-30% faster than 0.5-1 m
 
@@ -170,7 +176,9 @@ struct Scene::Impl {
   }
   bool hitPrimitive(uint32_t prim, const Vec3& o, const Vec3& d, SceneHit& best) const;
   bool intersectAll(const Vec3& o, const Vec3& d, SceneHit& hit) const;
+  bool castExit(const Vec3& o, const Vec3& d, SceneHit& best, uint32_t& opening) const;
   bool intersectFast(const Vec3& o, const Vec3& d, SceneHit& hit) const;
+  bool intersectFan(const RayFan& fan, const Vec3& d, SceneHit& hit) const;
   double squaredDistance(uint32_t prim, const Vec3& p, double upper, uint32_t& surface) const;
   double faceSquared(int face, const Vec3& p) const;
 };
@@ -413,10 +421,8 @@ bool Scene::Impl::intersectAll(const Vec3& o, const Vec3& d, SceneHit& hit) cons
   return found;
 }
 
-bool Scene::Impl::intersectFast(const Vec3& o, const Vec3& d, SceneHit& hit) const {
+bool Scene::Impl::castExit(const Vec3& o, const Vec3& d, SceneHit& best, uint32_t& tried) const {
   const double L = desc.room.length, W = desc.room.width, H = desc.room.height;
-  if (!(o.x > 0 && o.x < L && o.y > 0 && o.y < W && o.z > 0 && o.z < H))
-    return intersectAll(o, d, hit);
   // 1. The room box's exit face, with the same arithmetic as hitRect.
   double t_exit = kInf;
   int face = -1;
@@ -431,26 +437,39 @@ bool Scene::Impl::intersectFast(const Vec3& o, const Vec3& d, SceneHit& hit) con
   exit_along(d.x, o.x, L, 4, 5);
   exit_along(d.y, o.y, W, 2, 3);
   exit_along(d.z, o.z, H, 0, 1);
-  if (face < 0 || !(t_exit > kMinT)) return intersectAll(o, d, hit);
-  SceneHit best;
+  if (face < 0 || !(t_exit > kMinT)) return false;
   best.t = kInf;
-  bool found = false;
+  tried = kNoPrimitive;
   const RoomFace& f = faces[face];
   const double x1 = o[f.rect.a1] + t_exit * d[f.rect.a1];
   const double x2 = o[f.rect.a2] + t_exit * d[f.rect.a2];
-  bool through_opening = false;
   for (const Opening& op : f.openings)
     if (op.strictlyInside(x1, x2)) {
-      through_opening = true;
-      found = hitPrimitive(op.primitive, o, d, best);
-      break;
+      hitPrimitive(op.primitive, o, d, best);
+      tried = op.primitive;
+      return true;
     }
-  if (!through_opening) {
-    best = {t_exit, axisNormal(f.rect.axis, d[f.rect.axis]), f.surface};
-    found = true;
-  }
+  best = {t_exit, axisNormal(f.rect.axis, d[f.rect.axis]), f.surface};
+  return true;
+}
 
-  // 2. Walk the floor-plan grid along the ray's projection.
+bool Scene::Impl::intersectFast(const Vec3& o, const Vec3& d, SceneHit& hit) const {
+  const double L = desc.room.length, W = desc.room.width, H = desc.room.height;
+  if (!(o.x > 0 && o.x < L && o.y > 0 && o.y < W && o.z > 0 && o.z < H))
+    return intersectAll(o, d, hit);
+  SceneHit best;
+  uint32_t opening = kNoPrimitive;
+  if (!castExit(o, d, best, opening)) return intersectAll(o, d, hit);
+
+  // 2. Walk the floor-plan grid along the ray's projection. Primitives already tried on this
+  // ray are skipped (a mailbox): trying one again cannot change the answer - its hits do not
+  // depend on best, and one already taken is not closer than itself - but costs: a relief is
+  // a whole search (and the exit face's relief is also in the grid), and columns, boxes and
+  // relief slabs often span two or more cells.
+  constexpr int kMailbox = 16;
+  uint32_t tried[kMailbox];
+  int n_tried = 0;
+  if (opening != kNoPrimitive) tried[n_tried++] = opening;
   int ix = std::clamp(static_cast<int>(o.x * inv_cell_x), 0, nx - 1);
   int iy = std::clamp(static_cast<int>(o.y * inv_cell_y), 0, ny - 1);
   const int sx = d.x > 0 ? 1 : -1, sy = d.y > 0 ? 1 : -1;
@@ -462,8 +481,12 @@ bool Scene::Impl::intersectFast(const Vec3& o, const Vec3& d, SceneHit& hit) con
   const double tdy = d.y != 0 ? cell_y / std::fabs(d.y) : kInf;
   for (;;) {
     const size_t cell = static_cast<size_t>(iy) * nx + ix;
-    for (uint32_t k = grid_start[cell]; k < grid_start[cell + 1]; ++k)
-      found |= hitPrimitive(grid_items[k], o, d, best);
+    for (uint32_t k = grid_start[cell]; k < grid_start[cell + 1]; ++k) {
+      const uint32_t prim = grid_items[k];
+      if (std::find(tried, tried + n_tried, prim) != tried + n_tried) continue;
+      if (n_tried < kMailbox) tried[n_tried++] = prim;
+      hitPrimitive(prim, o, d, best);
+    }
     const double t_next = std::min(tmx, tmy);
     if (best.t <= t_next || t_next == kInf) break;
     if (tmx < tmy) {
@@ -476,8 +499,35 @@ bool Scene::Impl::intersectFast(const Vec3& o, const Vec3& d, SceneHit& hit) con
       tmy += tdy;
     }
   }
-  if (found) hit = best;
-  return found;
+  if (best.t == kInf) return false;
+  hit = best;
+  return true;
+}
+
+// 2'. For a fan, the grid walk is replaced by its list: every solid whose footprint box the
+// common floor-plan line enters, by where it enters. The walk tries the solids of the cells
+// it passes before the best hit so far; the list tries those whose footprint the line enters
+// before it (with a margin), a superset that holds every solid the ray can hit first, so the
+// nearest hit is the same one. (Which of two solids is tried first matters only if both are
+// hit at exactly the same t, and valid scenes keep solids apart.)
+bool Scene::Impl::intersectFan(const RayFan& fan, const Vec3& d, SceneHit& hit) const {
+  const Vec3& o = fan.origin;
+  if (!fan.inside) return intersectAll(o, d, hit);
+  assert(std::fabs(d.x * fan.sin_az - d.y * fan.cos_az) <= 1e-9 &&
+         d.x * fan.cos_az + d.y * fan.sin_az >= -1e-9 && "dir is not in the fan's half-plane");
+  SceneHit best;
+  uint32_t opening = kNoPrimitive;
+  if (!castExit(o, d, best, opening)) return intersectAll(o, d, hit);
+  // The line's parameter is the floor-plan distance, t times the direction's horizontal part.
+  const double horizontal = std::max(0.0, d.x * fan.cos_az + d.y * fan.sin_az);
+  const double margin = 1e-9 * std::max(desc.room.length, desc.room.width);
+  for (const auto& [enter, prim] : fan.along) {
+    if (enter > best.t * horizontal * (1 + 1e-9) + margin) break;
+    if (prim != opening) hitPrimitive(prim, o, d, best);
+  }
+  if (best.t == kInf) return false;
+  hit = best;
+  return true;
 }
 
 double Scene::Impl::faceSquared(int face, const Vec3& p) const {
@@ -577,6 +627,44 @@ const SceneDescription& Scene::description() const { return impl_->desc; }
 
 bool Scene::intersect(const Vec3& origin, const Vec3& dir, SceneHit& hit) const {
   return impl_->intersectFast(origin, dir, hit);
+}
+
+RayFan Scene::fan(const Vec3& origin, double cos_az, double sin_az) const {
+  const Impl& m = *impl_;
+  const RoomDescription& room = m.desc.room;
+  RayFan f;
+  f.origin = origin;
+  f.cos_az = cos_az;
+  f.sin_az = sin_az;
+  f.inside = origin.x > 0 && origin.x < room.length && origin.y > 0 && origin.y < room.width &&
+             origin.z > 0 && origin.z < room.height;
+  if (!f.inside) return f;
+  // Footprint boxes padded like the grid's cells, entered by origin + s (cos_az, sin_az).
+  const double pad = 1e-9 * std::max(room.length, room.width);
+  for (uint32_t p = 0; p < m.primitives.size(); ++p) {
+    const Primitive& P = m.primitives[p];
+    if (P.kind != Kind::kColumn && P.kind != Kind::kBox && P.kind != Kind::kRelief) continue;
+    double s0 = 0, s1 = kInf;
+    bool misses = false;
+    for (const auto& [o, u, lo, hi] : {std::tuple{origin.x, cos_az, P.box.lo.x, P.box.hi.x},
+                                       std::tuple{origin.y, sin_az, P.box.lo.y, P.box.hi.y}}) {
+      if (u == 0) {
+        misses |= o < lo - pad || o > hi + pad;
+        continue;
+      }
+      double a = (lo - pad - o) / u, b = (hi + pad - o) / u;
+      if (a > b) std::swap(a, b);
+      s0 = std::max(s0, a);
+      s1 = std::min(s1, b);
+    }
+    if (!misses && s0 <= s1) f.along.push_back({s0, p});
+  }
+  std::sort(f.along.begin(), f.along.end());
+  return f;
+}
+
+bool Scene::intersect(const RayFan& fan, const Vec3& dir, SceneHit& hit) const {
+  return impl_->intersectFan(fan, dir, hit);
 }
 
 bool Scene::intersectBruteForce(const Vec3& origin, const Vec3& dir, SceneHit& hit) const {

@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "meshfuse/common/status.h"
@@ -36,6 +37,19 @@ struct SceneHit {
   double t = 0;         // distance along the (unit) ray
   Vec3 normal;          // unit, facing the ray's origin
   uint32_t surface = 0; // index into the scene's surfaces
+};
+
+// The rays of one scanner column: one origin, directions (c cos_az, c sin_az, s) with c >= 0.
+// Scene::fan() finds once which solids stand along their common floor-plan line, which a grid
+// walk per ray would find again for every ray; Scene::intersect(fan, dir) then gives the same
+// answer as Scene::intersect(fan.origin, dir).
+struct RayFan {
+  Vec3 origin;
+  double cos_az = 1, sin_az = 0;
+  bool inside = false;  // the origin is in the room box (otherwise: the brute-force path)
+  // Where the line enters each solid's footprint box (floor-plan distance), and the solid's
+  // primitive index; by increasing distance.
+  std::vector<std::pair<double, uint32_t>> along;
 };
 
 class Scene {
@@ -54,6 +68,9 @@ class Scene {
 
   // The first surface hit by origin + t * dir (dir unit), t > 1e-9; false if none.
   bool intersect(const Vec3& origin, const Vec3& dir, SceneHit& hit) const;
+  // The same as intersect(fan.origin, dir) for a dir of the fan (see RayFan).
+  RayFan fan(const Vec3& origin, double cos_az, double sin_az) const;
+  bool intersect(const RayFan& fan, const Vec3& dir, SceneHit& hit) const;
   // The same answer without the acceleration structure (every primitive is tried): the
   // reference the accelerated path is tested against.
   bool intersectBruteForce(const Vec3& origin, const Vec3& dir, SceneHit& hit) const;

@@ -1,10 +1,11 @@
 // The analytic hall (core/meshfuse/scene): the accelerated ray cast against the brute-force one
 // (random free-space rays, rays aimed at every kind of primitive, axis-aligned rays and origins
-// on grid-cell borders); exact distances in a hand-built room (floor, column axis, window recess
-// corner, the hole the window cuts in the wall, box top, the floor's hole around a column);
-// relief distances against a dense sampling of the relief surface; hit points lying on the
-// surface; fromJson(toJson()) giving the very same scene; strict JSON errors naming the field;
-// checkFreeSpace refusals; tryHall refusing bad options by name.
+// on grid-cell borders), and a RayFan's casts against single-ray casts; exact distances in a
+// hand-built room (floor, column axis, window recess corner, the hole the window cuts in the wall,
+// box top, the floor's hole around a column); relief distances against a dense sampling of the
+// relief surface; hit points lying on the surface; fromJson(toJson()) giving the very same scene;
+// strict JSON errors naming the field; checkFreeSpace refusals; tryHall refusing bad options by
+// name.
 #include "meshfuse/scene/scene.h"
 
 #include <gtest/gtest.h>
@@ -39,8 +40,7 @@ Vec3 randomUnit(std::mt19937_64& rng) {
 // A uniform point of the room box that checkFreeSpace accepts.
 Vec3 randomFreePoint(const Scene& scene, std::mt19937_64& rng) {
   const RoomDescription& room = scene.description().room;
-  std::uniform_real_distribution<double> ux(0, room.length), uy(0, room.width),
-      uz(0, room.height);
+  std::uniform_real_distribution<double> ux(0, room.length), uy(0, room.width), uz(0, room.height);
   while (true) {
     const Vec3 p{ux(rng), uy(rng), uz(rng)};
     if (scene.checkFreeSpace(p).isOk()) return p;
@@ -113,8 +113,7 @@ TEST(SceneIntersect, AcceleratedEqualsBruteForceForRaysAimedAtEveryPrimitive) {
     const WallFrame f = wallFrame(d.room, r.wall);
     for (int k = 0; k < 1500; ++k)
       targets.push_back(f.toWorld({r.u0 + (r.u1 - r.u0) * unit(rng),
-                                   r.v0 + (r.v1 - r.v0) * unit(rng),
-                                   0.03 * (unit(rng) - 0.5)}));
+                                   r.v0 + (r.v1 - r.v0) * unit(rng), 0.03 * (unit(rng) - 0.5)}));
   }
   for (const auto& w : d.windows) {
     const WallFrame f = wallFrame(d.room, w.wall);
@@ -125,8 +124,8 @@ TEST(SceneIntersect, AcceleratedEqualsBruteForceForRaysAimedAtEveryPrimitive) {
   for (const auto& c : d.columns)
     for (int k = 0; k < 500; ++k) {
       const double a = 2 * std::numbers::pi * unit(rng);
-      targets.push_back({c.x + c.radius * std::cos(a), c.y + c.radius * std::sin(a),
-                         d.room.height * unit(rng)});
+      targets.push_back(
+          {c.x + c.radius * std::cos(a), c.y + c.radius * std::sin(a), d.room.height * unit(rng)});
     }
   for (const auto& b : d.boxes) {
     double ex, ey;
@@ -154,6 +153,49 @@ TEST(SceneIntersect, AcceleratedEqualsBruteForceForRaysAimedAtEveryPrimitive) {
   EXPECT_GT(hits_window, 1000);
 }
 
+// Rays that pass through (or within a hair of) a corner of the floor plan's half-metre lattice -
+// a corner of the grid's cells, whatever their size - just before reaching a solid: where the
+// grid walk chooses between stepping in x or in y.
+TEST(SceneIntersect, AcceleratedEqualsBruteForceThroughGridCorners) {
+  constexpr double k_jitters[4] = {1e-6, 1e-3, 0.05, 0.3};
+  const Scene scene = defaultHall();
+  const SceneDescription& d = scene.description();
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::vector<Vec3> targets;
+  for (const auto& c : d.columns)
+    for (int k = 0; k < 200; ++k) {
+      const double a = 2 * std::numbers::pi * unit(rng);
+      targets.push_back(
+          {c.x + c.radius * std::cos(a), c.y + c.radius * std::sin(a), d.room.height * unit(rng)});
+    }
+  for (const auto& b : d.boxes)
+    for (int k = 0; k < 300; ++k) {
+      double ex, ey;
+      boxFootprintExtent(b, ex, ey);
+      targets.push_back(
+          {b.x + ex * (2 * unit(rng) - 1), b.y + ey * (2 * unit(rng) - 1), b.height * unit(rng)});
+    }
+  int mismatches = 0, tried = 0;
+  for (const Vec3& target : targets) {
+    if (mismatches >= 5) break;
+    // The lattice corner nearest to the target, moved by a random 0 to 30 cm (so that the ray
+    // crosses the two grid lines close together, or at once), the origin beyond it: the ray
+    // passes the corner and then, within a few decimetres, comes to the target.
+    const double jitter = (k_jitters[tried % 4]) * unit(rng);
+    const Vec3 corner{0.5 * std::round(2 * target.x) + jitter * (2 * unit(rng) - 1),
+                      0.5 * std::round(2 * target.y) + jitter * (2 * unit(rng) - 1),
+                      target.z + (unit(rng) - 0.5)};
+    if (std::hypot(corner.x - target.x, corner.y - target.y) < 0.02) continue;
+    const Vec3 o = target + (corner - target) * (2 + 10 * unit(rng));
+    if (!scene.checkFreeSpace(o).isOk()) continue;
+    mismatches += !castsAgree(scene, o, normalized(target - o));
+    ++tried;
+  }
+  EXPECT_EQ(mismatches, 0);
+  EXPECT_GT(tried, 1500);
+}
+
 // Degenerate directions (components exactly 0) and origins exactly on grid-cell borders and
 // near walls: the slab test, the grid walk's first cell and its stepping see exact ties.
 TEST(SceneIntersect, AcceleratedEqualsBruteForceForAxisAlignedRaysAndCellBorders) {
@@ -177,10 +219,140 @@ TEST(SceneIntersect, AcceleratedEqualsBruteForceForAxisAlignedRaysAndCellBorders
     d = normalized(d);
     mismatches += !castsAgree(scene, o, d);
   }
-  for (const Vec3& d : {Vec3{1, 0, 0}, Vec3{-1, 0, 0}, Vec3{0, 1, 0}, Vec3{0, -1, 0},
-                        Vec3{0, 0, 1}, Vec3{0, 0, -1}})
+  for (const Vec3& d : {Vec3{1, 0, 0}, Vec3{-1, 0, 0}, Vec3{0, 1, 0}, Vec3{0, -1, 0}, Vec3{0, 0, 1},
+                        Vec3{0, 0, -1}})
     for (int i = 0; i < 200; ++i) mismatches += !castsAgree(scene, randomFreePoint(scene, rng), d);
   EXPECT_EQ(mismatches, 0);
+}
+
+// A RayFan (one origin, one azimuth, any elevation: a scanner column) gives bit for bit what
+// the single-ray cast gives, for origins anywhere in the room and azimuths along the axes,
+// through cell corners and at random, with elevations up to straight up and down.
+TEST(SceneIntersect, FanEqualsSingleRayCasts) {
+  const Scene scene = defaultHall();
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> unit(0, 1);
+  int mismatches = 0, compared = 0;
+  for (int k = 0; k < 400 && mismatches < 5; ++k) {
+    const Vec3 o = k % 10 == 0 ? Vec3{4, 2, 1.5} : randomFreePoint(scene, rng);  // a cell corner
+    double az = 2 * std::numbers::pi * unit(rng);
+    if (k % 4 == 1) az = (k / 4 % 4) * 0.5 * std::numbers::pi;  // along an axis
+    if (k % 10 == 0) az = std::atan2(2.0, 4.0);  // through grid corners (2, 1), (4, 2)...
+    const double ca = std::cos(az), sa = std::sin(az);
+    const RayFan fan = scene.fan(o, ca, sa);
+    for (int r = 0; r <= 60; ++r) {
+      const double el = r == 0    ? -std::numbers::pi / 2
+                        : r == 60 ? std::numbers::pi / 2
+                                  : std::numbers::pi * (unit(rng) - 0.5);
+      const Vec3 d{std::cos(el) * ca, std::cos(el) * sa, std::sin(el)};
+      SceneHit a, b;
+      const bool ha = scene.intersect(fan, d, a), hb = scene.intersect(o, d, b);
+      ++compared;
+      if (ha != hb || (ha && (a.t != b.t || a.surface != b.surface || !(a.normal == b.normal)))) {
+        ADD_FAILURE() << "fan and single cast differ at (" << o.x << ", " << o.y << ", " << o.z
+                      << "), azimuth " << az << ", elevation " << el << ": "
+                      << scene.surfaceName(a.surface) << " at " << a.t << " against "
+                      << scene.surfaceName(b.surface) << " at " << b.t;
+        ++mismatches;
+      }
+      if (r % 10 == 0) mismatches += !castsAgree(scene, o, d);
+    }
+  }
+  // Fans aimed at points of the solids (near their footprint boxes' edges too), from outside.
+  const SceneDescription& sd = scene.description();
+  std::vector<Vec3> targets;
+  for (const auto& c : sd.columns)
+    for (int k = 0; k < 100; ++k) {
+      // Half of them within 10 degrees of the extreme points, where the column touches its box.
+      const double a = k % 2 ? 2 * std::numbers::pi * unit(rng)
+                             : 0.5 * std::numbers::pi * (k / 2 % 4) + 0.35 * (unit(rng) - 0.5);
+      targets.push_back(
+          {c.x + c.radius * std::cos(a), c.y + c.radius * std::sin(a), sd.room.height * unit(rng)});
+    }
+  for (const auto& b : sd.boxes)
+    for (int k = 0; k < 100; ++k) {
+      // Points of the top and of the sides near the corners.
+      const double yaw = b.yaw_deg * std::numbers::pi / 180;
+      const double lx =
+          b.half_x * (k % 2 ? 2 * unit(rng) - 1 : (k % 4 < 2 ? 1 : -1) * (1 - 0.01 * unit(rng)));
+      const double ly =
+          b.half_y * (k % 2 ? 2 * unit(rng) - 1 : (k % 8 < 4 ? 1 : -1) * (1 - 0.01 * unit(rng)));
+      targets.push_back({b.x + lx * std::cos(yaw) - ly * std::sin(yaw),
+                         b.y + lx * std::sin(yaw) + ly * std::cos(yaw), b.height * unit(rng)});
+    }
+  int aimed_hits = 0;
+  for (const Vec3& target : targets) {
+    const Vec3 o = randomFreePoint(scene, rng);
+    const Vec3 to = target - o;
+    const double h = std::hypot(to.x, to.y);
+    if (h < 1e-3) continue;
+    const RayFan f = scene.fan(o, to.x / h, to.y / h);
+    for (int r = 0; r < 5; ++r) {
+      // The aimed ray, and rays a little above and below it.
+      const double el = std::atan2(to.z, h) + (r == 0 ? 0 : 0.01 * (unit(rng) - 0.5));
+      const Vec3 d{std::cos(el) * to.x / h, std::cos(el) * to.y / h, std::sin(el)};
+      SceneHit a, b;
+      const bool ha = scene.intersect(f, d, a), hb = scene.intersect(o, d, b);
+      ASSERT_EQ(ha, hb);
+      ASSERT_EQ(a.t, b.t) << "aimed at (" << target.x << ", " << target.y << ", " << target.z
+                          << ") from (" << o.x << ", " << o.y << ", " << o.z << ")";
+      ASSERT_EQ(a.surface, b.surface);
+      const std::string& name = scene.surfaceName(a.surface);
+      aimed_hits += name.rfind("column", 0) == 0 || name.rfind("box", 0) == 0;
+    }
+  }
+  EXPECT_GT(aimed_hits, 2000);
+
+  // Axis-aligned fans that graze a solid where it touches its footprint box: a column's side
+  // at y = cy + r, a box's corner with the largest y.
+  const SceneDescription& desc = sd;
+  std::vector<std::pair<Vec3, Vec3>> grazing;  // origin, horizontal direction
+  for (const auto& c : desc.columns)
+    for (const double inside : {1e-3, 1e-6, 1e-9})
+      grazing.push_back({{c.x - 2.5, c.y + c.radius - inside, 1.7}, {1, 0, 0}});
+  for (const auto& b : desc.boxes) {
+    const double yaw = b.yaw_deg * std::numbers::pi / 180;
+    Vec3 top{0, -1e300, 0};
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0}) {
+        const Vec3 corner{b.x + sx * b.half_x * std::cos(yaw) - sy * b.half_y * std::sin(yaw),
+                          b.y + sx * b.half_x * std::sin(yaw) + sy * b.half_y * std::cos(yaw), 0};
+        if (corner.y > top.y) top = corner;
+      }
+    for (const double inside : {1e-3, 1e-6})
+      grazing.push_back({{top.x - 3, top.y - inside, 0.5 * b.height}, {1, 0, 0}});
+  }
+  int graze_hits = 0;
+  for (const auto& [o, h] : grazing) {
+    if (!scene.checkFreeSpace(o).isOk()) continue;
+    const RayFan f = scene.fan(o, h.x, h.y);
+    for (int r = 0; r <= 40; ++r) {
+      const double el = std::numbers::pi * (r / 40.0 - 0.5) * 0.2;  // near horizontal
+      const Vec3 d{std::cos(el) * h.x, std::cos(el) * h.y, std::sin(el)};
+      SceneHit a, b;
+      ASSERT_EQ(scene.intersect(f, d, a), scene.intersect(o, d, b));
+      ASSERT_EQ(a.t, b.t);
+      ASSERT_EQ(a.surface, b.surface);
+      const std::string& name = scene.surfaceName(a.surface);
+      graze_hits += name.rfind("column", 0) == 0 || name.rfind("box", 0) == 0;
+    }
+  }
+  EXPECT_GT(graze_hits, 300);
+  EXPECT_EQ(mismatches, 0);
+  EXPECT_EQ(compared, 400 * 61);
+  // From outside the room (in a window recess) a fan takes the brute-force path, like intersect.
+  const auto& w = scene.description().windows[2];
+  const Vec3 o = wallFrame(scene.description().room, w.wall)
+                     .toWorld({0.5 * (w.u0 + w.u1), 0.5 * (w.v0 + w.v1), -0.2});
+  const RayFan fan = scene.fan(o, 0, 1);
+  EXPECT_FALSE(fan.inside);
+  for (double el = -1.5; el < 1.5; el += 0.1) {
+    SceneHit a, b;
+    ASSERT_EQ(scene.intersect(fan, {0, std::cos(el), std::sin(el)}, a),
+              scene.intersect(o, {0, std::cos(el), std::sin(el)}, b));
+    EXPECT_EQ(a.t, b.t);
+    EXPECT_EQ(a.surface, b.surface);
+  }
 }
 
 TEST(SceneIntersect, HitPointsLieOnTheSurfaceTheyReport) {
@@ -201,6 +373,20 @@ TEST(SceneIntersect, HitPointsLieOnTheSurfaceTheyReport) {
                           << ", " << p.z << ")";
     same_surface += s == h.surface;
     ++n;
+    // The first surface along the ray: the way there is free space (checkFreeSpace knows the
+    // room box only, not the window recesses behind its walls), and nothing is nearer to a
+    // point on it than the hit ahead (the far side of a column would fail both).
+    ASSERT_LE(scene.distance(o), h.t * (1 + 1e-12));
+    const RoomDescription& room = scene.description().room;
+    for (const double f : {0.1, 0.3, 0.5, 0.7, 0.9, 0.99}) {
+      const Vec3 q = o + dir * (f * h.t);
+      if (q.x > 0 && q.x < room.length && q.y > 0 && q.y < room.width && q.z > 0 &&
+          q.z < room.height) {
+        ASSERT_TRUE(scene.checkFreeSpace(q).isOk())
+            << "on the way to " << scene.surfaceName(h.surface);
+      }
+      ASSERT_LE(scene.distance(q), (1 - f) * h.t * (1 + 1e-12));
+    }
   }
   // Seams (a wall meeting the floor, a recess side meeting the wall) tie; nothing else should
   // name another surface.
@@ -273,6 +459,50 @@ SceneDescription tinyRoom() {
   b.height = 0.8;
   s.boxes.push_back(b);
   return s;
+}
+
+TEST(SceneIntersect, ExactInTinyCases) {
+  auto built = Scene::build(tinyRoom());
+  ASSERT_TRUE(built.isOk()) << built.status().message();
+  const Scene& scene = *built;
+  const struct {
+    Vec3 o, d;
+    double t;
+    const char* surface;
+    Vec3 normal;
+  } cases[] = {
+      // Towards the column's axis: its near side at x = 4.5.
+      {{2, 4, 2}, {1, 0, 0}, 2.5, "column 0", {-1, 0, 0}},
+      {{5, 6, 3}, {0, -1, 0}, 1.5, "column 0", {0, 1, 0}},
+      {{2, 4, 2}, {-1, 0, 0}, 2, "wall west", {1, 0, 0}},
+      {{2, 4, 2}, {0, 0, 1}, 2, "ceiling", {0, 0, -1}},
+      {{2, 4, 2}, {0, 0, -1}, 2, "floor", {0, 0, 1}},
+      // Through the window opening to the recess's back at y = -0.5.
+      {{4, 1, 1.75}, {0, -1, 0}, 1.5, "window 0 back", {0, 1, 0}},
+      // Beside it, the wall.
+      {{2, 1, 1.75}, {0, -1, 0}, 1, "wall south", {0, 1, 0}},
+      // Into the recess at 45 degrees, onto its side x = 5 (at y = -0.4).
+      {{4.4, 0.2, 2},
+       {std::sqrt(0.5), -std::sqrt(0.5), 0},
+       0.6 * std::sqrt(2.0),
+       "window 0 sides",
+       {-1, 0, 0}},
+      // The box: its top from above, its side x = 7.5 from the west.
+      {{8, 5, 2}, {0, 0, -1}, 1.2, "box 0", {0, 0, 1}},
+      {{7, 5, 0.4}, {1, 0, 0}, 0.5, "box 0", {-1, 0, 0}},
+      // Over the box to the east wall.
+      {{7, 5, 0.9}, {1, 0, 0}, 3, "wall east", {-1, 0, 0}},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.surface);
+    for (const bool brute : {false, true}) {
+      SceneHit h;
+      ASSERT_TRUE(brute ? scene.intersectBruteForce(c.o, c.d, h) : scene.intersect(c.o, c.d, h));
+      EXPECT_NEAR(h.t, c.t, 1e-12);
+      EXPECT_EQ(scene.surfaceName(h.surface), c.surface);
+      EXPECT_NEAR(norm(h.normal - c.normal), 0, 1e-12);
+    }
+  }
 }
 
 TEST(SceneDistance, ExactInTinyCases) {
@@ -377,8 +607,8 @@ TEST(SceneDistance, ReliefAgreesWithDenseSampling) {
         sampled = std::sqrt(sampled);
         uint32_t s = 0;
         const double exact = scene.distance(p, &s);
-        SCOPED_TRACE(::testing::Message() << scene.surfaceName(s) << " local (" << u << ", " << v
-                                          << ", " << w << ")");
+        SCOPED_TRACE(::testing::Message()
+                     << scene.surfaceName(s) << " local (" << u << ", " << v << ", " << w << ")");
         EXPECT_EQ(scene.surfaceName(s).rfind("relief", 0), 0u);
         // Never farther than a sample (up to rounding)...
         EXPECT_LE(exact, sampled + 1e-10);
@@ -423,8 +653,8 @@ TEST(SceneDistance, ReliefGlobalMinimumFromFartherPoints) {
         for (int j = -n; j <= n; ++j) {
           const double su = u + i * coarse, sv = v + j * coarse;
           const double sh = field.height(su, sv).h;
-          const double dist = std::sqrt((su - u) * (su - u) + (sv - v) * (sv - v) +
-                                        (sh - w) * (sh - w));
+          const double dist =
+              std::sqrt((su - u) * (su - u) + (sv - v) * (sv - v) + (sh - w) * (sh - w));
           samples.emplace_back(dist, su, sv);
           best_coarse = std::min(best_coarse, dist);
         }
@@ -443,7 +673,7 @@ TEST(SceneDistance, ReliefGlobalMinimumFromFartherPoints) {
       const double exact = scene.distance(p);
       EXPECT_LE(exact, best_fine + 1e-10);
       EXPECT_GE(exact, best_fine - fine * std::sqrt(0.5 * (1 + field.bounds().slope *
-                                                                 field.bounds().slope)));
+                                                                   field.bounds().slope)));
     }
   }
 }
@@ -607,16 +837,16 @@ TEST(SceneFreeSpace, RefusesSolidsAndOutside) {
     EXPECT_TRUE(scene.checkFreeSpace({b.x, b.y, b.height + 0.01}).isOk());
   }
   const RoomDescription& room = d.room;
-  for (const Vec3& p : {Vec3{-0.1, 3, 1.5}, Vec3{4, -0.1, 1.5}, Vec3{4, 3, -0.1},
-                        Vec3{room.length + 0.1, 3, 1.5}, Vec3{4, room.width, 1.5},
-                        Vec3{4, 3, room.height}, Vec3{4, 3, 0}, Vec3{NAN, 3, 1.5}})
+  for (const Vec3& p :
+       {Vec3{-0.1, 3, 1.5}, Vec3{4, -0.1, 1.5}, Vec3{4, 3, -0.1}, Vec3{room.length + 0.1, 3, 1.5},
+        Vec3{4, room.width, 1.5}, Vec3{4, 3, room.height}, Vec3{4, 3, 0}, Vec3{NAN, 3, 1.5}})
     EXPECT_EQ(scene.checkFreeSpace(p).message(), "outside the hall");
   // Inside a window recess: behind the wall plane, so outside the hall's room.
   const auto& w = d.windows[0];
   const WallFrame f = wallFrame(room, w.wall);
-  EXPECT_EQ(scene.checkFreeSpace(f.toWorld({0.5 * (w.u0 + w.u1), 0.5 * (w.v0 + w.v1), -0.1}))
-                .message(),
-            "outside the hall");
+  EXPECT_EQ(
+      scene.checkFreeSpace(f.toWorld({0.5 * (w.u0 + w.u1), 0.5 * (w.v0 + w.v1), -0.1})).message(),
+      "outside the hall");
   // Inside the wall behind a relief bump that stands out into the room.
   const auto& r = d.reliefs[0];
   const ReliefField field(r);
