@@ -40,40 +40,54 @@ bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
 
 namespace {
 
-// The faces sharing a vertex with f (f included), sorted by id.
+// The faces sharing a vertex with f (f included), each once; `stamp` (one entry per face,
+// never holding f + 1 on entry) marks the ones listed.
 void closedRing(const FusionProblem& p, const HalfedgeMesh& mesh, uint32_t f,
-                std::vector<uint32_t>& out) {
+                std::vector<uint32_t>& stamp, std::vector<uint32_t>& out) {
   out.clear();
   for (uint32_t v : p.faces[f]) {
     const HalfedgeId start = mesh.outgoing(VertexId(v));
     if (!start.valid()) continue;
     HalfedgeId h = start;
     do {
-      if (!mesh.isBorder(h)) out.push_back(mesh.face(h).index);
+      if (!mesh.isBorder(h)) {
+        const uint32_t g = mesh.face(h).index;
+        if (stamp[g] != f + 1) {
+          stamp[g] = f + 1;
+          out.push_back(g);
+        }
+      }
       h = mesh.nextOutgoing(h);
     } while (h != start);
   }
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
 }
 
 // quality[f] for every f of `faces`: the raw quality averaged `rings` times over closed vertex
 // rings. Faces up to `rings` rings away get a raw quality first (only they are needed). Sums
-// run over sorted values, so the result does not depend on face numbering.
+// are exact in fixed point (2^-40), so the result does not depend on face numbering or on the
+// order a ring is walked in. Each ring is found once and kept for the passes.
 template <class Raw>
 void smoothQuality(const FusionProblem& p, const HalfedgeMesh& mesh,
                    const std::vector<uint32_t>& faces, int rings, const Raw& raw,
                    std::vector<double>& quality) {
   const uint32_t n = p.faceCount();
+  constexpr double kScale = 1099511627776.0;  // 2^40
   // level[g]: rings from the nearest candidate (0 for candidates), kUnseen beyond `rings`.
   constexpr uint8_t kUnseen = 255;
   std::vector<uint8_t> level(n, kUnseen);
-  std::vector<uint32_t> all = faces, frontier = faces, next, ring;
+  // Faces of level < rings in visiting order, with their rings (CSR).
+  std::vector<uint32_t> inner, ring_begin{0}, ring_faces, all = faces, frontier = faces, next,
+                                                               ring;
+  std::vector<uint32_t> stamp(n, 0);
+  ring_faces.reserve(faces.size() * 14);
   for (uint32_t f : faces) level[f] = 0;
   for (int k = 1; k <= rings; ++k) {
     next.clear();
     for (uint32_t f : frontier) {
-      closedRing(p, mesh, f, ring);
+      closedRing(p, mesh, f, stamp, ring);
+      inner.push_back(f);
+      ring_faces.insert(ring_faces.end(), ring.begin(), ring.end());
+      ring_begin.push_back(static_cast<uint32_t>(ring_faces.size()));
       for (uint32_t g : ring)
         if (level[g] == kUnseen) {
           level[g] = static_cast<uint8_t>(k);
@@ -83,25 +97,21 @@ void smoothQuality(const FusionProblem& p, const HalfedgeMesh& mesh,
     }
     frontier.swap(next);
   }
-  std::vector<double> q(n, 0.0), smoothed(n, 0.0), values;
-  for (uint32_t f : all) q[f] = raw(f);
+  std::vector<int64_t> q(n, 0), smoothed(inner.size(), 0);
+  for (uint32_t f : all) q[f] = std::llround(raw(f) * kScale);
   // Pass k averages the faces within rings - k of a candidate: what the next pass reads.
   for (int pass = 1; pass <= rings; ++pass) {
-    for (uint32_t f : all) {
-      if (level[f] > rings - pass) continue;
-      closedRing(p, mesh, f, ring);
-      values.clear();
-      for (uint32_t g : ring)
-        if (level[g] != kUnseen) values.push_back(q[g]);
-      std::sort(values.begin(), values.end());
-      double sum = 0;
-      for (double v : values) sum += v;
-      smoothed[f] = sum / static_cast<double>(values.size());
+    for (size_t i = 0; i < inner.size(); ++i) {
+      if (level[inner[i]] > rings - pass) continue;
+      int64_t sum = 0;
+      for (uint32_t j = ring_begin[i]; j < ring_begin[i + 1]; ++j) sum += q[ring_faces[j]];
+      const auto count = static_cast<int64_t>(ring_begin[i + 1] - ring_begin[i]);
+      smoothed[i] = (sum + count / 2) / count;  // q >= 0: rounds to nearest
     }
-    for (uint32_t f : all)
-      if (level[f] <= rings - pass) q[f] = smoothed[f];
+    for (size_t i = 0; i < inner.size(); ++i)
+      if (level[inner[i]] <= rings - pass) q[inner[i]] = smoothed[i];
   }
-  for (uint32_t f : faces) quality[f] = q[f];
+  for (uint32_t f : faces) quality[f] = static_cast<double>(q[f]) / kScale;
 }
 
 }  // namespace
