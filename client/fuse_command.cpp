@@ -71,9 +71,22 @@ int runFuse(const FuseArgs& a) {
   {
     namespace fs = std::filesystem;
     std::error_code ec;
-    for (const auto& in : a.inputs)
+    for (const auto& in : a.inputs) {
       if (fs::equivalent(in, a.output, ec))
         return fail(2, a.output + ": output would overwrite an input");
+      if (!a.stats_json.empty() && fs::equivalent(in, a.stats_json, ec))
+        return fail(2, a.stats_json + ": --stats-json would overwrite an input");
+    }
+    if (!a.conf.empty() && fs::equivalent(a.conf, a.output, ec))
+      return fail(2, a.output + ": output would overwrite the --conf file");
+    if (!a.stats_json.empty()) {
+      if (!a.conf.empty() && fs::equivalent(a.conf, a.stats_json, ec))
+        return fail(2, a.stats_json + ": --stats-json would overwrite the --conf file");
+      if (fs::equivalent(a.output, a.stats_json, ec) ||
+          fs::absolute(a.output, ec).lexically_normal() ==
+              fs::absolute(a.stats_json, ec).lexically_normal())
+        return fail(2, a.stats_json + ": --stats-json and -o name the same file");
+    }
   }
   RangeGridOptions grid;
   grid.max_edge = a.max_edge;
@@ -90,9 +103,12 @@ int runFuse(const FuseArgs& a) {
   {
     namespace fs = std::filesystem;
     std::error_code ec;
-    for (const auto& e : loaded.registration.entries)
+    for (const auto& e : loaded.registration.entries) {
       if (fs::equivalent(loaded.registration.resolve(e), a.output, ec))
         return fail(2, a.output + ": output would overwrite an input");
+      if (!a.stats_json.empty() && fs::equivalent(loaded.registration.resolve(e), a.stats_json, ec))
+        return fail(2, a.stats_json + ": --stats-json would overwrite an input");
+    }
   }
 
   FuseReport report;

@@ -184,6 +184,27 @@ TEST(Cli, OutputOverwritingAnInputIsRefused) {
   EXPECT_EQ(slurp(a), before);
 }
 
+TEST(Cli, OutputOrStatsOverwritingTheConfOrAnInputIsRefused) {
+  const std::string dir = scratchDir();
+  fs::copy_file(gridA(), dir + "/grid_a.ply");
+  fs::copy_file(gridB(), dir + "/grid_b.ply");
+  fs::copy_file(fixture("good/grids.conf"), dir + "/grids.conf");
+  const std::string conf = dir + "/grids.conf", a = dir + "/grid_a.ply";
+  const std::string conf_before = slurp(conf), a_before = slurp(a);
+  const std::vector<std::string> all = {"grid_a.ply", "grid_b.ply", "grids.conf"};
+  expectOneLineFailure({"fuse", "--conf", conf, "-o", conf}, 2, {"grids.conf", "--conf file"},
+                       dir, all);
+  expectOneLineFailure({"fuse", "--conf", conf, "-o", dir + "/out.ply", "--stats-json", conf}, 2,
+                       {"--stats-json", "--conf file"}, dir, all);
+  expectOneLineFailure({"fuse", "--conf", conf, "-o", dir + "/out.ply", "--stats-json", a}, 2,
+                       {"--stats-json", "overwrite an input"}, dir, all);
+  expectOneLineFailure({"fuse", "--conf", conf, "-o", dir + "/out.ply", "--stats-json",
+                        dir + "/./out.ply"},
+                       2, {"same file"}, dir, all);
+  EXPECT_EQ(slurp(conf), conf_before);
+  EXPECT_EQ(slurp(a), a_before);
+}
+
 // ---- a successful run ----------------------------------------------------------------------
 
 uint64_t cyclicKey(uint32_t a, uint32_t b, uint32_t c) {
