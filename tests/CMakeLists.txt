@@ -12,6 +12,7 @@ add_library(meshfuse_test_support STATIC
   support/mesh_oracles.cpp
   support/fusion_invariants.cpp
   support/test_paths.cpp
+  support/cli_expectations.cpp
 )
 target_include_directories(meshfuse_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshfuse_test_support PUBLIC meshfuse_core meshfuse_experiments GTest::gtest

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "meshfuse/io/ply_reader.h"
+#include "support/cli_expectations.h"
 #include "support/test_paths.h"
 
 namespace meshfuse {
@@ -19,51 +20,16 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::CommandResult;
+using testing::describe;
+using testing::expectOneLineFailure;
+using testing::folderListing;
+using testing::slurp;
 using testing::fixture;
 using testing::runMeshfuse;
 using testing::scratchDir;
 
 std::string gridA() { return fixture("good/grid_a.ply"); }
 std::string gridB() { return fixture("good/grid_b.ply"); }
-
-std::vector<std::string> folderListing(const std::string& dir) {
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string describe(const std::vector<std::string>& args, const CommandResult& r) {
-  std::string s = "meshfuse";
-  for (const auto& a : args) s += " " + a;
-  return s + "\nexit " + std::to_string(r.exit_code) + "\nstdout: " + r.out + "\nstderr: " + r.err;
-}
-
-// Runs a command that must fail: `code`, nothing on stdout, exactly one line on stderr that
-// contains every string of `mention`, and nothing left in `out_dir` but `keep`.
-void expectOneLineFailure(const std::vector<std::string>& args, int code,
-                          const std::vector<std::string>& mention, const std::string& out_dir,
-                          const std::vector<std::string>& keep = {}) {
-  const CommandResult r = runMeshfuse(args);
-  const std::string what = describe(args, r);
-  if (code >= 0)
-    EXPECT_EQ(r.exit_code, code) << what;
-  else
-    EXPECT_NE(r.exit_code, 0) << what;
-  EXPECT_LT(r.exit_code, 128) << "killed by a signal: " << what;
-  EXPECT_TRUE(r.out.empty()) << what;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what;
-  EXPECT_TRUE(!r.err.empty() && r.err.back() == '\n') << what;
-  for (const auto& m : mention) EXPECT_NE(r.err.find(m), std::string::npos) << m << "\n" << what;
-  EXPECT_EQ(folderListing(out_dir), keep) << "left behind by: " << what;
-}
 
 TEST(Cli, HelpListsEveryOption) {
   const CommandResult top = runMeshfuse({"--help"});

@@ -28,6 +28,7 @@
 #include "meshfuse/mesh/mesh_stats.h"
 #include "meshfuse/scan/load_scan.h"
 #include "meshfuse/scene/scene.h"
+#include "support/cli_expectations.h"
 #include "support/test_paths.h"
 
 namespace meshfuse {
@@ -35,53 +36,18 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::CommandResult;
+using testing::describe;
+using testing::expectOneLineFailure;
+using testing::folderListing;
+using testing::slurp;
 using testing::fixture;
 using testing::runMeshfuse;
 using testing::scratchDir;
 
 const char* const kGoodPtx[] = {"single_scan_identity.ptx", "two_scans_georeferenced.ptx"};
 
-std::vector<std::string> folderListing(const std::string& dir) {
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 void writeText(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
-}
-
-std::string describe(const std::vector<std::string>& args, const CommandResult& r) {
-  std::string s = "meshfuse";
-  for (const auto& a : args) s += " " + a;
-  return s + "\nexit " + std::to_string(r.exit_code) + "\nstdout: " + r.out + "\nstderr: " + r.err;
-}
-
-// A command that must fail: `code` (any non-zero if negative), nothing on stdout, one line on
-// stderr containing every string of `mention`, and `dir` holding exactly `keep` afterwards.
-void expectOneLineFailure(const std::vector<std::string>& args, int code,
-                          const std::vector<std::string>& mention, const std::string& dir,
-                          const std::vector<std::string>& keep = {}) {
-  const CommandResult r = runMeshfuse(args);
-  const std::string what = describe(args, r);
-  if (code >= 0)
-    EXPECT_EQ(r.exit_code, code) << what;
-  else
-    EXPECT_NE(r.exit_code, 0) << what;
-  EXPECT_LT(r.exit_code, 128) << "killed by a signal: " << what;
-  EXPECT_TRUE(r.out.empty()) << what;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what;
-  EXPECT_TRUE(!r.err.empty() && r.err.back() == '\n') << what;
-  for (const auto& m : mention) EXPECT_NE(r.err.find(m), std::string::npos) << m << "\n" << what;
-  EXPECT_EQ(folderListing(dir), keep) << "left behind by: " << what;
 }
 
 CommandResult runOk(const std::vector<std::string>& args) {
