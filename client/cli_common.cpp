@@ -1,6 +1,7 @@
 #include "cli_common.h"
 
 #include <cstdio>
+#include <filesystem>
 
 namespace meshfuse::cli {
 
@@ -59,6 +60,16 @@ int loadInputs(const char* command, std::vector<std::string> inputs, const std::
   }
   progress.endPhase();
   return 0;
+}
+
+bool sameFile(const std::string& a, const std::string& b) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (a == b || fs::equivalent(a, b, ec)) return true;
+  const fs::path x = fs::absolute(a, ec).lexically_normal();
+  if (ec) return false;
+  const fs::path y = fs::absolute(b, ec).lexically_normal();
+  return !ec && x == y;
 }
 
 }  // namespace meshfuse::cli

@@ -34,4 +34,8 @@ int loadInputs(const char* command, std::vector<std::string> inputs, const std::
                const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out,
                bool triangulate = true);
 
+// True if a and b name the same file: the same existing file, or (for files that do not
+// exist yet) the same path once made absolute and normalised.
+bool sameFile(const std::string& a, const std::string& b);
+
 }  // namespace meshfuse::cli

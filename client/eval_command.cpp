@@ -74,11 +74,6 @@ Status stationsFromScene(const std::string& text, const std::string& file, std::
   return Status::ok();
 }
 
-bool sameFile(const std::string& a, const std::string& b) {
-  std::error_code ec;
-  return a == b || std::filesystem::equivalent(a, b, ec);
-}
-
 int runEval(const EvalArgs& a) {
   // Outputs never overwrite an input or each other.
   for (const std::string* out : {&a.json, &a.cells_csv}) {

@@ -82,9 +82,7 @@ int runFuse(const FuseArgs& a) {
     if (!a.stats_json.empty()) {
       if (!a.conf.empty() && fs::equivalent(a.conf, a.stats_json, ec))
         return fail(2, a.stats_json + ": --stats-json would overwrite the --conf file");
-      if (fs::equivalent(a.output, a.stats_json, ec) ||
-          fs::absolute(a.output, ec).lexically_normal() ==
-              fs::absolute(a.stats_json, ec).lexically_normal())
+      if (sameFile(a.output, a.stats_json))
         return fail(2, a.stats_json + ": --stats-json and -o name the same file");
     }
   }
