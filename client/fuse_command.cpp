@@ -7,11 +7,11 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "cli_common.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/conf_reader.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/scan/load_scan.h"
-#include "cli_common.h"
 #include "terminal_progress.h"
 
 namespace meshfuse::cli {
@@ -97,7 +97,8 @@ int runFuse(const FuseArgs& a) {
   const std::vector<LoadReport>& loads = loaded.reports;
   const double read_s = loaded.seconds_read, tri_s = loaded.seconds_triangulate;
   if (scans.size() < 2)
-    return fail(2, "need at least two scans (two inputs, a multi-scan PTX, or a --conf listing them)");
+    return fail(2,
+                "need at least two scans (two inputs, a multi-scan PTX, or a --conf listing them)");
   {
     namespace fs = std::filesystem;
     std::error_code ec;
@@ -149,6 +150,11 @@ int runFuse(const FuseArgs& a) {
                   {"prepare_frames", report.seconds_frames},
                   {"prepare_index", report.seconds_index},
                   {"reduce", report.seconds_reduce},
+                  {"reduce_candidates", report.seconds_candidates},
+                  {"reduce_quality", report.seconds_quality},
+                  {"reduce_sort", report.seconds_sort},
+                  {"reduce_decide", report.seconds_decide},
+                  {"reduce_repair", report.seconds_repair},
                   {"merge", report.seconds_merge},
                   {"write", write_s},
                   {"total", since(t_start)}};
@@ -197,7 +203,8 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "fuse",
       "Fuse registered scans into one triangle mesh whose vertices are all original "
-      "measurements.\nInputs: PLY meshes, Stanford range-grid PLYs (with --conf), Leica PTX (each scan its own input).");
+      "measurements.\nInputs: PLY meshes, Stanford range-grid PLYs (with --conf), Leica PTX (each "
+      "scan its own input).");
   cmd->add_option("inputs", args->inputs,
                   "input scans IN1 IN2 [IN...] (default with --conf: every bmesh in it)");
   cmd->add_option("-o,--output", args->output,
@@ -252,7 +259,9 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(0, 8));
   cmd->add_option("--distance-max", args->distance_max,
-                  "metres; range at which the distance quality reaches 0 (about the longest range of the survey: noise grows with range, and a term that barely changes over the survey lets orientation and area outvote it)")
+                  "metres; range at which the distance quality reaches 0 (about the longest range "
+                  "of the survey: noise grows with range, and a term that barely changes over the "
+                  "survey lets orientation and area outvote it)")
       ->capture_default_str()
       ->check(kPositive);
   cmd->add_option("--intensity-max", args->intensity_max,

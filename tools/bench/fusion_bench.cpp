@@ -126,7 +126,7 @@ void run(const Workload& w, int repeat) {
   const double t_grid = seconds([&] {
     for (uint32_t f : queries) {
       const Aabb q = all_boxes[f].inflated(g);
-      grid.forEachOverlapping(q, [&](const BoxGrid::Item& it) {
+      grid.forEachOverlapping(q, [&](BoxGrid::Hit it) {
         if (it.tag != p.face_scan[f] && q.overlaps(all_boxes[it.id])) ++found_grid;
       });
     }

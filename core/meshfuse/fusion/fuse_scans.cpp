@@ -182,6 +182,11 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
   if (progress) progress->endPhase();
   report.candidate_faces = red.candidate_faces;
   report.redundant_pairs_tested = red.redundant_pairs_tested;
+  report.seconds_candidates = red.seconds_candidates;
+  report.seconds_quality = red.seconds_quality;
+  report.seconds_sort = red.seconds_sort;
+  report.seconds_decide = red.seconds_decide;
+  report.seconds_repair = red.seconds_repair;
 
   if (progress) progress->beginPhase("merge", 0);
   t0 = std::chrono::steady_clock::now();

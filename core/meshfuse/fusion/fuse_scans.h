@@ -35,6 +35,9 @@ struct FuseReport {
   double seconds_prepare = 0, seconds_reduce = 0, seconds_merge = 0;
   // Parts of prepare: the half-edge mesh (with input repair), per-face frames, the face grid.
   double seconds_mesh = 0, seconds_frames = 0, seconds_index = 0;
+  // Parts of reduce (ReduceResult).
+  double seconds_candidates = 0, seconds_quality = 0, seconds_sort = 0, seconds_decide = 0,
+         seconds_repair = 0;
 };
 
 // A face of the fused mesh: vertex ids are global ((scan, source vertex) pairs packed by

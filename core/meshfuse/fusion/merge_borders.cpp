@@ -247,7 +247,7 @@ class Merger {
       q.hi[axis] += pad;
     }
     bool clash = false;
-    grid_.forEachOverlapping(q, [&](const BoxGrid::Item& it) {
+    grid_.forEachOverlapping(q, [&](BoxGrid::Hit it) {
       if (clash) return;
       const uint32_t item = it.id;
       const Triangle* t;

@@ -2,6 +2,8 @@
 #include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
@@ -11,6 +13,13 @@ namespace meshfuse {
 
 namespace {
 double cosDeg(double deg) { return std::cos(deg * std::numbers::pi / 180.0); }
+// Seconds since `t`, and `t` moved to now.
+double lap(std::chrono::steady_clock::time_point& t) {
+  const auto now = std::chrono::steady_clock::now();
+  const double s = std::chrono::duration<double>(now - t).count();
+  t = now;
+  return s;
+}
 }  // namespace
 
 RedundancyTest::RedundancyTest(const FusionProblem& p, const FaceFrames& f, const FusionOptions& o)
@@ -38,83 +47,46 @@ bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
   return trianglesWithin(frames->triangle(*problem, f), frames->triangle(*problem, g), min_gap);
 }
 
-namespace {
-
-// The faces sharing a vertex with f (f included), each once; `stamp` (one entry per face,
-// never holding f + 1 on entry) marks the ones listed.
-void closedRing(const FusionProblem& p, const HalfedgeMesh& mesh, uint32_t f,
-                std::vector<uint32_t>& stamp, std::vector<uint32_t>& out) {
-  out.clear();
-  for (uint32_t v : p.faces[f]) {
-    const HalfedgeId start = mesh.outgoing(VertexId(v));
-    if (!start.valid()) continue;
-    HalfedgeId h = start;
-    do {
-      if (!mesh.isBorder(h)) {
-        const uint32_t g = mesh.face(h).index;
-        if (stamp[g] != f + 1) {
-          stamp[g] = f + 1;
-          out.push_back(g);
-        }
-      }
-      h = mesh.nextOutgoing(h);
-    } while (h != start);
+std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Triangle>& faces,
+                                  std::vector<int64_t> q, int rings) {
+  if (rings <= 0) return q;
+  const auto n = static_cast<uint32_t>(faces.size());
+  // The ring of f is the union of its three vertex fans. Summed fan by fan, a face sharing an
+  // edge with f comes twice and f itself three times, so ring sum = the three vertex sums -
+  // 2 q[f] - q of each edge neighbour: a face sharing two vertices with f has that edge, and
+  // is f's neighbour across it (the mesh refuses an edge of three faces, and f's flipped twin,
+  // the one face that could share all three). `minus`: the edge neighbours (kNoIndex: a border
+  // edge); `count`: the ring sizes.
+  std::vector<std::array<uint32_t, 3>> minus(n);
+  std::vector<uint32_t> fan_size(mesh.vertexCount(), 0), count(n);
+  for (const Triangle& t : faces)
+    for (uint32_t v : t) ++fan_size[v];
+  for (uint32_t f = 0; f < n; ++f) {
+    const HalfedgeId h0 = mesh.faceHalfedge(FaceId(f));
+    const HalfedgeId hs[3] = {h0, mesh.next(h0), mesh.prev(h0)};
+    std::array<uint32_t, 3>& m = minus[f];
+    for (int k = 0; k < 3; ++k) m[k] = mesh.face(HalfedgeMesh::twin(hs[k])).index;
+    uint32_t c = fan_size[faces[f][0]] + fan_size[faces[f][1]] + fan_size[faces[f][2]] - 2;
+    for (uint32_t g : m) c -= g != kNoIndex;
+    count[f] = c;
   }
-}
-
-// quality[f] for every f of `faces`: the raw quality averaged `rings` times over closed vertex
-// rings. Faces up to `rings` rings away get a raw quality first (only they are needed). Sums
-// are exact in fixed point (2^-40), so the result does not depend on face numbering or on the
-// order a ring is walked in. Each ring is found once and kept for the passes.
-template <class Raw>
-void smoothQuality(const FusionProblem& p, const HalfedgeMesh& mesh,
-                   const std::vector<uint32_t>& faces, int rings, const Raw& raw,
-                   std::vector<double>& quality) {
-  const uint32_t n = p.faceCount();
-  constexpr double kScale = 1099511627776.0;  // 2^40
-  // level[g]: rings from the nearest candidate (0 for candidates), kUnseen beyond `rings`.
-  constexpr uint8_t kUnseen = 255;
-  std::vector<uint8_t> level(n, kUnseen);
-  // Faces of level < rings in visiting order, with their rings (CSR).
-  std::vector<uint32_t> inner, ring_begin{0}, ring_faces, all = faces, frontier = faces, next,
-                                                               ring;
-  std::vector<uint32_t> stamp(n, 0);
-  ring_faces.reserve(faces.size() * 14);
-  for (uint32_t f : faces) level[f] = 0;
-  for (int k = 1; k <= rings; ++k) {
-    next.clear();
-    for (uint32_t f : frontier) {
-      closedRing(p, mesh, f, stamp, ring);
-      inner.push_back(f);
-      ring_faces.insert(ring_faces.end(), ring.begin(), ring.end());
-      ring_begin.push_back(static_cast<uint32_t>(ring_faces.size()));
-      for (uint32_t g : ring)
-        if (level[g] == kUnseen) {
-          level[g] = static_cast<uint8_t>(k);
-          next.push_back(g);
-          all.push_back(g);
-        }
+  std::vector<int64_t> fan_sum(mesh.vertexCount()), next(n);
+  for (int pass = 0; pass < rings; ++pass) {
+    std::fill(fan_sum.begin(), fan_sum.end(), 0);
+    for (uint32_t f = 0; f < n; ++f)
+      for (uint32_t v : faces[f]) fan_sum[v] += q[f];
+    for (uint32_t f = 0; f < n; ++f) {
+      const Triangle& t = faces[f];
+      int64_t sum = fan_sum[t[0]] + fan_sum[t[1]] + fan_sum[t[2]] - 2 * q[f];
+      for (uint32_t g : minus[f])
+        if (g != kNoIndex) sum -= q[g];
+      const auto c = static_cast<int64_t>(count[f]);
+      next[f] = (sum + c / 2) / c;
     }
-    frontier.swap(next);
+    q.swap(next);
   }
-  std::vector<int64_t> q(n, 0), smoothed(inner.size(), 0);
-  for (uint32_t f : all) q[f] = std::llround(raw(f) * kScale);
-  // Pass k averages the faces within rings - k of a candidate: what the next pass reads.
-  for (int pass = 1; pass <= rings; ++pass) {
-    for (size_t i = 0; i < inner.size(); ++i) {
-      if (level[inner[i]] > rings - pass) continue;
-      int64_t sum = 0;
-      for (uint32_t j = ring_begin[i]; j < ring_begin[i + 1]; ++j) sum += q[ring_faces[j]];
-      const auto count = static_cast<int64_t>(ring_begin[i + 1] - ring_begin[i]);
-      smoothed[i] = (sum + count / 2) / count;  // q >= 0: rounds to nearest
-    }
-    for (size_t i = 0; i < inner.size(); ++i)
-      if (level[inner[i]] <= rings - pass) q[inner[i]] = smoothed[i];
-  }
-  for (uint32_t f : faces) quality[f] = static_cast<double>(q[f]) / kScale;
+  return q;
 }
-
-}  // namespace
 
 ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid,
                            HalfedgeMesh& mesh, const FusionOptions& options) {
@@ -124,6 +96,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   r.fate.assign(n, FaceFate::kKept);
   r.quality.assign(n, 0.0);
   const RedundancyTest test(p, frames, options);
+  auto clock = std::chrono::steady_clock::now();
 
   // Only faces with some other scan in a nearby cell can be redundant; the rest are kept
   // untouched (invariant 2) without computing anything more for them. The set is a superset
@@ -133,40 +106,56 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     if (grid.anyOtherTagNear(frames.box(p, f).inflated(options.min_gap), p.face_scan[f]))
       order.push_back(f);
   r.candidate_faces = order.size();
+  r.seconds_candidates = lap(clock);
   auto rawQuality = [&](uint32_t f) {
     const Triangle& t = frames.canonical[f];
-    return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]],
-                           p.sensing(t[0]), p.sensing(t[1]), p.sensing(t[2]), options.quality);
+    return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
+                           p.sensing(t[1]), p.sensing(t[2]), options.quality);
   };
   if (options.quality_rings <= 0) {
     for (uint32_t f : order) r.quality[f] = rawQuality(f);
   } else {
-    smoothQuality(p, mesh, order, options.quality_rings, rawQuality, r.quality);
+    // Every face's raw quality, then the ring averages (cheaper than finding only the faces
+    // within `quality_rings` of a candidate; the candidates' values are the same).
+    std::vector<int64_t> q(n);
+    for (uint32_t f = 0; f < n; ++f) q[f] = std::llround(rawQuality(f) * kQualityScale);
+    q = ringAveraged(mesh, p.faces, std::move(q), options.quality_rings);
+    for (uint32_t f : order) r.quality[f] = static_cast<double>(q[f]) / kQualityScale;
   }
+  r.seconds_quality = lap(clock);
   sortByPriority(order, p, frames, r.quality);
   std::vector<uint32_t> rank(n, kNoIndex);
   for (uint32_t i = 0; i < order.size(); ++i) rank[order[i]] = i;
+  r.seconds_sort = lap(clock);
 
+  // Decided in priority order: a kept face deletes its lower-priority redundant partners that
+  // are still kept (hole-free; the paper's rule deletes them whatever the face's own fate).
+  // The grid's entries carry ranks, so a face of higher priority than the query (one no later
+  // query needs either) is recognised and pruned without a memory access; deleted faces are
+  // pruned when met too.
+  grid.relabel(rank);
+  std::vector<FaceFate> fate_by_rank(order.size(), FaceFate::kKept);
   const bool hole_free = options.reduce_rule == ReduceRule::kHoleFree;
-  for (uint32_t f : order) {
-    if (hole_free && r.fate[f] != FaceFate::kKept) continue;
-    const uint32_t scan = p.face_scan[f];
-    const uint32_t rf = rank[f];
-    // Faces are decided in priority order, so a face of higher priority than f, or one already
-    // deleted, matters to no later query: it is pruned from the grid when met.
-    grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), scan,
-                          [&](const BoxGrid::Item& it) {
-                            const uint32_t g = it.id;
-                            if (rank[g] <= rf || r.fate[g] != FaceFate::kKept) return false;
+  for (uint32_t rf = 0; rf < order.size(); ++rf) {
+    if (hole_free && fate_by_rank[rf] != FaceFate::kKept) continue;
+    const uint32_t f = order[rf];
+    grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), p.face_scan[f],
+                          [&](BoxGrid::Hit it) {
+                            const uint32_t rg = it.id;
+                            // (kNoIndex: a face with no other scan near; never met here.)
+                            if (rg <= rf || rg == kNoIndex) return false;
+                            if (fate_by_rank[rg] != FaceFate::kKept) return false;
                             ++r.redundant_pairs_tested;
-                            if (test.redundant(f, g)) {
-                              r.fate[g] = FaceFate::kRedundant;
+                            if (test.redundant(f, order[rg])) {
+                              fate_by_rank[rg] = FaceFate::kRedundant;
                               ++r.deleted_redundant;
                               return false;
                             }
                             return true;
                           });
   }
+  for (uint32_t i = 0; i < order.size(); ++i) r.fate[order[i]] = fate_by_rank[i];
+  r.seconds_decide = lap(clock);
 
   // Deleted faces leave the mesh; then vertices left with several fans keep the largest (ties:
   // the fan holding the face of best rank), in rounds decided from each round's start.
@@ -221,6 +210,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       for (uint32_t v : p.faces[f]) list(v);
     }
   }
+  r.seconds_repair = lap(clock);
   return r;
 }
 

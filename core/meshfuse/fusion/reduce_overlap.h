@@ -35,6 +35,10 @@ struct ReduceResult {
   uint64_t candidate_faces = 0;  // faces with another scan's face in a nearby grid cell
   uint64_t redundant_pairs_tested = 0;
   uint64_t deleted_redundant = 0, dropped_bow_tie = 0;
+  // Wall-clock parts: candidate faces, their quality, priority sort, the decisions in priority
+  // order, and the bow-tie repair.
+  double seconds_candidates = 0, seconds_quality = 0, seconds_sort = 0, seconds_decide = 0,
+         seconds_repair = 0;
 };
 
 // The redundancy predicate, shared with the tests that check invariant 4.
@@ -48,6 +52,16 @@ struct RedundancyTest {
   bool redundant(uint32_t f, uint32_t g) const;
   bool sameSide(uint32_t f, uint32_t g) const;
 };
+
+// Fixed-point qualities (units of kQualityScale^-1) averaged `rings` times over closed vertex
+// rings: the ring of a face is every face of `mesh` sharing a vertex with it, itself included,
+// each once. Pass k sets every face to the mean of its ring's values after pass k - 1, rounded
+// to nearest (q >= 0). Integer sums, so the result does not depend on face numbering or on the
+// order anything is visited in. q: one value per face of `faces` (face id = index; every face
+// must be in `mesh`, none deleted); q[f] < 2^56.
+std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Triangle>& faces,
+                                  std::vector<int64_t> q, int rings);
+inline constexpr double kQualityScale = 1099511627776.0;  // 2^40
 
 // grid: built over the faces' boxes with tag = scan. Reduce prunes it as it goes (faces it is done
 // with leave their cells), so it is of no use afterwards. mesh: the problem's half-edge mesh

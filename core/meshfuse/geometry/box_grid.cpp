@@ -47,7 +47,7 @@ void BoxGrid::startBuild(const Aabb& all, uint32_t count, double cell_size) {
   inv_cell_ = 1.0 / cell_size;
   origin_ = all.empty() ? Vec3{} : all.lo;
   used_cells_ = 0;
-  items_.clear();
+  entries_.clear();
   extra_.clear();
   extra_next_.clear();
   const size_t capacity = std::max<size_t>(16, std::bit_ceil(size_t{count} / 2 + 1));
@@ -64,58 +64,45 @@ void BoxGrid::layOutCells() {
     total += c.end;
     c.end = c.begin;
   }
-  reserveHuge(items_, total);
-  items_.resize(total);
+  reserveHuge(entries_, total);
+  entries_.resize(total);
+  entry_tags_.resize(total);
 }
 
 // Groups each cell's entries by tag (stable, so entries keep item order within a run).
 void BoxGrid::groupRuns() {
   runs_.clear();
+  std::vector<uint32_t> order;
+  std::vector<Entry> sorted;
   for (Cell& c : cells_) {
     if (c.key == ~0ull) continue;
+    const auto tags = entry_tags_.begin();
     // Items given in tag order (faces grouped by scan) need no sorting.
-    const auto by_tag = [](const Item& a, const Item& b) { return a.tag < b.tag; };
-    if (!std::is_sorted(items_.begin() + c.begin, items_.begin() + c.end, by_tag))
-      std::stable_sort(items_.begin() + c.begin, items_.begin() + c.end, by_tag);
+    if (!std::is_sorted(tags + c.begin, tags + c.end)) {
+      order.resize(c.end - c.begin);
+      for (uint32_t k = 0; k < order.size(); ++k) order[k] = c.begin + k;
+      std::stable_sort(order.begin(), order.end(),
+                       [&](uint32_t a, uint32_t b) { return entry_tags_[a] < entry_tags_[b]; });
+      sorted.clear();
+      for (uint32_t k : order) sorted.push_back(entries_[k]);
+      std::sort(tags + c.begin, tags + c.end);
+      std::copy(sorted.begin(), sorted.end(), entries_.begin() + c.begin);
+    }
     c.run_begin = static_cast<uint32_t>(runs_.size());
     for (uint32_t k = c.begin; k < c.end; ++k)
-      if (k == c.begin || items_[k].tag != items_[k - 1].tag)
-        runs_.push_back({items_[k].tag, k, k + 1});
+      if (k == c.begin || entry_tags_[k] != entry_tags_[k - 1])
+        runs_.push_back({entry_tags_[k], k, k + 1});
       else
         runs_.back().end = k + 1;
     c.run_count = static_cast<uint32_t>(runs_.size()) - c.run_begin;
   }
-}
-
-// A pruned item has one copy in every cell its box touches; the one in `met_key` is gone
-// already.
-void BoxGrid::eraseElsewhere(const Item& it, uint64_t met_key) {
-  auto same = [&](const Item& o) {
-    return o.id == it.id && o.lo[0] == it.lo[0] && o.lo[1] == it.lo[1] && o.lo[2] == it.lo[2] &&
-           o.hi[0] == it.hi[0] && o.hi[1] == it.hi[1] && o.hi[2] == it.hi[2];
-  };
-  auto eraseFrom = [&](const Cell& c) {
-    for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
-      Run& run = runs_[r];
-      if (run.tag != it.tag) continue;
-      for (uint32_t k = run.begin; k < run.end; ++k)
-        if (same(items_[k])) {
-          items_[k] = items_[--run.end];
-          return;
-        }
-    }
-  };
-  forEachCellKey(it, [&](uint64_t key) {
-    if (key == met_key) return;
-    const uint32_t slot = findSlot(key);
-    if (slot != kEmpty) eraseFrom(cells_[slot]);
-  });
+  entry_tags_.clear();
 }
 
 void BoxGrid::insert(uint32_t id, const Aabb& box, uint32_t tag) {
   const Item it = makeItem(id, box, tag);
-  forEachCellKey(it, [&](uint64_t key) {
-    const uint32_t slot = findOrAddSlot(key);
+  forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
+    const uint32_t slot = findOrAddSlot(pack(x, y, z));
     extra_.push_back(it);
     extra_next_.push_back(cells_[slot].extra);
     cells_[slot].extra = static_cast<uint32_t>(extra_.size() - 1);

@@ -1,16 +1,23 @@
 // A uniform hash grid over boxes, for the fixed-radius triangle queries of reduce and merge.
 //
-// Each item is entered in every cell its box touches, with a copy of its box (as floats relative
-// to the grid origin, rounded outward) and a small tag (the scan), so a query filters candidates
-// on contiguous memory before the caller touches anything else. Within a cell, entries are
-// grouped in runs of equal tag, so reduce's queries skip their own scan's entries wholesale. An
-// item met in several cells of one query is reported once: only from the first cell, per axis, of
-// the cells both the item and the query touch. Per cell, the tag its entries share (or a flag that
-// they have several) answers "is any other scan near?" without visiting items.
+// Each item is entered in every cell its box touches. An entry is 16 bytes: the item's id and
+// its box clipped to the cell, per axis as 1 + floor / 1 + ceil of the position in the cell in
+// steps of 1/2^14 cell (0 and 2^14 + 1 for a box reaching past the cell's low or high side), so
+// a query filters candidates on contiguous memory, four to a cache line, before the caller
+// touches anything else. Boxes are first made floats relative to the grid origin, rounded
+// outward; both roundings only widen (the query's too), so a query reports every overlapping
+// box and maybe some that miss it by less than 2^-13 cell (plus a float ulp). Within a cell,
+// entries are grouped in runs of equal tag (the scan), so reduce's queries skip their own scan's
+// entries wholesale. An item met in several cells of one query is reported once: only from the
+// first cell, per axis, of the cells both the item and the query touch (an entry whose low side is
+// 0 started in an earlier cell). Per cell, the tag its entries share (or a flag that they have
+// several) answers "is any other scan near?" without visiting items.
 //
 // Speed only: the caller makes every decision with exact double geometry.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -24,8 +31,8 @@ namespace meshfuse {
 
 class BoxGrid {
  public:
-  struct Item {
-    float lo[3], hi[3];
+  // What a query reports.
+  struct Hit {
     uint32_t id;
     uint32_t tag;
   };
@@ -48,8 +55,8 @@ class BoxGrid {
     // Two passes over the cells each box touches: count per cell, then fill (CSR by cell).
     for (uint32_t i = 0; i < count; ++i) {
       const Item it = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
-      forEachCellKey(it, [&](uint64_t key) {
-        Cell& c = cells_[findOrAddSlot(key)];
+      forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
+        Cell& c = cells_[findOrAddSlot(pack(x, y, z))];
         ++c.end;
         c.addTag(it.tag);
       });
@@ -57,7 +64,11 @@ class BoxGrid {
     layOutCells();
     for (uint32_t i = 0; i < count; ++i) {
       const Item it = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
-      forEachCellKey(it, [&](uint64_t key) { items_[cells_[findSlot(key)].end++] = it; });
+      forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
+        const uint32_t k = cells_[findSlot(pack(x, y, z))].end++;
+        entries_[k] = makeEntry(it, {x, y, z});
+        entry_tags_[k] = it.tag;
+      });
     }
     groupRuns();
   }
@@ -66,87 +77,68 @@ class BoxGrid {
   // Adds an item after build (merge's created triangles).
   void insert(uint32_t id, const Aabb& box, uint32_t tag);
 
-  // f(const Item&) once for every item whose box overlaps `query`.
+  // f(Hit) once for every item whose box overlaps `query` (and maybe some that miss it by
+  // less than the grid's resolution, see above).
   template <typename F>
   void forEachOverlapping(const Aabb& query, F&& f) const {
     if (cells_.empty()) return;
-    float qlo[3], qhi[3];
-    int64_t c0[3], c1[3];
-    for (int a = 0; a < 3; ++a) {
-      qlo[a] = roundDown(query.lo[a] - origin_[a]);
-      qhi[a] = roundUp(query.hi[a] - origin_[a]);
-      c0[a] = floatCellCoord(qlo[a]);
-      c1[a] = floatCellCoord(qhi[a]);
-    }
-    for (int64_t x = c0[0]; x <= c1[0]; ++x)
-      for (int64_t y = c0[1]; y <= c1[1]; ++y)
-        for (int64_t z = c0[2]; z <= c1[2]; ++z) {
+    const Query q = makeQuery(query);
+    for (int64_t x = q.c0[0]; x <= q.c1[0]; ++x)
+      for (int64_t y = q.c0[1]; y <= q.c1[1]; ++y)
+        for (int64_t z = q.c0[2]; z <= q.c1[2]; ++z) {
           const uint32_t slot = findSlot(pack(x, y, z));
           if (slot == kEmpty) continue;
-          // An item is reported from the first cell, per axis, that it and the query share: on
-          // an axis where this is not the query's first cell, only if the item starts here.
-          const bool first_x = x == c0[0], first_y = y == c0[1], first_z = z == c0[2];
-          const double start_x = static_cast<double>(x), start_y = static_cast<double>(y),
-                       start_z = static_cast<double>(z);
-          auto visit = [&](const Item& it) {
-            for (int a = 0; a < 3; ++a)
-              if (it.lo[a] > qhi[a] || it.hi[a] < qlo[a]) return;
-            if (!first_x && static_cast<double>(it.lo[0]) * inv_cell_ < start_x) return;
-            if (!first_y && static_cast<double>(it.lo[1]) * inv_cell_ < start_y) return;
-            if (!first_z && static_cast<double>(it.lo[2]) * inv_cell_ < start_z) return;
-            f(it);
-          };
+          const QueryInCell in = q.in(x, y, z);
           const Cell& c = cells_[slot];
+          const Entry* e = entries_.data();
           for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r)
-            for (uint32_t k = runs_[r].begin; k < runs_[r].end; ++k) visit(items_[k]);
-          for (uint32_t k = c.extra; k != kEmpty; k = extra_next_[k]) visit(extra_[k]);
+            for (uint32_t k = runs_[r].begin, end = runs_[r].end; k < end; ++k)
+              if (in.reports(e[k])) f(Hit{e[k].id, runs_[r].tag});
+          // Inserted items keep their float boxes: reported from the first cell, per axis,
+          // that they and the query share.
+          const int64_t cell[3] = {x, y, z};
+          for (uint32_t k = c.extra; k != kEmpty; k = extra_next_[k]) {
+            const Item& it = extra_[k];
+            bool report = true;
+            for (int a = 0; a < 3 && report; ++a)
+              report = it.lo[a] <= q.hi[a] && it.hi[a] >= q.lo[a] &&
+                       (cell[a] == q.c0[a] || floatCellCoord(it.lo[a]) == cell[a]);
+            if (report) f(Hit{it.id, it.tag});
+          }
         }
   }
 
   // Like forEachOverlapping, but skips items tagged `skip_tag`, and f returns false for an item
-  // that no later query needs: it is then removed from the grid, from every cell it was entered
-  // in, so no later query reports it (reduce prunes faces it is done with). Items added by
-  // insert() are not visited.
+  // that no later query needs: its entry in the cell it was met in is then removed. Its entries
+  // in other cells stay until a query meets them, so f may be asked about the same item again
+  // and must answer false again (reduce's reasons to prune are final). Items added by insert()
+  // are not visited.
   template <typename F>
   void pruneOverlapping(const Aabb& query, uint32_t skip_tag, F&& f) {
     if (cells_.empty()) return;
-    float qlo[3], qhi[3];
-    int64_t c0[3], c1[3];
-    for (int a = 0; a < 3; ++a) {
-      qlo[a] = roundDown(query.lo[a] - origin_[a]);
-      qhi[a] = roundUp(query.hi[a] - origin_[a]);
-      c0[a] = floatCellCoord(qlo[a]);
-      c1[a] = floatCellCoord(qhi[a]);
-    }
-    for (int64_t x = c0[0]; x <= c1[0]; ++x)
-      for (int64_t y = c0[1]; y <= c1[1]; ++y)
-        for (int64_t z = c0[2]; z <= c1[2]; ++z) {
+    const Query q = makeQuery(query);
+    for (int64_t x = q.c0[0]; x <= q.c1[0]; ++x)
+      for (int64_t y = q.c0[1]; y <= q.c1[1]; ++y)
+        for (int64_t z = q.c0[2]; z <= q.c1[2]; ++z) {
           const uint32_t slot = findSlot(pack(x, y, z));
           if (slot == kEmpty) continue;
-          const bool first_x = x == c0[0], first_y = y == c0[1], first_z = z == c0[2];
-          const double start_x = static_cast<double>(x), start_y = static_cast<double>(y),
-                       start_z = static_cast<double>(z);
+          const QueryInCell in = q.in(x, y, z);
           const Cell& c = cells_[slot];
+          Entry* e = entries_.data();
           for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
             Run& run = runs_[r];
             if (run.tag == skip_tag) continue;
-            for (uint32_t k = run.begin; k < run.end;) {
-              const Item& it = items_[k];
-              if (it.lo[0] > qhi[0] || it.hi[0] < qlo[0] || it.lo[1] > qhi[1] ||
-                  it.hi[1] < qlo[1] || it.lo[2] > qhi[2] || it.hi[2] < qlo[2] ||
-                  (!first_x && static_cast<double>(it.lo[0]) * inv_cell_ < start_x) ||
-                  (!first_y && static_cast<double>(it.lo[1]) * inv_cell_ < start_y) ||
-                  (!first_z && static_cast<double>(it.lo[2]) * inv_cell_ < start_z)) {
+            // The scan for the next reported entry has no call in it (registers stay put).
+            uint32_t k = run.begin, end = run.end;
+            while (true) {
+              while (k < end && !in.reports(e[k])) ++k;
+              if (k == end) break;
+              if (f(Hit{e[k].id, run.tag})) {
                 ++k;
-                continue;
+              } else {
+                e[k] = e[--end];
+                run.end = end;
               }
-              if (!f(it)) {
-                const Item gone = it;
-                items_[k] = items_[--run.end];
-                eraseElsewhere(gone, pack(x, y, z));
-                continue;
-              }
-              ++k;
             }
           }
         }
@@ -172,19 +164,110 @@ class BoxGrid {
     return false;
   }
 
+  // Gives every item the id new_id[id] (items added by insert() too).
+  void relabel(std::span<const uint32_t> new_id) {
+    for (Entry& e : entries_) e.id = new_id[e.id];
+    for (Item& it : extra_) it.id = new_id[it.id];
+  }
+
   double cellSize() const { return cell_; }
   size_t cellCount() const { return used_cells_; }
-  size_t entryCount() const { return items_.size() + extra_.size(); }
+  size_t entryCount() const { return entries_.size() + extra_.size(); }
 
  private:
   static constexpr uint32_t kEmpty = 0xffffffffu;
+  static constexpr int kSteps = 1 << 14;  // quantisation steps per cell (fits int16 lanes)
+  // An item's box as floats relative to the origin, rounded outward.
+  struct Item {
+    float lo[3], hi[3];
+    uint32_t id;
+    uint32_t tag;
+  };
+  // An item's box within one cell (see the top of this file).
+  struct Entry {
+    uint16_t lo[3], hi[3];
+    uint32_t id;
+  };
+  static_assert(sizeof(Entry) == 16);
+  // A query's box within one cell, quantised the same way, as bounds on an entry's eight
+  // 16-bit lanes (lo x3, hi x3, id x2): an entry is reported if min <= lane <= max in every
+  // lane. Per axis: lo >= 1 unless this is the query's first cell (an item is reported from
+  // the first cell they share), lo <= the query's hi, hi >= the query's lo; the id is free.
+  // GCC/Clang vector extensions: two compares over all lanes at once (SSE2, NEON).
+  typedef int16_t Lanes __attribute__((vector_size(16)));
+  struct QueryInCell {
+    Lanes min, max;
+    bool reports(const Entry& e) const {
+      Lanes v;
+      std::memcpy(&v, &e, sizeof v);
+      const Lanes out = (min > v) | (v > max);
+      uint64_t w[2];
+      std::memcpy(w, &out, sizeof w);
+      return (w[0] | w[1]) == 0;
+    }
+  };
+  struct Query {
+    float lo[3], hi[3];
+    int64_t c0[3], c1[3];
+    uint16_t first_lo[3], last_hi[3];  // quantised in the first and the last cell per axis
+    QueryInCell in(int64_t x, int64_t y, int64_t z) const {
+      const int64_t c[3] = {x, y, z};
+      QueryInCell r;
+      for (int a = 0; a < 3; ++a) {
+        const bool first = c[a] == c0[a];
+        r.min[a] = first ? 0 : 1;  // entry lo
+        r.max[a] = static_cast<int16_t>(c[a] == c1[a] ? last_hi[a] : kSteps + 1);
+        r.min[3 + a] = static_cast<int16_t>(first ? first_lo[a] : 0);  // entry hi
+        r.max[3 + a] = kSteps + 1;
+      }
+      r.min[6] = r.min[7] = INT16_MIN;
+      r.max[6] = r.max[7] = INT16_MAX;
+      return r;
+    }
+  };
+  Query makeQuery(const Aabb& query) const {
+    Query q;
+    for (int a = 0; a < 3; ++a) {
+      q.lo[a] = roundDown(query.lo[a] - origin_[a]);
+      q.hi[a] = roundUp(query.hi[a] - origin_[a]);
+      q.c0[a] = floatCellCoord(q.lo[a]);
+      q.c1[a] = floatCellCoord(q.hi[a]);
+      q.first_lo[a] = quantLo(q.lo[a], q.c0[a]);
+      q.last_hi[a] = quantHi(q.hi[a], q.c1[a]);
+    }
+    return q;
+  }
+  // Position of `rel` in cell `c` of its axis: 0 if before the cell, else 1 + floor of the
+  // position in steps; quantHi: kSteps + 1 if past the cell, else 1 + ceil. Both are
+  // monotone in rel, and quantLo(r) <= quantHi(r).
+  uint16_t quantLo(float rel, int64_t c) const {
+    if (floatCellCoord(rel) < c) return 0;
+    const double u = (static_cast<double>(rel) * inv_cell_ - static_cast<double>(c)) * kSteps;
+    return static_cast<uint16_t>(1 + std::min<int64_t>(static_cast<int64_t>(u), kSteps));
+  }
+  uint16_t quantHi(float rel, int64_t c) const {
+    if (floatCellCoord(rel) > c) return kSteps + 1;
+    const double u = (static_cast<double>(rel) * inv_cell_ - static_cast<double>(c)) * kSteps;
+    int64_t i = static_cast<int64_t>(u);
+    i += static_cast<double>(i) < u;
+    return static_cast<uint16_t>(1 + std::min<int64_t>(i, kSteps));
+  }
+  Entry makeEntry(const Item& it, const std::array<int64_t, 3>& cell) const {
+    Entry e;
+    for (int a = 0; a < 3; ++a) {
+      e.lo[a] = quantLo(it.lo[a], cell[a]);
+      e.hi[a] = quantHi(it.hi[a], cell[a]);
+    }
+    e.id = it.id;
+    return e;
+  }
   struct Cell {
     uint64_t key = ~0ull;
     // The tag of the cell's entries if they all share one (a mask of tag bits would confuse
     // tags equal mod 64, i.e. scans 0 and 64).
     uint32_t tag = 0;
     bool tagged = false, mixed = false;
-    uint32_t begin = 0, end = 0;            // entries in items_ (during build: the count in `end`)
+    uint32_t begin = 0, end = 0;  // entries in entries_ (during build: the count in `end`)
     uint32_t run_begin = 0, run_count = 0;  // runs in runs_
     uint32_t extra = kEmpty;
 
@@ -252,26 +335,26 @@ class BoxGrid {
   void startBuild(const Aabb& all, uint32_t count, double cell_size);
   void layOutCells();
   void groupRuns();
-  // fn(cell key) for every cell the item's (stored) box touches.
+  // fn(x, y, z) for every cell a (stored, relative float) box touches.
   template <typename Fn>
-  void forEachCellKey(const Item& it, Fn&& fn) const {
+  void forEachCell(const float* lo, const float* hi, Fn&& fn) const {
     int64_t c0[3], c1[3];
     for (int a = 0; a < 3; ++a) {
-      c0[a] = floatCellCoord(it.lo[a]);
-      c1[a] = floatCellCoord(it.hi[a]);
+      c0[a] = floatCellCoord(lo[a]);
+      c1[a] = floatCellCoord(hi[a]);
     }
     for (int64_t x = c0[0]; x <= c1[0]; ++x)
       for (int64_t y = c0[1]; y <= c1[1]; ++y)
-        for (int64_t z = c0[2]; z <= c1[2]; ++z) fn(pack(x, y, z));
+        for (int64_t z = c0[2]; z <= c1[2]; ++z) fn(x, y, z);
   }
-  void eraseElsewhere(const Item& it, uint64_t met_key);
 
   double cell_ = 1, inv_cell_ = 1;
   Vec3 origin_;
   std::vector<Cell> cells_;
   uint64_t mask_ = 0;
   size_t used_cells_ = 0;
-  std::vector<Item> items_;
+  std::vector<Entry> entries_;
+  std::vector<uint32_t> entry_tags_;  // during build only
   std::vector<Run> runs_;
   std::vector<Item> extra_;
   std::vector<uint32_t> extra_next_;

@@ -1,8 +1,9 @@
 // BoxGrid against brute force. The grid keeps each box as floats relative to its origin,
-// rounded outward, so for arbitrary doubles it may also report a box that misses the query by
-// less than a float ulp of the relative coordinates; coordinates on a dyadic lattice are exact
-// as such floats, and there the reported set must equal the brute-force one exactly (touching
-// boxes included, as Aabb::overlaps counts them).
+// rounded outward, and within each cell in steps of 2^-14 cell, rounded outward again, so for
+// arbitrary doubles it may also report a box that misses the query by less than a float ulp of
+// the relative coordinates plus two steps. Coordinates on a dyadic lattice, with power-of-two
+// cells, are exact both ways, and there the reported set must equal the brute-force one
+// exactly (touching boxes included, as Aabb::overlaps counts them).
 #include "meshfuse/geometry/box_grid.h"
 
 #include <gtest/gtest.h>
@@ -61,7 +62,7 @@ std::vector<uint32_t> bruteOverlapping(const std::vector<Aabb>& boxes, const Aab
 // Ids reported by forEachOverlapping, sorted; fails the test if one is reported twice.
 std::vector<uint32_t> reported(const BoxGrid& g, const Aabb& q) {
   std::vector<uint32_t> ids;
-  g.forEachOverlapping(q, [&](const BoxGrid::Item& it) { ids.push_back(it.id); });
+  g.forEachOverlapping(q, [&](BoxGrid::Hit it) { ids.push_back(it.id); });
   std::sort(ids.begin(), ids.end());
   EXPECT_TRUE(std::adjacent_find(ids.begin(), ids.end()) == ids.end()) << "an item twice";
   return ids;
@@ -72,7 +73,7 @@ std::vector<uint32_t> reported(const BoxGrid& g, const Aabb& q) {
 TEST(BoxGrid, ForEachOverlappingIsExactOnLatticeCoordinates) {
   std::mt19937_64 rng(21);
   const Vec3 origin_offset{-3, 1, 2};
-  for (double cell : {0.03, 0.15, 1.0, 20.0}) {
+  for (double cell : {1.0 / 32, 1.0 / 8, 1.0, 16.0}) {
     SCOPED_TRACE("cell " + std::to_string(cell));
     Scene s;
     for (int i = 0; i < 2000; ++i) {
@@ -96,7 +97,7 @@ TEST(BoxGrid, ForEachOverlappingIsExactOnLatticeCoordinates) {
   }
 }
 
-TEST(BoxGrid, ReportedItemsCarryIdTagAndAnEnclosingBox) {
+TEST(BoxGrid, ReportedItemsCarryIdAndTag) {
   std::mt19937_64 rng(22);
   Scene s;
   std::vector<uint32_t> ids;
@@ -107,26 +108,30 @@ TEST(BoxGrid, ReportedItemsCarryIdTagAndAnEnclosingBox) {
   }
   BoxGrid g;
   g.build(s.boxes, s.tags, 0.4, ids);
-  // The grid's origin is the lower corner of all boxes (see box_grid.h: relative floats).
-  Aabb all;
-  for (const Aabb& b : s.boxes) all.extend(b);
   for (uint32_t i = 0; i < s.boxes.size(); ++i) {
     int seen = 0;
-    g.forEachOverlapping(s.boxes[i], [&](const BoxGrid::Item& it) {
-      if (it.id != ids[i]) return;
-      ++seen;
-      EXPECT_EQ(it.tag, s.tags[i]);
-      for (int a = 0; a < 3; ++a) {
-        EXPECT_LE(static_cast<double>(it.lo[a]), s.boxes[i].lo[a] - all.lo[a]);
-        EXPECT_GE(static_cast<double>(it.hi[a]), s.boxes[i].hi[a] - all.lo[a]);
-      }
+    g.forEachOverlapping(s.boxes[i], [&](BoxGrid::Hit it) {
+      ASSERT_EQ((it.id - 1000) % 3, 0u);
+      EXPECT_EQ(it.tag, s.tags[(it.id - 1000) / 3]);
+      seen += it.id == ids[i];
     });
     EXPECT_EQ(seen, 1) << "item " << i;
   }
+  // relabel() renames every item, inserted ones too.
+  g.insert(2, s.boxes[0], 6);
+  std::vector<uint32_t> renamed(1000 + 3 * 500, 0xffffffffu);
+  for (uint32_t i = 0; i < 500; ++i) renamed[ids[i]] = i;
+  renamed[2] = 777;
+  g.relabel(renamed);
+  std::vector<uint32_t> got;
+  g.forEachOverlapping(s.boxes[0], [&](BoxGrid::Hit it) { got.push_back(it.id); });
+  EXPECT_NE(std::find(got.begin(), got.end(), 0u), got.end());
+  EXPECT_NE(std::find(got.begin(), got.end(), 777u), got.end());
+  for (uint32_t id : got) EXPECT_TRUE(id < 500 || id == 777) << id;
 }
 
 // Arbitrary doubles: a superset of brute force, each item once, and anything extra misses
-// the query by less than float rounding of the relative coordinates.
+// the query by less than float rounding of the relative coordinates plus two 2^-14 cell steps.
 TEST(BoxGrid, ForEachOverlappingOnRandomDoublesMissesNothing) {
   std::mt19937_64 rng(23);
   for (double cell : {0.02, 0.2, 3.0}) {
@@ -138,7 +143,8 @@ TEST(BoxGrid, ForEachOverlappingOnRandomDoublesMissesNothing) {
     }
     BoxGrid g;
     g.build(s.boxes, s.tags, cell);
-    const double slack = 4.0 * std::ldexp(1.0, -23);  // relative coordinates below 4
+    // Relative coordinates below 4 (float ulp), and a step each for the box and the query.
+    const double slack = 4.0 * std::ldexp(1.0, -23) + 2 * cell * std::ldexp(1.0, -14);
     size_t extra = 0, total = 0;
     for (int q = 0; q < 300; ++q) {
       const Aabb query = randomBox(rng, {-0.5, -0.5, -0.5}, 3.5, 0.5);
@@ -163,7 +169,7 @@ TEST(BoxGrid, ForEachOverlappingOnRandomDoublesMissesNothing) {
 TEST(BoxGrid, FarFromTheOriginTinyBoxesStayExact) {
   std::mt19937_64 rng(24);
   const Vec3 offset{512345.0, 4321987.0, 123456.0};
-  for (double cell : {0.002, 0.05, 2.0}) {
+  for (double cell : {1.0 / 512, 1.0 / 16, 2.0}) {
     SCOPED_TRACE("cell " + std::to_string(cell));
     Scene s;
     for (int i = 0; i < 3000; ++i) {
@@ -182,8 +188,9 @@ TEST(BoxGrid, FarFromTheOriginTinyBoxesStayExact) {
     }
     EXPECT_GT(total, 1000u);
   }
-  // Random doubles there: a box 1e-4 m away from the query is never reported (float rounding
-  // relative to the origin is ~1e-8 m here, not the ~0.06 m of absolute floats).
+  // Random doubles there: a box 1e-6 m away from the query is never reported (float rounding
+  // relative to the origin is ~1e-8 m here, not the ~0.06 m of absolute floats; a step of the
+  // 0.01 m cells is 6e-7 m).
   Scene s;
   for (int i = 0; i < 2000; ++i) {
     s.boxes.push_back(randomBox(rng, offset, 0.1, 0.001));
@@ -291,13 +298,15 @@ TEST(BoxGrid, AnyOtherTagNearNeverMissesAnOverlappingOtherTag) {
 }
 
 // pruneOverlapping(query, skip_tag, f): reports the overlapping items built into the grid
-// whose tag is not skip_tag; those f declines (returns false for) are never reported again by
-// any later query, pruning or plain; all others still are. Items added by insert() are not
-// visited by pruneOverlapping (box_grid.h) but plain queries still find them.
-TEST(BoxGrid, PrunedItemsAreNeverReportedAgain) {
+// whose tag is not skip_tag. An item f declines (returns false for) loses the entry it was met
+// in; its entries in other cells stay until a query meets them, so a later query may report it
+// again - at most once per further cell it spans - and f declines it again. Everything not
+// declined is still reported. Items added by insert() are not visited by pruneOverlapping
+// (box_grid.h) but plain queries still find them.
+TEST(BoxGrid, PrunedItemsLoseTheirEntriesAsTheyAreMet) {
   std::mt19937_64 rng(27);
   constexpr uint32_t kBuilt = 1200, kAll = 1500, kNoTag = 99;
-  for (double cell : {0.04, 0.3, 4.0}) {
+  for (double cell : {1.0 / 32, 1.0 / 4, 4.0}) {
     SCOPED_TRACE("cell " + std::to_string(cell));
     std::vector<Aabb> boxes;
     std::vector<uint32_t> tags;
@@ -305,11 +314,22 @@ TEST(BoxGrid, PrunedItemsAreNeverReportedAgain) {
       boxes.push_back(latticeBox(rng, {0, 0, 0}, 3.0, 0.4, 8));
       tags.push_back(static_cast<uint32_t>(rng() % 3));
     }
+    Aabb built_all;
+    for (uint32_t i = 0; i < kBuilt; ++i) built_all.extend(boxes[i]);
+    // Cells item i spans (the grid's origin is the low corner of the built boxes).
+    auto cellsOf = [&](uint32_t i) {
+      size_t n = 1;
+      for (int a = 0; a < 3; ++a)
+        n *= static_cast<size_t>(std::floor((boxes[i].hi[a] - built_all.lo[a]) / cell) -
+                                 std::floor((boxes[i].lo[a] - built_all.lo[a]) / cell) + 1);
+      return n;
+    };
     BoxGrid g;
     g.build(std::span<const Aabb>(boxes.data(), kBuilt),
             std::span<const uint32_t>(tags.data(), kBuilt), cell);
     for (uint32_t i = kBuilt; i < kAll; ++i) g.insert(i, boxes[i], tags[i]);
     std::set<uint32_t> declined;
+    std::map<uint32_t, size_t> met_again;  // reports of an item after it was declined
     size_t reports = 0, multi_cell_declined = 0;
     for (int q = 0; q < 600; ++q) {
       SCOPED_TRACE("query " + std::to_string(q));
@@ -324,28 +344,37 @@ TEST(BoxGrid, PrunedItemsAreNeverReportedAgain) {
       }
       std::vector<uint32_t> got;
       if (plain) {
-        got = reported(g, query);
+        for (uint32_t id : reported(g, query))
+          if (!declined.count(id)) got.push_back(id);
       } else {
-        g.pruneOverlapping(query, skip, [&](const BoxGrid::Item& it) {
-          got.push_back(it.id);
+        std::vector<uint32_t> all;
+        g.pruneOverlapping(query, skip, [&](BoxGrid::Hit it) {
+          all.push_back(it.id);
           EXPECT_NE(it.tag, skip);
+          if (declined.count(it.id)) {
+            ++met_again[it.id];
+            return false;
+          }
+          got.push_back(it.id);
           // Decline about one item in three, by a fixed rule on id and query.
           if ((it.id * 7 + static_cast<uint32_t>(q)) % 3 != 0) return true;
           declined.insert(it.id);
-          const Aabb& b = boxes[it.id];
-          multi_cell_declined += std::floor(b.lo.x / cell) != std::floor(b.hi.x / cell);
+          multi_cell_declined += cellsOf(it.id) > 1;
           return false;
         });
+        std::sort(all.begin(), all.end());
+        EXPECT_TRUE(std::adjacent_find(all.begin(), all.end()) == all.end()) << "an item twice";
         std::sort(got.begin(), got.end());
-        EXPECT_TRUE(std::adjacent_find(got.begin(), got.end()) == got.end()) << "an item twice";
       }
       reports += got.size();
       ASSERT_EQ(got, expected);
     }
     EXPECT_GT(declined.size(), 100u);
     EXPECT_GT(reports, 1000u);
+    for (const auto& [id, n] : met_again) EXPECT_LT(n, cellsOf(id)) << "item " << id;
     if (cell < 1) {
       EXPECT_GT(multi_cell_declined, 20u);  // declined items that span several cells
+      EXPECT_GT(met_again.size(), 5u);      // and were met again in another
     }
   }
 }
