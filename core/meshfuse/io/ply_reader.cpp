@@ -606,7 +606,16 @@ class PlyParser {
 Result<std::string> readWholeFile(const std::string& path) {
   std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!f) return Status::notFound(path + ": cannot open: " + std::strerror(errno));
+  // One read of the size the file has now, then whatever it grew by meanwhile.
   std::string data;
+  if (std::fseek(f.get(), 0, SEEK_END) == 0) {
+    const long size = std::ftell(f.get());
+    std::rewind(f.get());
+    if (size > 0) {
+      data.resize(static_cast<size_t>(size));
+      data.resize(std::fread(data.data(), 1, data.size(), f.get()));
+    }
+  }
   char buf[1 << 16];
   size_t n;
   while ((n = std::fread(buf, 1, sizeof buf, f.get())) > 0) data.append(buf, n);
