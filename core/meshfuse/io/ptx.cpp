@@ -465,7 +465,7 @@ constexpr uint64_t kZeroChars = 0x3030303030303030ull;  // "00000000"
 
 // The eight decimal digits of x < 1e8 (with leading zeros) as ASCII, first digit in the low
 // byte.
-inline uint64_t eightDigits(uint64_t x) {
+[[gnu::always_inline]] inline uint64_t eightDigits(uint64_t x) {
   const uint64_t merged = (x / 10000) | ((x % 10000) << 32);
   const uint64_t top = ((merged * 10486) >> 20) & ((uint64_t(0x7f) << 32) | 0x7f);
   const uint64_t bottom = merged - 100 * top;
@@ -671,17 +671,140 @@ char* shortestFixed(char* out, T v) {
   return decomposeDecimal(v, d) ? finishShortest(out, d) : nullptr;
 }
 
+// ---- fixed decimals ----
+//
+// PtxWriteOptions::fixed_decimals: std::printf("%.*f", D, v) without printf. printf (and
+// std::to_chars with a precision) round v's exact binary value to the nearest multiple of
+// 10^-D, ties to even, so q = |v| 10^D rounded must be exact too: 0.0078125, an exact tie at 6
+// decimals, gives 0.007812, and 0.9999995 (0.99999950000000004 in binary) gives 1.000000.
+// Almost always the double product fl(|v| 10^D) rounded to an integer is q (see
+// scaledToInteger); the rest - products that land on a half-integer, |v| 10^D >= 2^51 - take
+// the exact way, v = m 2^e and m 10^D as a 128-bit integer shifted right by -e. Then q's
+// eight digit places (or its integer part and its D decimals, for larger q) are made eight
+// digits at a time (eightDigits above) in registers and stored with fixed-size copies; no loop
+// over digits, no division by a variable (D is a template parameter). For |v| >= 1e16 / 10^D
+// (q of 17 digits or more) the writer calls std::to_chars(fixed, D), the same characters. A
+// program comparing putFixedDecimals with printf for every D over 1e8 doubles (random bits,
+// random magnitudes, (n + 1/2) 10^-D and its neighbours, dyadic values) found no difference;
+// the PTX tests compare them through the writer.
+
+// |v| 10^D rounded to the nearest integer (ties to even) as q, exactly, for |v| < 1e16 / 10^D:
+// then q < 1e16. False for larger magnitudes, infinities and NaN.
+template <int D>
+bool scaledToIntegerExact(double v, uint64_t& q) {
+  static_assert(D >= 1 && D <= 8);
+  constexpr double kLimit = 1e16 / double(kPow10[D]);  // exact: 1e15 .. 1e8
+  if (!(std::fabs(v) < kLimit)) return false;
+  const auto bits = std::bit_cast<uint64_t>(v);
+  const int be = static_cast<int>((bits >> 52) & 0x7ff);
+  const uint64_t frac = bits & ((uint64_t(1) << 52) - 1);
+  const uint64_t m = be ? frac | (uint64_t(1) << 52) : frac;  // |v| = m 2^(max(be, 1) - 1075)
+  const int shift = 1075 - std::max(be, 1);
+  const Uint128 x = Uint128(m) * kPow10[D];  // < 2^80
+  if (shift <= 0) {  // an integer (|v| >= 2^52); |v| < 1e15 keeps it in range
+    q = static_cast<uint64_t>(x << -shift);
+    return true;
+  }
+  if (shift > 81) {  // |v| 10^D < 2^80 / 2^82: rounds to 0
+    q = 0;
+    return true;
+  }
+  // Adding half - 1, plus 1 when the kept part is odd, rounds half to even.
+  const Uint128 half = Uint128(1) << (shift - 1);
+  const uint64_t odd = static_cast<uint64_t>(x >> shift) & 1;
+  q = static_cast<uint64_t>((x + (half - 1) + odd) >> shift);
+  return true;
+}
+
+// The same, faster for |v| 10^D < 2^51: x = fl(|v| 10^D) lies on the same side as the exact
+// product of every half-integer (they are doubles there, and rounding is monotonic), unless x
+// is one: so x rounded to an integer (adding and taking away 1.5 2^52 rounds half to even) is
+// the exact product rounded, except when x is a half-integer, which goes the exact way.
+template <int D>
+[[gnu::always_inline]] inline bool scaledToInteger(double v, uint64_t& q) {
+  const double x = std::fabs(v) * double(kPow10[D]);
+  if (x < 0x1p51) [[likely]] {  // false for NaN
+    const double n = (x + 0x1.8p52) - 0x1.8p52;
+    if (std::fabs(x - n) != 0.5) [[likely]] {  // x - n is exact
+      q = static_cast<uint64_t>(n);
+      return true;
+    }
+  }
+  return scaledToIntegerExact<D>(v, q);
+}
+
+// The number of decimal digits of x < 1e8 (1 for 0).
+[[gnu::always_inline]] inline int digitCount(uint64_t x) {
+  x |= 1;  // the same count (powers of ten are even), and no special case for 0
+  const int bits = 64 - std::countl_zero(x);
+  const int n = (bits * 1233) >> 12;  // this or one more
+  return n + (x >= kPow10[n]);
+}
+
+// Stores the digits of x < 1e8 without leading zeros (8 bytes); returns their end.
+[[gnu::always_inline]] inline char* putDigits(char* out, uint64_t x) {
+  const int n = digitCount(x);
+  const uint64_t w = eightDigits(x) >> (8 * (8 - n));
+  std::memcpy(out, &w, 8);
+  return out + n;
+}
+
+// std::printf("%.*f", D, v) at out (stores up to 26 bytes); nullptr when |v| >= 1e16 / 10^D
+// (or v is not finite) and nothing is stored.
+template <int D>
+[[gnu::always_inline]] inline char* putFixedDecimals(char* out, double v) {
+  uint64_t q;
+  if (!scaledToInteger<D>(v, q)) [[unlikely]]
+    return nullptr;
+  *out = '-';
+  out += std::signbit(v);  // as printf: -0.000000 for a negative value that rounds to zero
+  if constexpr (D < 8) {
+    if (q < kPow10[8]) [[likely]] {  // |v| < 100 for D = 6: q's eight digit places
+      const uint64_t w = eightDigits(q);
+      const int shown = std::max(digitCount(q), D + 1);  // at least 0.xxx
+      const int whole = shown - D;
+      const uint64_t head = w >> (8 * (8 - shown));  // the shown digits
+      std::memcpy(out, &head, 8);
+      out[whole] = '.';
+      const uint64_t tail = w >> (8 * (8 - D));  // the last D digits
+      std::memcpy(out + whole + 1, &tail, 8);
+      return out + shown + 1;
+    }
+  }
+  const uint64_t whole = q / kPow10[D], part = q - whole * kPow10[D];
+  if (whole < kPow10[8]) {
+    out = putDigits(out, whole);
+  } else {  // whole < 1e16 / 10^D <= 1e15: digits above eight, then eight
+    const uint64_t top = whole / kPow10[8];
+    out = putDigits(out, top);
+    const uint64_t w = eightDigits(whole - top * kPow10[8]);
+    std::memcpy(out, &w, 8);
+    out += 8;
+  }
+  *out++ = '.';
+  // The last D of part's eight digit places (leading zeros kept): 0.000012.
+  const uint64_t w = eightDigits(part) >> (8 * (8 - D));
+  std::memcpy(out, &w, 8);
+  return out + D;
+}
+
 // ---- writer ----
 
 // Flushed once it holds kWriteBuffer bytes; the slack takes the one header or point written
-// after the check (a header is 28 numbers of at most 24 characters).
+// after the check (a header is 28 numbers of at most 24 characters; a point line with fixed
+// decimals up to 3 x 319 + 49 characters and the colour, for coordinates near 1e308), plus the
+// 8-byte stores past a number's end.
 constexpr size_t kWriteBuffer = size_t(1) << 20;
-constexpr size_t kWriteSlack = 1024;
+constexpr size_t kWriteSlack = 4096;
 
 class PtxFileWriter final : public PtxWriter {
  public:
-  PtxFileWriter(std::string path, std::string tmp, FILE* file, bool rgb)
-      : path_(std::move(path)), tmp_(std::move(tmp)), file_(file), rgb_(rgb) {
+  PtxFileWriter(std::string path, std::string tmp, FILE* file, const PtxWriteOptions& options)
+      : path_(std::move(path)),
+        tmp_(std::move(tmp)),
+        file_(file),
+        rgb_(options.rgb),
+        decimals_(options.fixed_decimals.value_or(0)) {
     buf_.resize(kWriteBuffer + kWriteSlack);
   }
   PtxFileWriter(const PtxFileWriter&) = delete;
@@ -742,15 +865,26 @@ class PtxFileWriter final : public PtxWriter {
     if (column.size() != header_.rows)
       return invalid("column of " + std::to_string(column.size()) + " points, the scan has " +
                      std::to_string(header_.rows) + " rows");
+    switch (decimals_) {
+      case 0: break;
+      case 1: return writeFixedColumn<1>(column);
+      case 2: return writeFixedColumn<2>(column);
+      case 3: return writeFixedColumn<3>(column);
+      case 4: return writeFixedColumn<4>(column);
+      case 5: return writeFixedColumn<5>(column);
+      case 6: return writeFixedColumn<6>(column);
+      case 7: return writeFixedColumn<7>(column);
+      case 8: return writeFixedColumn<8>(column);
+      default: return invalid("bad fixed_decimals");  // create() refuses them
+    }
     // Checked before anything is written, so a refused column leaves the file as it was. The
     // local coordinates are kept for writing (one column's worth).
     local_.resize(column.size());
     for (size_t r = 0; r < column.size(); ++r) {
       const PtxPoint& p = column[r];
       if (!p.valid) continue;
-      if (!isFinite(p.position) || !std::isfinite(p.intensity))
-        return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
-                       ": NaN or infinite point");
+      if (!finite(p)) [[unlikely]]
+        return notFinite(r);
       local_[r] = toLocal(p.position);
       if (local_[r] == Vec3{0, 0, 0})
         return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
@@ -759,9 +893,7 @@ class PtxFileWriter final : public PtxWriter {
     for (size_t r = 0; r < column.size(); ++r) {
       const PtxPoint& p = column[r];
       if (!p.valid) {
-        const std::string_view none = rgb_ ? "0 0 0 0 0 0 0\n" : "0 0 0 0\n";
-        std::memcpy(buf_.data() + used_, none.data(), none.size());
-        used_ += none.size();
+        putNoReturn();
       } else {
         const Vec3& local = local_[r];
         DecimalParts parts[4];
@@ -782,12 +914,7 @@ class PtxFileWriter final : public PtxWriter {
           blank();
           put(p.intensity);
         }
-        if (rgb_)
-          for (uint8_t c : p.rgb) {
-            blank();
-            put(unsigned(c));
-          }
-        newline();
+        putRgbAndNewline(p);
       }
       MESHFUSE_RETURN_IF_ERROR(flushIfFull());
     }
@@ -815,6 +942,92 @@ class PtxFileWriter final : public PtxWriter {
 
  private:
   Status invalid(const std::string& msg) const { return Status::invalid(path_ + ": " + msg); }
+  Status notFinite(size_t r) const {
+    return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
+                   ": NaN or infinite point");
+  }
+  static bool finite(const PtxPoint& p) {
+    return isFinite(p.position) && std::isfinite(p.intensity);
+  }
+
+  // writeColumn with PtxWriteOptions::fixed_decimals = D. The local coordinates are the plain
+  // (world - t) R^T: refining them against the reader's toWorld (as toLocal does) would move
+  // them by about 1e-9 m at most, far below the 0.5 10^-D of the rounding that follows.
+  template <int D>
+  Status writeFixedColumn(const std::vector<PtxPoint>& column) {
+    local_.resize(column.size());
+    for (size_t r = 0; r < column.size(); ++r) {
+      const PtxPoint& p = column[r];
+      if (!p.valid) continue;
+      if (!finite(p)) [[unlikely]]
+        return notFinite(r);
+      local_[r] = rotateBack(p.position - translation());
+      if (roundsToZero<D>(local_[r]))
+        return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
+                       ": point within 0.5e-" + std::to_string(D) +
+                       " of the scanner on each axis: its local coordinates round to 0 0 0 at " +
+                       std::to_string(D) + " decimals and would read back as no return");
+    }
+    // One inlined block per line: the four numbers' dependency chains overlap.
+    const auto put_fixed = [this](char* out, double v) [[gnu::always_inline]] {
+      if (char* e = putFixedDecimals<D>(out, v)) [[likely]]
+        return e;
+      return putFixedSlow(out, v, D);
+    };
+    for (size_t r = 0; r < column.size(); ++r) {
+      const PtxPoint& p = column[r];
+      if (!p.valid) {
+        putNoReturn();
+      } else {
+        const Vec3& local = local_[r];
+        char* out = buf_.data() + used_;
+        out = put_fixed(out, local.x);
+        *out++ = ' ';
+        out = put_fixed(out, local.y);
+        *out++ = ' ';
+        out = put_fixed(out, local.z);
+        *out++ = ' ';
+        out = put_fixed(out, double(p.intensity));
+        used_ = static_cast<size_t>(out - buf_.data());
+        putRgbAndNewline(p);
+      }
+      MESHFUSE_RETURN_IF_ERROR(flushIfFull());
+    }
+    ++columns_written_;
+    return Status::ok();
+  }
+
+  // std::to_chars(fixed, decimals) for magnitudes past putFixedDecimals' range (1e16 / 10^D).
+  [[gnu::noinline]] char* putFixedSlow(char* out, double v, int decimals) {
+    const auto res =
+        std::to_chars(out, buf_.data() + buf_.size(), v, std::chars_format::fixed, decimals);
+    assert(res.ec == std::errc());
+    return res.ptr;
+  }
+
+  // Whether all of l's coordinates print as (-)0.000... with D decimals.
+  template <int D>
+  static bool roundsToZero(const Vec3& l) {
+    constexpr double kUnit = 1.0 / double(kPow10[D]);  // above half a unit: never 0
+    if (!(std::max({std::fabs(l.x), std::fabs(l.y), std::fabs(l.z)}) < kUnit)) return false;
+    uint64_t q[3] = {0, 0, 0};  // |l| < 10^-D: always set
+    for (int i = 0; i < 3; ++i) scaledToInteger<D>(l[i], q[i]);
+    return (q[0] | q[1] | q[2]) == 0;
+  }
+
+  void putNoReturn() {
+    const std::string_view none = rgb_ ? "0 0 0 0 0 0 0\n" : "0 0 0 0\n";
+    std::memcpy(buf_.data() + used_, none.data(), none.size());
+    used_ += none.size();
+  }
+  void putRgbAndNewline(const PtxPoint& p) {
+    if (rgb_)
+      for (uint8_t c : p.rgb) {
+        blank();
+        put(unsigned(c));
+      }
+    newline();
+  }
   Status usable() const {
     if (!failed_.isOk()) return failed_;
     if (committed_) return invalid("already committed");
@@ -906,6 +1119,7 @@ class PtxFileWriter final : public PtxWriter {
   std::string path_, tmp_;
   FILE* file_;
   bool rgb_;
+  int decimals_;  // PtxWriteOptions::fixed_decimals, 0 for shortest digits
   std::vector<char> buf_;
   size_t used_ = 0;
   std::vector<Vec3> local_;  // the column being written, in scanner-local coordinates
@@ -1014,7 +1228,20 @@ Result<std::unique_ptr<PtxReader>> PtxReader::open(const std::string& path,
 }
 
 Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path, bool rgb) {
+  PtxWriteOptions options;
+  options.rgb = rgb;
+  return create(path, options);
+}
+
+Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path,
+                                                   const PtxWriteOptions& options) {
   namespace fs = std::filesystem;
+  if (options.fixed_decimals &&
+      (*options.fixed_decimals < PtxWriteOptions::kMinFixedDecimals ||
+       *options.fixed_decimals > PtxWriteOptions::kMaxFixedDecimals))
+    return Status::invalid(path + ": fixed_decimals " + std::to_string(*options.fixed_decimals) +
+                           " outside " + std::to_string(PtxWriteOptions::kMinFixedDecimals) +
+                           ".." + std::to_string(PtxWriteOptions::kMaxFixedDecimals));
   static std::atomic<uint64_t> counter{0};
   const fs::path target(path);
   // Built by appending: GCC 12 warns falsely (-Wrestrict, PR105329) on "." + std::string&&.
@@ -1028,7 +1255,7 @@ Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path, bo
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) return Status::ioError(path + ": cannot create: " + std::strerror(errno));
   std::setvbuf(f, nullptr, _IONBF, 0);  // the writer buffers
-  return std::unique_ptr<PtxWriter>(std::make_unique<PtxFileWriter>(path, tmp, f, rgb));
+  return std::unique_ptr<PtxWriter>(std::make_unique<PtxFileWriter>(path, tmp, f, options));
 }
 
 Result<std::vector<ScanMesh>> readPtxScans(const std::string& path) {

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -78,13 +79,38 @@ class PtxReader {
   // "scan #k", k 0-based as in readPtxScans' "path#k". After an error every call returns it.
 };
 
+struct PtxWriteOptions {
+  // Colour (r g b) on every point line, for every scan of the file (header.has_rgb is ignored).
+  bool rgb = false;
+  // How point lines write the local coordinates and the intensity (headers always get shortest
+  // round-trip digits: the transform stays exact).
+  //  - unset: shortest round-trip digits (std::to_chars), the local coordinates refined against
+  //    the reader's transform arithmetic; reading back gives the world coordinates to the
+  //    spacing of doubles (under 5e-10 m up to 1e6 m) and the intensity exactly.
+  //  - kMinFixedDecimals..kMaxFixedDecimals: fixed notation with that many decimals, as scanner
+  //    software writes PTX (Leica Cyclone: 6 for metres, 1 micrometre). Each number is its exact
+  //    binary value rounded to the nearest multiple of 10^-d, ties to even: the characters of
+  //    std::printf("%.*f", d, v), a negative value that rounds to zero included ("-0.000000").
+  //    Each local coordinate is then off by at most 0.5 10^-d, so reading back gives world
+  //    coordinates within 0.5 10^-d sqrt(3) m (Euclidean; 0.87 um for d = 6) plus a few spacings
+  //    of doubles at the coordinates' magnitude (about 1e-9 m at 1e6 m), and the intensity
+  //    within 0.5 10^-d plus half a float spacing. No refinement against the reader's
+  //    transform: the quantisation dominates it. Fewer, shorter characters: several times
+  //    faster than shortest digits.
+  std::optional<int> fixed_decimals;
+  static constexpr int kMinFixedDecimals = 1, kMaxFixedDecimals = 8;
+};
+
 // Streaming writer (scansim). Points are given column by column, in registered coordinates;
 // the writer stores them in scanner-local coordinates with the scan's transform, as Leica does.
 class PtxWriter {
  public:
   // Writes to `path` through a temporary name in the same folder; commit() renames it into
   // place; a writer destroyed without commit() removes it. Memory is one fixed buffer.
-  // `rgb` holds for every scan of the file (header.has_rgb is ignored).
+  // Refuses (Status::invalid) fixed_decimals outside [kMinFixedDecimals, kMaxFixedDecimals].
+  static Result<std::unique_ptr<PtxWriter>> create(const std::string& path,
+                                                   const PtxWriteOptions& options);
+  // Shortest round-trip digits, with or without colour.
   static Result<std::unique_ptr<PtxWriter>> create(const std::string& path, bool rgb);
   virtual ~PtxWriter() = default;
   // Writes cols, rows, scanner, axes and transform (index_in_file, header_line and has_rgb
@@ -92,12 +118,11 @@ class PtxWriter {
   // last column 0 0 0 1: local = (world - t) * R^T. The previous scan must be complete.
   virtual Status beginScan(const PtxScanHeader& header) = 0;
   // header.rows points of the next column. Valid points need finite coordinates and intensity
-  // and must not sit exactly at the scanner (local 0 0 0 reads back as no return); invalid
-  // points are written `0 0 0 0` (`0 0 0 0 0 0 0` with rgb). Local coordinates and the
-  // intensity are written with shortest round-trip digits (std::to_chars), and the local
-  // coordinates are refined against the reader's own transform arithmetic, so reading back
-  // gives the world coordinates to the spacing of doubles: under 5e-10 m for coordinates up
-  // to 1e6 m. A refused column writes nothing; the writer stays usable.
+  // and must not be written as 0 0 0, which reads back as no return: with shortest digits a
+  // point exactly at the scanner (local 0 0 0) is refused, with fixed decimals also one whose
+  // local coordinates all round to zero (within 0.5 10^-d of the scanner on each axis; the
+  // writer does not move it). Invalid points are written `0 0 0 0` (`0 0 0 0 0 0 0` with rgb).
+  // Numbers as PtxWriteOptions says. A refused column writes nothing; the writer stays usable.
   virtual Status writeColumn(const std::vector<PtxPoint>& column) = 0;
   // Every scan must be complete and at least one written.
   virtual Status commit() = 0;

@@ -3,6 +3,8 @@
 // file order to row-major grid, cell by cell; source indices; no-return points; rgb and not;
 // CRLF; chunk boundaries anywhere (inside numbers, lines and CR LF pairs); writer exact text,
 // atomic commit and refusals; writer -> reader round trips of random georeferenced scans;
+// fixed-decimal writing (PtxWriteOptions::fixed_decimals): the characters of printf "%.*f", the
+// round trip's quantisation bound, refusal of points that would round to the scanner;
 // bounded memory of reader and writer on a file far larger than their buffers (measured by
 // counting live heap bytes); and every malformed fixture in tests/data/bad/*.ptx.
 #include "meshfuse/io/ptx.h"
@@ -11,8 +13,11 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
+#include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -824,6 +829,335 @@ TEST(PtxWriter, RoundTripRandomGeoreferencedScans) {
         EXPECT_EQ(m.attribute("red") != nullptr, rgb);
       }
     }
+}
+
+// ---- writer, fixed decimals ----
+
+PtxWriteOptions fixedOptions(int decimals, bool rgb = false) {
+  PtxWriteOptions o;
+  o.rgb = rgb;
+  o.fixed_decimals = decimals;
+  return o;
+}
+
+std::string printfFixed(int decimals, double v) {
+  char buf[512];
+  const int n = std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  EXPECT_GT(n, 0);
+  EXPECT_LT(n, int(sizeof buf));
+  return std::string(buf, size_t(n));
+}
+
+// The point lines of a PTX file with one scan (the 10 header lines skipped), split at blanks.
+std::vector<std::vector<std::string>> pointTokens(const std::string& text) {
+  std::vector<std::vector<std::string>> lines;
+  std::istringstream in(text);
+  std::string line;
+  for (int k = 0; k < 10 && std::getline(in, line); ++k) {
+  }
+  while (std::getline(in, line)) {
+    std::istringstream words(line);
+    std::vector<std::string> tokens;
+    for (std::string w; words >> w;) tokens.push_back(w);
+    lines.push_back(std::move(tokens));
+  }
+  return lines;
+}
+
+TEST(PtxWriterFixed, WritesExactlyTheFormat) {
+  const std::string dir = scratchDir();
+  const std::string path = dir + "/exact.ptx";
+  {
+    auto w = PtxWriter::create(path, fixedOptions(6));
+    ASSERT_TRUE(w.isOk());
+    ASSERT_TRUE((*w)->beginScan(identityHeader(2, 1)).isOk());
+    ASSERT_TRUE((*w)->writeColumn({point({1.5, -2, 0.1}, 0.5f)}).isOk());
+    ASSERT_TRUE((*w)->writeColumn({PtxPoint{}}).isOk());
+    ASSERT_TRUE((*w)->beginScan(rotatedHeader(1, 2)).isOk());
+    // World (1e5, 200001, 30) is local (1, 0, 0); (99996, 199997, 25) is (-3, 4, -5).
+    ASSERT_TRUE(
+        (*w)->writeColumn({point({1e5, 200001, 30}, 0.25f), point({99996, 199997, 25}, 2047)})
+            .isOk());
+    ASSERT_TRUE((*w)->commit().isOk());
+  }
+  // Headers as with shortest digits; no-returns `0 0 0 0` as always.
+  EXPECT_EQ(slurp(path),
+            "2\n1\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"
+            "1.500000 -2.000000 0.100000 0.500000\n0 0 0 0\n"
+            "1\n2\n100000 200000 30\n0 1 0\n-1 0 0\n0 0 1\n0 1 0 0\n-1 0 0 0\n0 0 1 0\n"
+            "100000 200000 30 1\n"
+            "1.000000 0.000000 0.000000 0.250000\n-3.000000 4.000000 -5.000000 2047.000000\n");
+
+  const std::string rgb_path = dir + "/exact_rgb.ptx";
+  {
+    auto w = PtxWriter::create(rgb_path, fixedOptions(3, true));
+    ASSERT_TRUE(w.isOk());
+    ASSERT_TRUE((*w)->beginScan(identityHeader(1, 3)).isOk());
+    ASSERT_TRUE((*w)->writeColumn({PtxPoint{}, point({-1e-3, 7, 2}, 1, 0, 128, 255),
+                                   point({0.0004, 0.0015, 1234.5665}, 0.0625f, 9, 10, 99)})
+                    .isOk());
+    ASSERT_TRUE((*w)->commit().isOk());
+  }
+  // 0.0015 and 1234.5665 are not exact in binary: their exact values round as printf rounds
+  // them (0.00150000000000000003 up, 1234.56649999999991 down); 0.0625 is an exact tie at 3
+  // decimals and goes to even.
+  EXPECT_EQ(slurp(rgb_path),
+            "1\n3\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"
+            "0 0 0 0 0 0 0\n-0.001 7.000 2.000 1.000 0 128 255\n"
+            "0.000 0.002 1234.566 0.062 9 10 99\n");
+}
+
+// Every number of a point line is std::printf("%.*f", d, v) of the local coordinate or of the
+// intensity (as a double), character for character, for d = 1..8: random values of every
+// magnitude and sign, decimal values and the binary neighbours of ties at d decimals, exact
+// binary ties (k / 2^(d+1)), values rounding across a power of ten (0.9999995 at 6), tiny
+// negatives that print as -0.000..., subnormals, and magnitudes on both sides of the writer's
+// fast range (|v| < 1e16 / 10^d) up to 1e300. The identity transform makes the local
+// coordinates the given ones exactly (z keeps each point away from the scanner).
+TEST(PtxWriterFixed, NumbersAreExactlyPrintfFixed) {
+  const std::string dir = scratchDir();
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const double identity[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  for (int d = PtxWriteOptions::kMinFixedDecimals; d <= PtxWriteOptions::kMaxFixedDecimals; ++d) {
+    SCOPED_TRACE("decimals " + std::to_string(d));
+    const double scale = std::pow(10.0, d), limit = 1e16 / scale;
+    std::vector<double> special = {0.9999995,  -0.9999995, 0.0000001, -0.0000001, 9.5,
+                                   -9.5,       0.5,        1e-300,    -1e-300,    4.9e-324,
+                                   -4.9e-324,  limit,      -limit,    1e20,       -1e300,
+                                   0.0078125,  1.0,        -1.0,      0.25,       123456789.125};
+    for (const double v : {limit, 1e8, 1e10, 99.9999995, 1e-3, 5e-7, 5e-9})
+      for (const double u : {v, -v}) {
+        special.push_back(std::nextafter(u, 0.0));
+        special.push_back(std::nextafter(u, 2 * u));
+      }
+    const auto random_value = [&](size_t k) -> double {
+      if (k < special.size()) return special[k];
+      double v = 0;
+      switch (k % 6) {
+        case 0:  // any magnitude from 1e-12 to 1e18
+          v = std::pow(10.0, -12 + 30 * unit(rng)) * (1 + unit(rng));
+          break;
+        case 1:  // what scans hold
+          v = 80 * unit(rng);
+          break;
+        case 2: {  // a decimal at d, d + 1 or d + 2 places, maybe a binary neighbour
+          const double places = double(d + static_cast<int>(rng() % 3));
+          v = double(rng() % 100000000) / std::pow(10.0, places);
+          if (rng() % 2) v = std::nextafter(v, rng() % 2 ? 1e300 : 0.0);
+          break;
+        }
+        case 3:  // exact binary ties at d decimals: odd / 2^(d+1), times powers of two
+          v = std::ldexp(double(2 * (rng() % 50000) + 1), -(d + 1) - static_cast<int>(rng() % 4));
+          break;
+        case 4:  // near the half-unit: (n + 0.5) 10^-d and its neighbours
+          v = (double(rng() % 1000000) + 0.5) / scale;
+          v = std::nextafter(v, rng() % 3 == 0 ? v : (rng() % 2 ? 1e300 : 0.0));
+          break;
+        default:  // below a unit: rounds to 0 or 1 unit, incl. -0.000...
+          v = unit(rng) / scale;
+      }
+      if (v == 0) return 0.0;  // the transform would turn -0 into +0
+      return rng() % 2 ? -v : v;
+    };
+    const std::string path = dir + "/fixed" + std::to_string(d) + ".ptx";
+    constexpr uint32_t kRows = 500, kCols = 12;
+    std::vector<std::array<double, 4>> written;
+    {
+      auto w = PtxWriter::create(path, fixedOptions(d));
+      ASSERT_TRUE(w.isOk()) << w.status().message();
+      ASSERT_TRUE((*w)->beginScan(rigidPtxHeader(kCols, kRows, identity, {0, 0, 0})).isOk());
+      std::vector<PtxPoint> column(kRows);
+      size_t k = 0;
+      for (uint32_t c = 0; c < kCols; ++c) {
+        for (PtxPoint& p : column) {
+          const double x = random_value(k++), y = random_value(k++);
+          const double z = (1 + unit(rng)) * (rng() % 2 ? 1 : -1) * std::pow(10.0, rng() % 7);
+          float intensity = rng() % 4 == 0 ? static_cast<float>(random_value(k++))
+                                           : static_cast<float>(unit(rng));
+          if (!std::isfinite(intensity)) intensity = 0.5f;  // 1e300 as a float
+          p = point({x, y, z}, intensity);
+        }
+        ASSERT_TRUE((*w)->writeColumn(column).isOk());
+        for (const PtxPoint& p : column)
+          written.push_back({p.position.x, p.position.y, p.position.z, double(p.intensity)});
+      }
+      ASSERT_TRUE((*w)->commit().isOk());
+    }
+    const auto lines = pointTokens(slurp(path));
+    ASSERT_EQ(lines.size(), written.size());
+    size_t checked = 0, negative_zero = 0, fallback = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+      ASSERT_EQ(lines[i].size(), 4u) << "point line " << i;
+      for (int j = 0; j < 4; ++j) {
+        const double v = written[i][j];
+        const std::string want = printfFixed(d, v);
+        ASSERT_EQ(lines[i][j], want) << "point line " << i << " value " << j << " = " << v;
+        // std::to_chars(fixed, precision) writes the same.
+        char buf[512];
+        const auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, d);
+        ASSERT_EQ(std::string(buf, res.ptr), want);
+        negative_zero += want.rfind("-0.", 0) == 0 && want.find_first_not_of("-0.") == want.npos;
+        fallback += !(std::fabs(v) < limit);
+        ++checked;
+      }
+    }
+    EXPECT_EQ(checked, 4u * kRows * kCols);
+    EXPECT_GT(negative_zero, 100u);  // -0.0000001 and others: printf keeps the sign
+    EXPECT_GT(fallback, 10u);        // std::to_chars past the fast range
+  }
+  // The documented examples.
+  EXPECT_EQ(printfFixed(6, 0.9999995), "1.000000");  // 0.99999950000000003 rounds up
+  EXPECT_EQ(printfFixed(6, -0.0000001), "-0.000000");
+  EXPECT_EQ(printfFixed(6, 0.0078125), "0.007812");  // an exact tie, to even
+}
+
+// Fixed-decimal files read back to world coordinates within the bound of ptx.h: 0.5 10^-d
+// sqrt(3) (Euclidean) plus a few spacings of doubles at the magnitude of the coordinates, for
+// random rigid transforms with translations up to 1e6 m and points near the scanner or
+// anywhere in [-1e6, 1e6]^3 (local coordinates up to 3e6 m); intensities within 0.5 10^-d plus
+// half a float spacing; no-returns and colour exactly. The worst error seen is most of the
+// quantisation bound (the bound is not loose).
+TEST(PtxWriterFixed, RoundTripIsWithinTheQuantisationBound) {
+  const std::string dir = scratchDir();
+  uint64_t seed = 11;
+  for (const int d : {6, 3, 8})
+    for (bool rgb : {false, true})
+      for (bool near : {true, false}) {
+        SCOPED_TRACE("decimals " + std::to_string(d) + (rgb ? ", rgb" : "") +
+                     (near ? ", near" : ", far"));
+        const auto written = randomScans(seed++, rgb, near);
+        const std::string path = dir + "/random_fixed.ptx";
+        {
+          auto w = PtxWriter::create(path, fixedOptions(d, rgb));
+          ASSERT_TRUE(w.isOk());
+          for (const auto& s : written) {
+            ASSERT_TRUE((*w)->beginScan(s.header).isOk());
+            for (uint32_t c = 0; c < s.header.cols; ++c) {
+              const std::vector<PtxPoint> column(s.points.begin() + c * s.header.rows,
+                                                 s.points.begin() + (c + 1) * s.header.rows);
+              ASSERT_TRUE((*w)->writeColumn(column).isOk());
+            }
+          }
+          ASSERT_TRUE((*w)->commit().isOk());
+        }
+        auto r = readAll(path);
+        ASSERT_TRUE(r.isOk()) << r.status().message();
+        ASSERT_EQ(r->size(), written.size());
+        const double quantum = 0.5 * std::pow(10.0, -d);
+        double worst_ratio = 0;
+        for (size_t s = 0; s < written.size(); ++s) {
+          const PtxScanHeader& a = written[s].header;
+          const PtxScanHeader& b = (*r)[s].header;
+          EXPECT_EQ(0, std::memcmp(a.transform, b.transform, sizeof a.transform));
+          const Vec3 t{a.transform[3][0], a.transform[3][1], a.transform[3][2]};
+          const auto& got = (*r)[s].points;
+          ASSERT_EQ(got.size(), written[s].points.size());
+          for (size_t k = 0; k < got.size(); ++k) {
+            const PtxPoint& p = written[s].points[k];
+            const PtxPoint& q = got[k];
+            ASSERT_EQ(q.valid, p.valid) << "scan " << s << " point " << k;
+            if (!p.valid) continue;
+            // The magnitude of everything involved: world, translation, local (|w - t|).
+            const double mag = std::max({std::fabs(p.position.x), std::fabs(p.position.y),
+                                         std::fabs(p.position.z), std::fabs(t.x), std::fabs(t.y),
+                                         std::fabs(t.z), norm(p.position - t)});
+            const double spacing = std::nextafter(mag, INFINITY) - mag;
+            const double bound = quantum * std::sqrt(3.0) + 16 * spacing;
+            const double e = norm(q.position - p.position);
+            ASSERT_LE(e, bound) << "scan " << s << " point " << k;
+            worst_ratio = std::max(worst_ratio, e / (quantum * std::sqrt(3.0)));
+            const float fi = std::fabs(p.intensity);
+            ASSERT_LE(std::fabs(double(q.intensity) - double(p.intensity)),
+                      quantum + 0.5 * double(std::nextafter(fi, INFINITY) - fi))
+                << "scan " << s << " point " << k;
+            if (rgb) {
+              ASSERT_EQ(0, std::memcmp(p.rgb, q.rgb, 3));
+            }
+          }
+        }
+        RecordProperty("worst_error_over_bound_" + std::to_string(d) + (rgb ? "_rgb" : "") +
+                           (near ? "_near" : "_far"),
+                       ::testing::PrintToString(worst_ratio));
+        // Errors fill the cube of +-quantum per local axis: 1.8% of it lies beyond 0.85 of the
+        // corner distance, so the worst of ~1500 valid points gets there (chance of failing
+        // about 1e-12).
+        EXPECT_GT(worst_ratio, 0.85);
+      }
+}
+
+// A valid point whose local coordinates all round to zero would be written 0 0 0 and read
+// back as no return: the writer refuses it (it does not move points), writes nothing of that
+// column and stays usable. A point just beyond half a unit on one axis is written, and so is a
+// point with tiny negative coordinates: -0.000000 reads back as a coordinate 0, not as part of
+// a no-return, as long as one coordinate is not zero. A no-return line written by another
+// program as 0.000000 0.000000 0.000000 or -0.000000 -0.000000 -0.000000 is a no-return.
+TEST(PtxWriterFixed, RefusesAPointThatRoundsToTheScanner) {
+  const std::string dir = scratchDir();
+  const std::string path = dir + "/near_scanner.ptx";
+  auto w = PtxWriter::create(path, fixedOptions(6));
+  ASSERT_TRUE(w.isOk());
+  PtxWriter& writer = **w;
+  ASSERT_TRUE(writer.beginScan(rotatedHeader(1, 2)).isOk());  // scanner at (1e5, 2e5, 30)
+  const Vec3 scanner{1e5, 2e5, 30};
+  // (Exactly half a unit cannot be placed through the translation: 30 + 5e-7 - 30 is 5e-7
+  // to the spacing of doubles at 30, either side.)
+  for (const Vec3& off : {Vec3(0, 0, 0), Vec3(4e-7, -4.9e-7, 3e-7), Vec3(0, 0, 4.999e-7),
+                          Vec3(-4.999e-7, 4.999e-7, -4.999e-7)}) {
+    SCOPED_TRACE(::testing::PrintToString(off));
+    const Status st = writer.writeColumn({point({1, 2, 3}, 0.5f), point(scanner + off, 0.5f)});
+    ASSERT_FALSE(st.isOk());
+    EXPECT_NE(st.message().find("row 1: point within 0.5e-6 of the scanner"), std::string::npos)
+        << st.message();
+    EXPECT_NE(st.message().find("round to 0 0 0"), std::string::npos) << st.message();
+  }
+  // 0.6 um along world x is local -0.6 um along y (the header rotates by 90 degrees).
+  ASSERT_TRUE(writer.writeColumn({point(scanner + Vec3(6e-7, 0, 0), 0.5f),
+                                  point(scanner + Vec3(4e-7, 4e-7, 2e-6), 0.25f)})
+                  .isOk());
+  ASSERT_TRUE(writer.commit().isOk());
+  const auto lines = pointTokens(slurp(path));
+  ASSERT_EQ(lines.size(), 2u);  // the refused columns wrote nothing
+  EXPECT_EQ(lines[0], (std::vector<std::string>{"0.000000", "-0.000001", "0.000000", "0.500000"}));
+  EXPECT_EQ(lines[1],
+            (std::vector<std::string>{"0.000000", "-0.000000", "0.000002", "0.250000"}));
+  auto r = readAll(path);
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  const auto& pts = (*r)[0].points;
+  ASSERT_EQ(pts.size(), 2u);
+  EXPECT_TRUE(pts[0].valid);
+  EXPECT_TRUE(pts[1].valid);
+  EXPECT_LT(norm(pts[0].position - (scanner + Vec3(1e-6, 0, 0))), 1e-10);
+  EXPECT_LT(norm(pts[1].position - (scanner + Vec3(0, 0, 2e-6))), 1e-10);
+
+  // Negative zeros written elsewhere: a no-return all the same, a point when one is not zero.
+  const std::string other = dir + "/negative_zero.ptx";
+  spit(other,
+       "1\n4\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"
+       "-0.000000 -0.000000 -0.000000 0.500000\n0.000000 0.000000 0.000000 0.500000\n"
+       "-0.000000 0.000000 -0.000001 0.500000\n0.000 -0.000 0.000 0.000\n");
+  auto o = readAll(other);
+  ASSERT_TRUE(o.isOk()) << o.status().message();
+  const auto& q = (*o)[0].points;
+  ASSERT_EQ(q.size(), 4u);
+  EXPECT_FALSE(q[0].valid);
+  EXPECT_FALSE(q[1].valid);
+  EXPECT_TRUE(q[2].valid);
+  EXPECT_EQ(q[2].position.z, -1e-6);
+  EXPECT_FALSE(q[3].valid);
+}
+
+TEST(PtxWriterFixed, RefusesDecimalsOutOfRange) {
+  const std::string dir = scratchDir();
+  for (const int d : {0, -1, 9, 17}) {
+    auto w = PtxWriter::create(dir + "/x.ptx", fixedOptions(d));
+    ASSERT_FALSE(w.isOk()) << d;
+    EXPECT_EQ(w.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(w.status().message().find("fixed_decimals " + std::to_string(d) + " outside 1..8"),
+              std::string::npos)
+        << w.status().message();
+  }
+  EXPECT_TRUE(folderEntries(dir).empty());
 }
 
 // ---- bounded memory ----
