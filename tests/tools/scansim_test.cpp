@@ -4,16 +4,20 @@
 // dropout frequency against dropoutProbability within binomial bounds, intensity against
 // simulatedIntensity and its trends); the PTX header's rigid pose; the pattern's column and row
 // counts; and the meshfuse-scansim command line: a PTX that readPtxScans reads back point for
-// point (every number in it the shortest round-trip text of its value), its scene JSON, and
-// refusals (exit 2, one line naming the option, no file left behind).
+// point (by default within the 6 fixed decimals' quantisation bound, every point-line number
+// printf "%.6f" text; with --decimals shortest to the spacing of doubles, every number the
+// shortest round-trip text of its value), its scene JSON, and refusals (exit 2, one line
+// naming the option, no file left behind).
 #include "scan_simulator.h"
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -461,8 +465,11 @@ std::vector<std::string> filesIn(const std::string& dir) {
 // Every number of a PTX file written by PtxWriter must be the shortest text that reads back
 // as its value, as std::to_chars writes it (fixed notation for everyday magnitudes): the
 // writer's own formatting is held to the standard library's here. The intensity (the 4th
-// value of a point line) is a float, everything else a double.
-void expectShortestRoundTripText(const std::string& text) {
+// value of a point line) is a float, everything else a double. With point_decimals > 0 (the
+// writer's fixed decimals) the numbers of point lines must instead be std::printf("%.*f")
+// text of their own value: a sign only if negative, no leading zeros, exactly that many
+// decimals; no-returns stay `0 0 0 0`.
+void expectShortestRoundTripText(const std::string& text, int point_decimals = 0) {
   size_t line_start = 0, checked = 0, line_no = 0, header_left = 0, points_left = 0;
   uint64_t rows = 0;
   while (line_start < text.size()) {
@@ -497,7 +504,17 @@ void expectShortestRoundTripText(const std::string& text) {
       pos = stop + 1;
       char buf[64];
       std::string_view again;
-      if (point && index == 3) {
+      if (point && point_decimals > 0) {
+        double v = 0;
+        ASSERT_EQ(std::from_chars(token.data(), token.data() + token.size(), v).ec, std::errc());
+        if (line.substr(0, 8) == "0 0 0 0") {
+          ASSERT_EQ(line, "0 0 0 0") << "line " << line_no;
+          again = "0";
+        } else {
+          const int n = std::snprintf(buf, sizeof buf, "%.*f", point_decimals, v);
+          again = std::string_view(buf, size_t(n));
+        }
+      } else if (point && index == 3) {
         float v = 0;
         ASSERT_EQ(std::from_chars(token.data(), token.data() + token.size(), v).ec, std::errc());
         const double a = std::fabs(v);
@@ -569,15 +586,11 @@ TEST(ScansimPtxText, WriterNumbersAreStdToCharsShortest) {
   expectShortestRoundTripText(slurp(path));
 }
 
-TEST(ScansimCli, WritesAPtxThatReadsBackPointForPoint) {
-  const std::string dir = testing::scratchDir();
-  const std::string ptx = dir + "/hall.ptx", json = dir + "/hall.scene.json";
-  const CliRun r = runScansim({"-o", ptx, "--scene-json", json, "--station", "4,3,1.5", "--station",
-                               "12,6,1.5,30", "--h-step-deg", "2", "--v-step-deg", "2", "-q"});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.err, "");
-  EXPECT_EQ(filesIn(dir).size(), 2u);  // no temporary file left
-
+// The scans of `ptx` are the points the simulator makes in-process, in file order, the world
+// positions within `position_tolerance` (Euclidean) and the intensities within
+// `intensity_tolerance` (0: bit for bit).
+void expectTheSimulatorsPoints(const std::string& ptx, double position_tolerance,
+                               double intensity_tolerance) {
   auto scans = readPtxScans(ptx);
   ASSERT_TRUE(scans.isOk()) << scans.status().message();
   ASSERT_EQ(scans->size(), 2u);
@@ -589,6 +602,7 @@ TEST(ScansimCli, WritesAPtxThatReadsBackPointForPoint) {
   ASSERT_EQ(sim.grid().rows, 76u);
   const Station stations[] = {{{4, 3, 1.5}, 0}, {{12, 6, 1.5}, 30}};
   std::vector<PtxPoint> column;
+  double worst = 0;
   for (uint32_t s = 0; s < 2; ++s) {
     const ScanMesh& m = (*scans)[s];
     ASSERT_TRUE(m.grid.has_value());
@@ -597,7 +611,6 @@ TEST(ScansimCli, WritesAPtxThatReadsBackPointForPoint) {
     EXPECT_EQ(m.sensor.position, stations[s].position);
     const AttributeColumn* intensity = m.attribute("intensity");
     ASSERT_NE(intensity, nullptr);
-    // The same points as the simulator makes in-process, in file order.
     uint32_t v = 0;
     for (uint32_t c = 0; c < sim.grid().cols; ++c) {
       sim.column(stations[s], s, c, column);
@@ -609,19 +622,39 @@ TEST(ScansimCli, WritesAPtxThatReadsBackPointForPoint) {
         ASSERT_LT(v, m.vertexCount());
         ASSERT_EQ(m.grid->at(row, c), v);
         EXPECT_EQ(m.source_index[v], c * sim.grid().rows + row);
-        // Scanner-local text and the reader's transform give back the world point to the
-        // spacing of doubles (ptx.h).
-        EXPECT_LT(norm(m.positions[v] - column[row].position), 1e-12);
+        const double e = norm(m.positions[v] - column[row].position);
+        EXPECT_LT(e, position_tolerance);
+        worst = std::max(worst, e);
         float f;
         std::memcpy(&f, intensity->at(v), sizeof f);
-        EXPECT_EQ(f, column[row].intensity);
+        if (intensity_tolerance == 0)
+          EXPECT_EQ(f, column[row].intensity);
+        else
+          EXPECT_NEAR(f, column[row].intensity, intensity_tolerance);
         ++v;
       }
     }
     EXPECT_EQ(v, m.vertexCount());
     EXPECT_GT(v, 0.9 * 180 * 76);
   }
-  expectShortestRoundTripText(slurp(ptx));
+  ::testing::Test::RecordProperty("worst_position_error_m", ::testing::PrintToString(worst));
+}
+
+// The default: 6 fixed decimals on point lines. Reading back gives the world points within
+// the writer's documented bound, 0.5e-6 sqrt(3) m plus a few spacings of doubles at the
+// hall's magnitudes (1e-12 covers them), where the shortest-digit run below gets them to
+// 1e-12: the only tolerance changed, because the quantisation is the point of the mode. The
+// intensities within 0.5e-6 plus half a float spacing below 1 (3e-8).
+TEST(ScansimCli, WritesAPtxThatReadsBackPointForPoint) {
+  const std::string dir = testing::scratchDir();
+  const std::string ptx = dir + "/hall.ptx", json = dir + "/hall.scene.json";
+  const CliRun r = runScansim({"-o", ptx, "--scene-json", json, "--station", "4,3,1.5", "--station",
+                               "12,6,1.5,30", "--h-step-deg", "2", "--v-step-deg", "2", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(filesIn(dir).size(), 2u);  // no temporary file left
+  expectTheSimulatorsPoints(ptx, 0.5e-6 * std::sqrt(3.0) + 1e-12, 0.5e-6 + 3e-8);
+  expectShortestRoundTripText(slurp(ptx), 6);
 
   // The scene JSON is the hall's, plus the stations; reading it scans the same points.
   const std::string text = slurp(json);
@@ -635,6 +668,47 @@ TEST(ScansimCli, WritesAPtxThatReadsBackPointForPoint) {
                                 "12,6,1.5,30", "--h-step-deg", "2", "--v-step-deg", "2", "-q"});
   ASSERT_EQ(r2.exit_code, 0) << r2.err;
   EXPECT_TRUE(slurp(again) == slurp(ptx));
+}
+
+// --decimals shortest: shortest round-trip digits, the world points to the spacing of doubles
+// and the intensities bit for bit, as before fixed decimals became the default; --decimals 8
+// (the most) and 7 scale the bound.
+TEST(ScansimCli, DecimalsShortestReadsBackExactlyAndMoreDecimalsCloser) {
+  const std::string dir = testing::scratchDir();
+  const std::vector<std::string> base = {"--station",    "4,3,1.5", "--station",    "12,6,1.5,30",
+                                         "--h-step-deg", "2",       "--v-step-deg", "2",
+                                         "-q"};
+  const auto run = [&](const std::string& path, const std::string& decimals) {
+    std::vector<std::string> args = {"-o", path, "--decimals", decimals};
+    args.insert(args.end(), base.begin(), base.end());
+    const CliRun r = runScansim(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+  };
+  const std::string shortest = dir + "/shortest.ptx";
+  run(shortest, "shortest");
+  // Scanner-local text and the reader's transform give back the world point to the spacing
+  // of doubles (ptx.h).
+  expectTheSimulatorsPoints(shortest, 1e-12, 0);
+  expectShortestRoundTripText(slurp(shortest));
+  for (const int d : {7, 8}) {
+    SCOPED_TRACE(d);
+    const std::string path = dir + "/d" + std::to_string(d) + ".ptx";
+    run(path, std::to_string(d));
+    const double quantum = 0.5 * std::pow(10.0, -d);
+    expectTheSimulatorsPoints(path, quantum * std::sqrt(3.0) + 1e-12, quantum + 3e-8);
+    expectShortestRoundTripText(slurp(path), d);
+  }
+  // The default is --decimals 6, byte for byte, and smaller than the shortest-digit file.
+  const std::string six = dir + "/d6.ptx", deflt = dir + "/default.ptx";
+  run(six, "6");
+  {
+    std::vector<std::string> args = {"-o", deflt};
+    args.insert(args.end(), base.begin(), base.end());
+    ASSERT_EQ(runScansim(args).exit_code, 0);
+  }
+  EXPECT_TRUE(slurp(six) == slurp(deflt));
+  EXPECT_LT(fs::file_size(six), fs::file_size(shortest));
 }
 
 TEST(ScansimCli, BadOptionsWriteNothingAndNameTheOption) {
@@ -660,6 +734,11 @@ TEST(ScansimCli, BadOptionsWriteNothingAndNameTheOption) {
       {{"--station", "6,1.2,1.5"}, "--station 6,1.2,1.5: the scanner would stand inside column 0"},
       {{"--station", "-1,3,1.5"}, "--station -1,3,1.5: the scanner would stand outside the hall"},
       {{"--station", "4,3,8.5"}, "outside the hall"},
+      {{"--decimals", "5"}, "--decimals '5': expected 6 to 8, or 'shortest'"},
+      {{"--decimals", "9"}, "--decimals '9'"},
+      {{"--decimals", "6.5"}, "--decimals '6.5'"},
+      {{"--decimals", "short"}, "--decimals 'short'"},
+      {{"--decimals", ""}, "--decimals ''"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.names);

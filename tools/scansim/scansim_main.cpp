@@ -3,7 +3,10 @@
 // ground truth that every point can be measured against.
 //
 // Streaming: one column of points is generated and handed to the PTX writer at a time, so
-// memory stays constant whatever the resolution. Output is deterministic: the noise is a
+// memory stays constant whatever the resolution. Point lines have 6 fixed decimals by default
+// (--decimals), like scanner software's PTX: 1 um steps, far below the range noise, and the
+// fixed-decimal writer is what keeps the tool above 5 M points/s on one core; --decimals
+// shortest writes shortest round-trip digits instead, exact to the spacing of doubles. Output is deterministic: the noise is a
 // function of (seed, station, column, row), see scan_simulator.h. Exit status: 0 on success,
 // 2 for bad options (one line naming the option), 1 if an output cannot be written; outputs
 // go through temporary names, so a failed run leaves neither file behind.
@@ -80,8 +83,34 @@ struct Args {
   meshfuse::HallOptions hall;
   std::vector<std::string> stations;
   meshfuse::scansim::ScanSettings settings;
+  std::string decimals = "6";
   bool quiet = false;
 };
+
+// --decimals: "shortest", or an integer in [kMinDecimals, 8]. At least 6 keeps the
+// quantisation (0.5 um per axis, at most 0.87 um off in space) under the range noise of any
+// plausible setting (the defaults: 0.5 mm at zero range), and the simulator's shortest range
+// (points closer than 1e-6 m are not returned) always rounds to a nonzero local coordinate, so
+// the writer never has to refuse a point as "rounds to 0 0 0".
+constexpr int kMinDecimals = 6;
+
+Result<meshfuse::PtxWriteOptions> writeOptions(const Args& a) {
+  meshfuse::PtxWriteOptions o;
+  o.rgb = a.settings.sensor.rgb;
+  if (a.decimals == "shortest") return o;
+  int d = 0;
+  const char* b = a.decimals.data();
+  const char* e = b + a.decimals.size();
+  const auto res = std::from_chars(b, e, d);
+  if (b == e || res.ec != std::errc() || res.ptr != e || d < kMinDecimals ||
+      d > meshfuse::PtxWriteOptions::kMaxFixedDecimals)
+    return Status::invalid("--decimals '" + a.decimals + "': expected " +
+                           std::to_string(kMinDecimals) + " to " +
+                           std::to_string(meshfuse::PtxWriteOptions::kMaxFixedDecimals) +
+                           ", or 'shortest'");
+  o.fixed_decimals = d;
+  return o;
+}
 
 Status writeFileAtomically(const std::string& path, const std::string& text, std::string& tmp) {
   tmp = path + ".tmp-" + std::to_string(::getpid());
@@ -98,6 +127,8 @@ Status writeFileAtomically(const std::string& path, const std::string& text, std
 int run(const Args& a) {
   if (const Status st = meshfuse::scansim::checkSettings(a.settings); !st.isOk())
     return fail(2, st.message());
+  const Result<meshfuse::PtxWriteOptions> write_options = writeOptions(a);
+  if (!write_options.isOk()) return fail(2, write_options.status().message());
   std::vector<Station> stations;
   for (const auto& s : a.stations) {
     auto st = parseStation(s);
@@ -137,7 +168,7 @@ int run(const Args& a) {
     if (!json_tmp.empty()) std::remove(json_tmp.c_str());
   };
 
-  auto writer = meshfuse::PtxWriter::create(a.output, a.settings.sensor.rgb);
+  auto writer = meshfuse::PtxWriter::create(a.output, write_options.value());
   if (!writer.isOk()) {
     remove_json_tmp();
     return fail(exitCodeFor(writer.status()), writer.status().message());
@@ -233,6 +264,16 @@ int main(int argc, char** argv) {
   app.add_option("--max-range", m.max_range, "metres")->capture_default_str();
   app.add_option("--seed", m.seed, "noise seed")->capture_default_str();
   app.add_flag("--rgb", m.rgb, "write colour (r g b) per point");
+  app.add_option("--decimals", a.decimals,
+                 "N (6 to 8) or 'shortest': how point lines write the scanner-local coordinates "
+                 "and the intensity. N: fixed notation with N decimals, as scanner software "
+                 "writes PTX (6 for metres: 1 um); each local coordinate is rounded by at most "
+                 "0.5e-N m, so the world points read back within 0.5e-N sqrt(3) m (0.87 um for "
+                 "6) plus the spacing of doubles - far below the range noise (0.5 mm at zero "
+                 "range by default), and much faster to write. 'shortest': shortest round-trip "
+                 "digits; the world points read back to the spacing of doubles (for noise-free "
+                 "scans, --sigma0 0 --k 0); about 1.8 times the bytes, written 2.5 times slower")
+      ->capture_default_str();
   app.add_flag("-q,--quiet", a.quiet, "no summary line");
   try {
     app.parse(argc, argv);
