@@ -1021,11 +1021,27 @@ class PtxFileWriter final : public PtxWriter {
     used_ += none.size();
   }
   void putRgbAndNewline(const PtxPoint& p) {
-    if (rgb_)
+    if (rgb_) {
+      // " r g b" from a table: each entry a blank and up to three digits, and its length.
+      static constexpr auto kColour = [] {
+        std::array<std::array<char, 5>, 256> t{};
+        for (int c = 0; c < 256; ++c) {
+          int n = 0;
+          t[c][n++] = ' ';
+          if (c >= 100) t[c][n++] = static_cast<char>('0' + c / 100);
+          if (c >= 10) t[c][n++] = static_cast<char>('0' + c / 10 % 10);
+          t[c][n++] = static_cast<char>('0' + c % 10);
+          t[c][4] = static_cast<char>(n);
+        }
+        return t;
+      }();
+      char* out = buf_.data() + used_;
       for (uint8_t c : p.rgb) {
-        blank();
-        put(unsigned(c));
+        std::memcpy(out, kColour[c].data(), 4);
+        out += kColour[c][4];
       }
+      used_ = static_cast<size_t>(out - buf_.data());
+    }
     newline();
   }
   Status usable() const {
