@@ -5,7 +5,9 @@
 // Generates two synthetic georeferenced PTX files of about N MB each in DIR (default: the
 // system's temporary folder) and deletes them at the end:
 //  - "writer": written by PtxWriter (rgb, full shortest round-trip digits, ~75 bytes a line);
-//    reports the writer's points/s and MB/s;
+//    reports the writer's points/s and MB/s; then the same points again through PtxWriter with
+//    6 fixed decimals (PtxWriteOptions::fixed_decimals, as meshfuse-scansim writes by default;
+//    that file is deleted right after);
 //  - "leica": written here with 6 decimals like scanner software (~45 bytes a line).
 // Then reads each with PtxReader (median of N runs; the file is in the page cache right after
 // being written, so this is parsing throughput) and reports MB/s and points/s, plus
@@ -89,10 +91,12 @@ struct WriteResult {
   double seconds = 0;
 };
 
-// Through PtxWriter; only beginScan, writeColumn and commit are timed.
-WriteResult writeWithPtxWriter(const std::string& path, uint64_t target_bytes) {
+// Through PtxWriter; only beginScan, writeColumn and commit are timed. The number of points
+// comes from target_bytes at ~75 bytes a line, whatever the options.
+WriteResult writeWithPtxWriter(const std::string& path, uint64_t target_bytes,
+                               const PtxWriteOptions& options) {
   WriteResult res;
-  auto w = PtxWriter::create(path, true);
+  auto w = PtxWriter::create(path, options);
   if (!w.isOk()) {
     std::fprintf(stderr, "%s\n", w.status().message().c_str());
     std::exit(1);
@@ -273,8 +277,20 @@ int main(int argc, char** argv) {
   const uint64_t target = static_cast<uint64_t>(mb * 1e6);
 
   std::printf("PTX throughput, one core (MB = 1e6 bytes)\n");
-  const WriteResult w = writeWithPtxWriter(writer_file, target);
+  PtxWriteOptions shortest;
+  shortest.rgb = true;
+  const WriteResult w = writeWithPtxWriter(writer_file, target, shortest);
   report("PtxWriter (rgb, shortest digits)", double(w.bytes), double(w.points), w.seconds);
+  {
+    const std::string fixed_file =
+        (fs::path(dir) / ("meshfuse-ptx-bench-" + tag + "-fixed.ptx")).string();
+    guard.paths.push_back(fixed_file);
+    PtxWriteOptions fixed = shortest;
+    fixed.fixed_decimals = 6;
+    const WriteResult f = writeWithPtxWriter(fixed_file, target, fixed);
+    report("PtxWriter (rgb, 6 decimals)", double(f.bytes), double(f.points), f.seconds);
+    fs::remove(fixed_file);
+  }
 
   const WriteResult l = writeLeicaStyle(leica_file, target);
   for (const auto& [name, path, bytes] :
