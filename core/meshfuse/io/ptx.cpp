@@ -968,12 +968,6 @@ class PtxFileWriter final : public PtxWriter {
                        " of the scanner on each axis: its local coordinates round to 0 0 0 at " +
                        std::to_string(D) + " decimals and would read back as no return");
     }
-    // One inlined block per line: the four numbers' dependency chains overlap.
-    const auto put_fixed = [this](char* out, double v) [[gnu::always_inline]] {
-      if (char* e = putFixedDecimals<D>(out, v)) [[likely]]
-        return e;
-      return putFixedSlow(out, v, D);
-    };
     for (size_t r = 0; r < column.size(); ++r) {
       const PtxPoint& p = column[r];
       if (!p.valid) {
@@ -981,13 +975,13 @@ class PtxFileWriter final : public PtxWriter {
       } else {
         const Vec3& local = local_[r];
         char* out = buf_.data() + used_;
-        out = put_fixed(out, local.x);
+        out = putFixed<D>(out, local.x);
         *out++ = ' ';
-        out = put_fixed(out, local.y);
+        out = putFixed<D>(out, local.y);
         *out++ = ' ';
-        out = put_fixed(out, local.z);
+        out = putFixed<D>(out, local.z);
         *out++ = ' ';
-        out = put_fixed(out, double(p.intensity));
+        out = putFixed<D>(out, double(p.intensity));
         used_ = static_cast<size_t>(out - buf_.data());
         putRgbAndNewline(p);
       }
@@ -997,6 +991,13 @@ class PtxFileWriter final : public PtxWriter {
     return Status::ok();
   }
 
+  // Inlined, so that a line is one block and the four numbers' dependency chains overlap.
+  template <int D>
+  [[gnu::always_inline]] char* putFixed(char* out, double v) {
+    if (char* e = putFixedDecimals<D>(out, v)) [[likely]]
+      return e;
+    return putFixedSlow(out, v, D);
+  }
   // std::to_chars(fixed, decimals) for magnitudes past putFixedDecimals' range (1e16 / 10^D).
   [[gnu::noinline]] char* putFixedSlow(char* out, double v, int decimals) {
     const auto res =
