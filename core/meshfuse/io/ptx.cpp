@@ -699,12 +699,8 @@ bool scaledToIntegerExact(double v, uint64_t& q) {
   const int be = static_cast<int>((bits >> 52) & 0x7ff);
   const uint64_t frac = bits & ((uint64_t(1) << 52) - 1);
   const uint64_t m = be ? frac | (uint64_t(1) << 52) : frac;  // |v| = m 2^(max(be, 1) - 1075)
-  const int shift = 1075 - std::max(be, 1);
+  const int shift = 1075 - std::max(be, 1);  // >= 3: |v| < 1e15 < 2^50
   const Uint128 x = Uint128(m) * kPow10[D];  // < 2^80
-  if (shift <= 0) {  // an integer (|v| >= 2^52); |v| < 1e15 keeps it in range
-    q = static_cast<uint64_t>(x << -shift);
-    return true;
-  }
   if (shift > 81) {  // |v| 10^D < 2^80 / 2^82: rounds to 0
     q = 0;
     return true;
