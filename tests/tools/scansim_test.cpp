@@ -675,9 +675,9 @@ TEST(ScansimCli, WritesAPtxThatReadsBackPointForPoint) {
 // (the most) and 7 scale the bound.
 TEST(ScansimCli, DecimalsShortestReadsBackExactlyAndMoreDecimalsCloser) {
   const std::string dir = testing::scratchDir();
-  const std::vector<std::string> base = {"--station",    "4,3,1.5", "--station",    "12,6,1.5,30",
-                                         "--h-step-deg", "2",       "--v-step-deg", "2",
-                                         "-q"};
+  const std::vector<std::string> base = {
+      "--station", "4,3,1.5",      "--station", "12,6,1.5,30", "--h-step-deg",
+      "2",         "--v-step-deg", "2",         "-q"};
   const auto run = [&](const std::string& path, const std::string& decimals) {
     std::vector<std::string> args = {"-o", path, "--decimals", decimals};
     args.insert(args.end(), base.begin(), base.end());

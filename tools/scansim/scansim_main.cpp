@@ -6,8 +6,9 @@
 // memory stays constant whatever the resolution. Point lines have 6 fixed decimals by default
 // (--decimals), like scanner software's PTX: 1 um steps, far below the range noise, and the
 // fixed-decimal writer is what keeps the tool above 5 M points/s on one core; --decimals
-// shortest writes shortest round-trip digits instead, exact to the spacing of doubles. Output is deterministic: the noise is a
-// function of (seed, station, column, row), see scan_simulator.h. Exit status: 0 on success,
+// shortest writes shortest round-trip digits instead, exact to the spacing of doubles (for
+// noise-free scans, --sigma0 0 --k 0). Output is deterministic: the noise is a function of
+// (seed, station, column, row), see scan_simulator.h. Exit status: 0 on success,
 // 2 for bad options (one line naming the option), 1 if an output cannot be written; outputs
 // go through temporary names, so a failed run leaves neither file behind.
 #include <unistd.h>
@@ -104,10 +105,9 @@ Result<meshfuse::PtxWriteOptions> writeOptions(const Args& a) {
   const auto res = std::from_chars(b, e, d);
   if (b == e || res.ec != std::errc() || res.ptr != e || d < kMinDecimals ||
       d > meshfuse::PtxWriteOptions::kMaxFixedDecimals)
-    return Status::invalid("--decimals '" + a.decimals + "': expected " +
-                           std::to_string(kMinDecimals) + " to " +
-                           std::to_string(meshfuse::PtxWriteOptions::kMaxFixedDecimals) +
-                           ", or 'shortest'");
+    return Status::invalid(
+        "--decimals '" + a.decimals + "': expected " + std::to_string(kMinDecimals) + " to " +
+        std::to_string(meshfuse::PtxWriteOptions::kMaxFixedDecimals) + ", or 'shortest'");
   o.fixed_decimals = d;
   return o;
 }

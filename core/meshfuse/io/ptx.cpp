@@ -698,9 +698,10 @@ bool scaledToIntegerExact(double v, uint64_t& q) {
   const auto bits = std::bit_cast<uint64_t>(v);
   const int be = static_cast<int>((bits >> 52) & 0x7ff);
   const uint64_t frac = bits & ((uint64_t(1) << 52) - 1);
-  const uint64_t m = be ? frac | (uint64_t(1) << 52) : frac;  // |v| = m 2^(max(be, 1) - 1075)
-  const int shift = 1075 - std::max(be, 1);  // >= 3: |v| < 1e15 < 2^50
-  const Uint128 x = Uint128(m) * kPow10[D];  // < 2^80
+  // |v| = m 2^-shift, shift >= 3 (|v| < 1e15 < 2^50), and x = m 10^D < 2^80.
+  const uint64_t m = be ? frac | (uint64_t(1) << 52) : frac;
+  const int shift = 1075 - std::max(be, 1);
+  const Uint128 x = Uint128(m) * kPow10[D];
   if (shift > 81) {  // |v| 10^D < 2^80 / 2^82: rounds to 0
     q = 0;
     return true;
@@ -861,17 +862,14 @@ class PtxFileWriter final : public PtxWriter {
     if (column.size() != header_.rows)
       return invalid("column of " + std::to_string(column.size()) + " points, the scan has " +
                      std::to_string(header_.rows) + " rows");
-    switch (decimals_) {
-      case 0: break;
-      case 1: return writeFixedColumn<1>(column);
-      case 2: return writeFixedColumn<2>(column);
-      case 3: return writeFixedColumn<3>(column);
-      case 4: return writeFixedColumn<4>(column);
-      case 5: return writeFixedColumn<5>(column);
-      case 6: return writeFixedColumn<6>(column);
-      case 7: return writeFixedColumn<7>(column);
-      case 8: return writeFixedColumn<8>(column);
-      default: return invalid("bad fixed_decimals");  // create() refuses them
+    if (decimals_ > 0) {  // 1 .. 8, checked by create()
+      using Fixed = Status (PtxFileWriter::*)(const std::vector<PtxPoint>&);
+      static constexpr Fixed kFixed[PtxWriteOptions::kMaxFixedDecimals] = {
+          &PtxFileWriter::writeFixedColumn<1>, &PtxFileWriter::writeFixedColumn<2>,
+          &PtxFileWriter::writeFixedColumn<3>, &PtxFileWriter::writeFixedColumn<4>,
+          &PtxFileWriter::writeFixedColumn<5>, &PtxFileWriter::writeFixedColumn<6>,
+          &PtxFileWriter::writeFixedColumn<7>, &PtxFileWriter::writeFixedColumn<8>};
+      return (this->*kFixed[decimals_ - 1])(column);
     }
     // Checked before anything is written, so a refused column leaves the file as it was. The
     // local coordinates are kept for writing (one column's worth).
@@ -1247,14 +1245,13 @@ Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path, bo
 }
 
 Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path,
-                                                   const PtxWriteOptions& options) {
+                                                     const PtxWriteOptions& options) {
   namespace fs = std::filesystem;
-  if (options.fixed_decimals &&
-      (*options.fixed_decimals < PtxWriteOptions::kMinFixedDecimals ||
-       *options.fixed_decimals > PtxWriteOptions::kMaxFixedDecimals))
+  if (options.fixed_decimals && (*options.fixed_decimals < PtxWriteOptions::kMinFixedDecimals ||
+                                 *options.fixed_decimals > PtxWriteOptions::kMaxFixedDecimals))
     return Status::invalid(path + ": fixed_decimals " + std::to_string(*options.fixed_decimals) +
-                           " outside " + std::to_string(PtxWriteOptions::kMinFixedDecimals) +
-                           ".." + std::to_string(PtxWriteOptions::kMaxFixedDecimals));
+                           " outside " + std::to_string(PtxWriteOptions::kMinFixedDecimals) + ".." +
+                           std::to_string(PtxWriteOptions::kMaxFixedDecimals));
   static std::atomic<uint64_t> counter{0};
   const fs::path target(path);
   // Built by appending: GCC 12 warns falsely (-Wrestrict, PR105329) on "." + std::string&&.

@@ -95,8 +95,8 @@ struct PtxWriteOptions {
   //    coordinates within 0.5 10^-d sqrt(3) m (Euclidean; 0.87 um for d = 6) plus a few spacings
   //    of doubles at the coordinates' magnitude (about 1e-9 m at 1e6 m), and the intensity
   //    within 0.5 10^-d plus half a float spacing. No refinement against the reader's
-  //    transform: the quantisation dominates it. Fewer, shorter characters: several times
-  //    faster than shortest digits.
+  //    transform: the quantisation dominates it. About 2.5 times as fast as shortest digits
+  //    (meshfuse-ptx-bench), and 0.6 times the bytes for d = 6.
   std::optional<int> fixed_decimals;
   static constexpr int kMinFixedDecimals = 1, kMaxFixedDecimals = 8;
 };

@@ -922,10 +922,10 @@ TEST(PtxWriterFixed, NumbersAreExactlyPrintfFixed) {
   for (int d = PtxWriteOptions::kMinFixedDecimals; d <= PtxWriteOptions::kMaxFixedDecimals; ++d) {
     SCOPED_TRACE("decimals " + std::to_string(d));
     const double scale = std::pow(10.0, d), limit = 1e16 / scale;
-    std::vector<double> special = {0.9999995,  -0.9999995, 0.0000001, -0.0000001, 9.5,
-                                   -9.5,       0.5,        1e-300,    -1e-300,    4.9e-324,
-                                   -4.9e-324,  limit,      -limit,    1e20,       -1e300,
-                                   0.0078125,  1.0,        -1.0,      0.25,       123456789.125};
+    std::vector<double> special = {0.9999995, -0.9999995, 0.0000001, -0.0000001, 9.5,
+                                   -9.5,      0.5,        1e-300,    -1e-300,    4.9e-324,
+                                   -4.9e-324, limit,      -limit,    1e20,       -1e300,
+                                   0.0078125, 1.0,        -1.0,      0.25,       123456789.125};
     for (const double v : {limit, 1e8, 1e10, 99.9999995, 1e-3, 5e-7, 5e-9})
       for (const double u : {v, -v}) {
         special.push_back(std::nextafter(u, 0.0));
@@ -1059,9 +1059,9 @@ TEST(PtxWriterFixed, RoundTripIsWithinTheQuantisationBound) {
             ASSERT_EQ(q.valid, p.valid) << "scan " << s << " point " << k;
             if (!p.valid) continue;
             // The magnitude of everything involved: world, translation, local (|w - t|).
-            const double mag = std::max({std::fabs(p.position.x), std::fabs(p.position.y),
-                                         std::fabs(p.position.z), std::fabs(t.x), std::fabs(t.y),
-                                         std::fabs(t.z), norm(p.position - t)});
+            const double mag =
+                std::max({std::fabs(p.position.x), std::fabs(p.position.y), std::fabs(p.position.z),
+                          std::fabs(t.x), std::fabs(t.y), std::fabs(t.z), norm(p.position - t)});
             const double spacing = std::nextafter(mag, INFINITY) - mag;
             const double bound = quantum * std::sqrt(3.0) + 16 * spacing;
             const double e = norm(q.position - p.position);
@@ -1112,15 +1112,15 @@ TEST(PtxWriterFixed, RefusesAPointThatRoundsToTheScanner) {
     EXPECT_NE(st.message().find("round to 0 0 0"), std::string::npos) << st.message();
   }
   // 0.6 um along world x is local -0.6 um along y (the header rotates by 90 degrees).
-  ASSERT_TRUE(writer.writeColumn({point(scanner + Vec3(6e-7, 0, 0), 0.5f),
-                                  point(scanner + Vec3(4e-7, 4e-7, 2e-6), 0.25f)})
+  ASSERT_TRUE(writer
+                  .writeColumn({point(scanner + Vec3(6e-7, 0, 0), 0.5f),
+                                point(scanner + Vec3(4e-7, 4e-7, 2e-6), 0.25f)})
                   .isOk());
   ASSERT_TRUE(writer.commit().isOk());
   const auto lines = pointTokens(slurp(path));
   ASSERT_EQ(lines.size(), 2u);  // the refused columns wrote nothing
   EXPECT_EQ(lines[0], (std::vector<std::string>{"0.000000", "-0.000001", "0.000000", "0.500000"}));
-  EXPECT_EQ(lines[1],
-            (std::vector<std::string>{"0.000000", "-0.000000", "0.000002", "0.250000"}));
+  EXPECT_EQ(lines[1], (std::vector<std::string>{"0.000000", "-0.000000", "0.000002", "0.250000"}));
   auto r = readAll(path);
   ASSERT_TRUE(r.isOk()) << r.status().message();
   const auto& pts = (*r)[0].points;
