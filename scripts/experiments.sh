@@ -67,7 +67,7 @@ rm -f "$out/tls-claim/hall.ptx"
 # steps over the west wall, so the seam runs through the relief; merge's triangles in red.
 "$build"/tools/scansim/meshfuse-scansim -q -o "$out/relief.ptx" --scene-json "$out/relief.scene.json" \
   --station 3,3.5,2.3,180 --station 3,9.86,2.3,180 --h-step-deg 0.05 --v-step-deg 0.05 \
-  --h-fov-deg 130 --v-min-deg -30 --v-max-deg 30 --k 1e-5
+  --h-fov-deg 130 --v-min-deg -30 --v-max-deg 30 --k 1e-5 --decimals shortest
 "$build"/client/meshfuse fuse -q "$out/relief.ptx" -o "$out/relief.ply" --preset tls \
   --min-gap 0.01 --max-gap 0.04 --stats-json "$out/relief.json"
 "$build"/tools/meshfuse-render "$out/relief.ply" -o docs/images/hall_relief_fused.png \

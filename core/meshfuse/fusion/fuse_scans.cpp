@@ -123,6 +123,13 @@ FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint3
 
 Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const FusionOptions& options,
                                          FuseReport& report, ProgressSink* progress) {
+  auto run = runFusion(scans, options, report, progress);
+  if (!run.isOk()) return run.status();
+  return run->fused();
+}
+
+Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& options,
+                            FuseReport& report, ProgressSink* progress) {
   if (scans.empty()) return Status::invalid("no inputs");
   if (!(options.min_gap >= 0) || !(options.max_gap > 0))
     return Status::invalid("--min-gap must be >= 0 and --max-gap > 0");
@@ -140,8 +147,10 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
   }
   // The half-edge mesh of all inputs at once (scans share no vertex). A scan with faces it
   // refuses is repaired on its own (see repairInputMesh) and everything is built again.
-  std::vector<uint32_t> offsets;
-  FusionProblem problem = buildProblem(scans, offsets);
+  FusionRun run;
+  std::vector<uint32_t>& offsets = run.offsets;
+  FusionProblem& problem = run.problem;
+  problem = buildProblem(scans, offsets);
   std::vector<uint32_t> refused;
   HalfedgeMesh mesh = buildProblemMesh(problem, &refused);
   if (!refused.empty()) {
@@ -163,7 +172,7 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
     report.border_edges_input += mesh.isBorder(HalfedgeId(h));
   report.seconds_mesh = secondsSince(t0);
   auto t1 = std::chrono::steady_clock::now();
-  FaceFrames frames;
+  FaceFrames& frames = run.frames;
   frames.build(problem);
   report.seconds_frames = secondsSince(t1);
   t1 = std::chrono::steady_clock::now();
@@ -177,7 +186,8 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
 
   if (progress) progress->beginPhase("reduce", 0);
   t0 = std::chrono::steady_clock::now();
-  const ReduceResult red = reduceOverlap(problem, frames, grid, mesh, options);
+  run.reduce = reduceOverlap(problem, frames, grid, mesh, options);
+  const ReduceResult& red = run.reduce;
   report.seconds_reduce = secondsSince(t0);
   if (progress) progress->endPhase();
   report.candidate_faces = red.candidate_faces;
@@ -201,7 +211,8 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
   grid.buildWith(
       static_cast<uint32_t>(kept_ids.size()),
       [&](uint32_t i) { return frames.box(problem, kept_ids[i]); }, kept_scans, cell, kept_ids);
-  const MergeResult mer = mergeBorders(problem, frames, grid, mesh, red.fate, options);
+  run.merge = mergeBorders(problem, frames, grid, mesh, red.fate, options);
+  const MergeResult& mer = run.merge;
   report.seconds_merge = secondsSince(t0);
   if (progress) progress->endPhase();
   report.border_vertices = mer.border_vertices;
@@ -213,12 +224,6 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
   report.border_edges_after = mer.border_edges_after;
   report.merge_candidates_tested = mer.candidates_tested;
 
-  std::vector<FusedFace> out;
-  reserveHuge(out, problem.faceCount() + mer.created.size());
-  auto gid = [&](uint32_t v) {
-    const uint32_t s = problem.vertex_scan[v];
-    return globalVertexId(s, v - offsets[s]);
-  };
   for (uint32_t f = 0; f < problem.faceCount(); ++f) {
     InputReport& in = report.inputs[problem.face_scan[f]];
     switch (red.fate[f]) {
@@ -227,15 +232,28 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
         break;
       case FaceFate::kRedundant:
         ++in.deleted;
-        continue;
+        break;
       case FaceFate::kBowTie:
         ++in.dropped_bow_tie;
-        continue;
+        break;
     }
+  }
+  return run;
+}
+
+std::vector<FusedFace> FusionRun::fused() const {
+  std::vector<FusedFace> out;
+  reserveHuge(out, problem.faceCount() + merge.created.size());
+  auto gid = [&](uint32_t v) {
+    const uint32_t s = problem.vertex_scan[v];
+    return globalVertexId(s, v - offsets[s]);
+  };
+  for (uint32_t f = 0; f < problem.faceCount(); ++f) {
+    if (reduce.fate[f] != FaceFate::kKept) continue;
     const Triangle& t = problem.faces[f];
     out.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, static_cast<int32_t>(problem.face_scan[f])});
   }
-  for (const Triangle& t : mer.created) out.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, -1});
+  for (const Triangle& t : merge.created) out.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, -1});
   return out;
 }
 

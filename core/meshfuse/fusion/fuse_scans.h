@@ -10,7 +10,10 @@
 
 #include "meshfuse/common/progress.h"
 #include "meshfuse/common/status.h"
+#include "meshfuse/fusion/face_frames.h"
 #include "meshfuse/fusion/fusion_problem.h"
+#include "meshfuse/fusion/merge_borders.h"
+#include "meshfuse/fusion/reduce_overlap.h"
 #include "meshfuse/mesh/halfedge_mesh.h"
 #include "meshfuse/mesh/scan_mesh.h"
 
@@ -75,5 +78,21 @@ HalfedgeMesh buildProblemMesh(const FusionProblem& problem, std::vector<uint32_t
 
 Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const FusionOptions& options,
                                          FuseReport& report, ProgressSink* progress = nullptr);
+
+// What fuseScans works out, for callers that need more than the fused faces (the tiled engine
+// checks which decisions it can trust): the problem (vertex v of scan s is problem vertex
+// offsets[s] + v, faces in scan order), its frames, reduce's fates and priority order, and
+// merge's created triangles (problem vertex ids).
+struct FusionRun {
+  FusionProblem problem;
+  std::vector<uint32_t> offsets;
+  FaceFrames frames;
+  ReduceResult reduce;
+  MergeResult merge;
+  // The fused faces with global ids, as fuseScans returns them.
+  std::vector<FusedFace> fused() const;
+};
+Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& options,
+                            FuseReport& report, ProgressSink* progress = nullptr);
 
 }  // namespace meshfuse

@@ -211,6 +211,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     }
   }
   r.seconds_repair = lap(clock);
+  r.order = std::move(order);
   return r;
 }
 
