@@ -25,7 +25,16 @@ add_library(meshfuse_core STATIC
   meshfuse/scene/scene_json.cpp
   meshfuse/scene/hall_layout.cpp
   meshfuse/eval/mesh_evaluation.cpp
+  meshfuse/tiling/tiling.cpp
 )
 target_include_directories(meshfuse_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshfuse_core PRIVATE meshfuse_warnings)
 target_link_libraries(meshfuse_core PRIVATE nlohmann_json::nlohmann_json)
+
+# The tiled engine: TBB workers over tiles (the pure geometry above stays free of TBB).
+find_package(TBB CONFIG REQUIRED)
+add_library(meshfuse_engine STATIC
+  meshfuse/engine/tiled_fusion.cpp
+)
+target_include_directories(meshfuse_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(meshfuse_engine PUBLIC meshfuse_core TBB::tbb PRIVATE meshfuse_warnings)

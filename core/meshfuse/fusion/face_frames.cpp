@@ -66,6 +66,24 @@ struct PriorityKey {
 };
 }  // namespace
 
+namespace {
+PriorityKey priorityKey(const FusionProblem& p, const FaceFrames& frames, double quality,
+                        uint32_t f) {
+  PriorityKey k;
+  k.quality = quality;
+  for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[frames.canonical[f][v]];
+  std::sort(k.sorted.begin(), k.sorted.end(), lexLess);
+  k.scan = p.face_scan[f];
+  k.face = f;
+  return k;
+}
+}  // namespace
+
+bool priorityBefore(const FusionProblem& p, const FaceFrames& frames, double quality_a, uint32_t a,
+                    double quality_b, uint32_t b) {
+  return priorityKey(p, frames, quality_a, a) < priorityKey(p, frames, quality_b, b);
+}
+
 void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const FaceFrames& frames,
                     const std::vector<double>& quality) {
   // By quality first (cheap, 16-byte pairs); runs of exactly equal quality, rare except for
@@ -82,12 +100,7 @@ void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const 
       keys.resize(j - i);
       for (size_t m = i; m < j; ++m) {
         const uint32_t f = by_quality[m].second;
-        PriorityKey& k = keys[m - i];
-        k.quality = quality[f];
-        for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[frames.canonical[f][v]];
-        std::sort(k.sorted.begin(), k.sorted.end(), lexLess);
-        k.scan = p.face_scan[f];
-        k.face = f;
+        keys[m - i] = priorityKey(p, frames, quality[f], f);
       }
       std::sort(keys.begin(), keys.end());
       for (size_t m = i; m < j; ++m) by_quality[m].second = keys[m - i].face;

@@ -47,5 +47,8 @@ Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions
 // geometrically identical faces of one scan.
 void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& problem,
                     const FaceFrames& frames, const std::vector<double>& quality);
+// The same order for two faces with the given qualities.
+bool priorityBefore(const FusionProblem& problem, const FaceFrames& frames, double quality_a,
+                    uint32_t a, double quality_b, uint32_t b);
 
 }  // namespace meshfuse

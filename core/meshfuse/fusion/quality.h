@@ -37,8 +37,8 @@ Result<QualityWeights> parseQualityWeights(const std::string& text);
 struct QualityOptions {
   QualityWeights weights = *qualityPreset("tls");
   double distance_max = 30.0;  // metres at which the distance term reaches 0
-  double intensity_max = 1.0;   // intensity at which the intensity term reaches 1
-  double area_edge = 0.005;     // metres; the fusion sets it to max_gap
+  double intensity_max = 1.0;  // intensity at which the intensity term reaches 1
+  double area_edge = 0.005;    // metres; the fusion sets it to max_gap
 };
 
 // What the quality of one vertex depends on besides the triangle's shape.

@@ -112,16 +112,22 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
                            p.sensing(t[1]), p.sensing(t[2]), options.quality);
   };
+  std::vector<int64_t> ring_quality;  // rings > 0: every face's
   if (options.quality_rings <= 0) {
     for (uint32_t f : order) r.quality[f] = rawQuality(f);
   } else {
     // Every face's raw quality, then the ring averages (cheaper than finding only the faces
     // within `quality_rings` of a candidate; the candidates' values are the same).
-    std::vector<int64_t> q(n);
-    for (uint32_t f = 0; f < n; ++f) q[f] = std::llround(rawQuality(f) * kQualityScale);
-    q = ringAveraged(mesh, p.faces, std::move(q), options.quality_rings);
-    for (uint32_t f : order) r.quality[f] = static_cast<double>(q[f]) / kQualityScale;
+    ring_quality.resize(n);
+    for (uint32_t f = 0; f < n; ++f) ring_quality[f] = std::llround(rawQuality(f) * kQualityScale);
+    ring_quality = ringAveraged(mesh, p.faces, std::move(ring_quality), options.quality_rings);
+    for (uint32_t f : order) r.quality[f] = static_cast<double>(ring_quality[f]) / kQualityScale;
   }
+  // Any face's quality (the bow-tie repair compares faces with and without partners).
+  auto qualityOf = [&](uint32_t f) {
+    return ring_quality.empty() ? rawQuality(f)
+                                : static_cast<double>(ring_quality[f]) / kQualityScale;
+  };
   r.seconds_quality = lap(clock);
   sortByPriority(order, p, frames, r.quality);
   std::vector<uint32_t> rank(n, kNoIndex);
@@ -158,7 +164,9 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   r.seconds_decide = lap(clock);
 
   // Deleted faces leave the mesh; then vertices left with several fans keep the largest (ties:
-  // the fan holding the face of best rank), in rounds decided from each round's start.
+  // the fan holding the face first in priority order, every face's quality computed for it, so
+  // the choice depends on the data only - not on which faces happened to be candidates), in
+  // rounds decided from each round's start.
   // `examine` lists each vertex once (marked in `listed`).
   std::vector<uint32_t> examine;
   std::vector<uint8_t> listed(p.vertexCount(), 0);
@@ -173,9 +181,8 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       mesh.removeFace(FaceId(f));
       for (uint32_t v : p.faces[f]) list(v);
     }
-  // Faces without a priority are far from other scans, where no bow-tie comes from reduce.
-  auto repairRank = [&](FaceId f) {
-    return rank[f.index] != kNoIndex ? rank[f.index] : n + f.index;
+  auto before = [&](uint32_t a, uint32_t b) {
+    return priorityBefore(p, frames, qualityOf(a), a, qualityOf(b), b);
   };
   std::vector<uint32_t> drop;
   while (!examine.empty()) {
@@ -186,14 +193,15 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       const auto fans = fansAt(mesh, VertexId(v));
       if (fans.size() < 2) continue;
       size_t keep = 0;
-      uint32_t keep_rank = kNoIndex;
+      uint32_t keep_best = kNoIndex;
       for (size_t k = 0; k < fans.size(); ++k) {
-        uint32_t best = kNoIndex;
-        for (FaceId f : fans[k]) best = std::min(best, repairRank(f));
+        uint32_t best = fans[k][0].index;
+        for (FaceId f : fans[k])
+          if (before(f.index, best)) best = f.index;
         if (k == 0 || fans[k].size() > fans[keep].size() ||
-            (fans[k].size() == fans[keep].size() && best < keep_rank)) {
+            (fans[k].size() == fans[keep].size() && before(best, keep_best))) {
           keep = k;
-          keep_rank = best;
+          keep_best = best;
         }
       }
       for (size_t k = 0; k < fans.size(); ++k)

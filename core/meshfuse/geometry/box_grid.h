@@ -72,6 +72,12 @@ class BoxGrid {
     }
     groupRuns();
   }
+  // An empty grid over `bounds` (its origin: bounds.lo), for items added by insert() only.
+  void reset(const Aabb& bounds, double cell_size) {
+    startBuild(bounds, 0, cell_size);
+    layOutCells();
+    groupRuns();
+  }
   // Cells are computed from the stored (float, relative) boxes, for items and queries alike, so
   // an item is always found in the cells it was entered in.
   // Adds an item after build (merge's created triangles).

@@ -1,0 +1,60 @@
+// The tiled engine (DESIGN "Data flow", "Tiling rules"): triangles are bucketed into cubic
+// tiles by centroid; each tile is fused on its core plus a halo of neighbouring triangles, and
+// keeps only the triangles it owns (input or created, by centroid). Tiles run in parallel.
+//
+// Reduce decisions are exactly those of the in-core fusion. A tile checks that none of the
+// decisions it keeps (for the faces it owns and their vertex neighbours) could lean on a face
+// whose own neighbourhood the halo cut off: such faces are "tainted", and taint passes along
+// the decisions that depend on them (see decisionsTrusted in the .cpp). If a kept decision is
+// tainted, the tile is fused again with twice the halo.
+//
+// Merge runs on core + halo too; it matches the in-core merge where a walk between two seeds
+// stays inside the halo (see README for the measured difference).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "meshfuse/common/status.h"
+#include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/fusion/fusion_problem.h"
+#include "meshfuse/mesh/scan_mesh.h"
+#include "meshfuse/tiling/tiling.h"
+
+namespace meshfuse {
+
+struct TiledOptions {
+  double tile_size = 0;  // metres; 0: about target_triangles input triangles per tile
+  uint64_t target_triangles = 250000;
+  double halo = 0;  // metres; 0: haloWidth()
+  int threads = 1;
+  int max_halo_doublings = 6;
+};
+
+struct TiledReport {
+  double tile_size = 0, halo = 0;
+  uint64_t tiles = 0;       // tiles holding triangles
+  uint64_t tile_runs = 0;   // fusions run (a widened tile runs again)
+  uint64_t widened = 0;     // tiles fused again with a wider halo
+  uint64_t max_loaded = 0;  // most triangles one tile run loaded (core + halo)
+  uint64_t created = 0;     // created triangles kept
+};
+
+// The default halo, from the typical (median) edge: room for minGap + maxGap, the partners and
+// quality rings of typical faces and a few steps of a chain of redundant partners. A tile
+// loads every face whose box meets its core grown by the halo (long faces from farther away
+// too), and widens the halo where that was not enough.
+double haloWidth(const FusionOptions& options, double typical_edge);
+
+// Progress: tiles done so far, of total.
+using TileProgress = std::function<void(uint64_t done, uint64_t total)>;
+
+// Fuses in tiles, in memory. The scans are repaired first as fuseScans repairs them (zero-area
+// and non-manifold faces dropped), so the two see the same inputs; face and vertex ids in the
+// result are those of the repaired scans, as fuseScans gives them.
+Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const FusionOptions& options,
+                                         const TiledOptions& tiled, TiledReport& report,
+                                         const TileProgress& progress = {});
+
+}  // namespace meshfuse

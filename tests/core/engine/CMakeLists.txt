@@ -1,0 +1,2 @@
+meshfuse_add_test(engine_tiled_test tiled_fusion_test.cpp)
+target_link_libraries(engine_tiled_test PRIVATE meshfuse_engine meshfuse_scansim)

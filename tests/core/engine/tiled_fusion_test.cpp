@@ -1,0 +1,235 @@
+// The tiled engine against the in-core fusion (issue 4 section 3): for the same inputs and
+// options, the same reduce decisions exactly (the kept input triangles, as sets of provenance
+// triples), for several tile sizes - tiles that cut through overlaps and seams - and 1, 2 and 4
+// threads; merge's created triangles may differ where a walk leaves a tile's halo, and the
+// difference is bounded here and reported.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "experiments/bunny_split.h"
+#include "experiments/tls_claim.h"
+#include "meshfuse/engine/tiled_fusion.h"
+#include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/io/conf_reader.h"
+#include "meshfuse/io/ply_reader.h"
+#include "meshfuse/io/ptx.h"
+#include "meshfuse/scan/load_scan.h"
+#include "meshfuse/scene/scene.h"
+#include "scan_simulator.h"
+#include "support/test_paths.h"
+
+namespace meshfuse {
+namespace {
+
+using FaceKey = std::array<uint64_t, 3>;
+FaceKey key(const FusedFace& f) {
+  FaceKey k = f.v;
+  std::rotate(k.begin(), std::min_element(k.begin(), k.end()), k.end());
+  return k;
+}
+struct FaceSets {
+  std::set<FaceKey> kept, created;
+  size_t total = 0;
+};
+FaceSets setsOf(const std::vector<FusedFace>& faces) {
+  FaceSets s;
+  for (const FusedFace& f : faces) (f.scan < 0 ? s.created : s.kept).insert(key(f));
+  s.total = faces.size();
+  return s;
+}
+size_t symmetricDifference(const std::set<FaceKey>& a, const std::set<FaceKey>& b) {
+  std::vector<FaceKey> d;
+  std::set_symmetric_difference(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(d));
+  return d.size();
+}
+
+struct Comparison {
+  size_t created_in_core = 0, created_diff = 0;
+  TiledReport report;
+};
+
+// Fuses in core and in tiles; reduce must agree exactly, merge within `created_tolerance`
+// (fraction of the in-core created triangles differing).
+Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOptions& o,
+                              const TiledOptions& t, double created_tolerance) {
+  std::vector<ScanMesh> a = scans, b = scans;
+  FuseReport rep;
+  auto in_core = fuseScans(a, o, rep);
+  EXPECT_TRUE(in_core.isOk()) << in_core.status().message();
+  TiledReport trep;
+  auto tiled = fuseTiled(b, o, t, trep);
+  EXPECT_TRUE(tiled.isOk()) << tiled.status().message();
+  Comparison c;
+  if (!in_core.isOk() || !tiled.isOk()) return c;
+  const FaceSets x = setsOf(*in_core), y = setsOf(*tiled);
+  EXPECT_EQ(x.kept.size(), y.kept.size());
+  EXPECT_TRUE(x.kept == y.kept) << symmetricDifference(x.kept, y.kept)
+                                << " kept input triangles differ";
+  EXPECT_EQ(y.total, y.kept.size() + y.created.size()) << "a triangle emitted twice";
+  c.created_in_core = x.created.size();
+  c.created_diff = symmetricDifference(x.created, y.created);
+  EXPECT_LE(static_cast<double>(c.created_diff),
+            created_tolerance * static_cast<double>(c.created_in_core))
+      << c.created_diff << " of " << c.created_in_core << " created triangles differ";
+  EXPECT_GT(trep.tiles, 1u);
+  c.report = trep;
+  std::printf(
+      "    tile %.4g m, halo %.4g m, %llu tiles (%llu runs, %llu widened), %d threads: "
+      "created %zu in core, %zu differ\n",
+      trep.tile_size, trep.halo, static_cast<unsigned long long>(trep.tiles),
+      static_cast<unsigned long long>(trep.tile_runs),
+      static_cast<unsigned long long>(trep.widened), t.threads, c.created_in_core, c.created_diff);
+  return c;
+}
+
+FusionOptions bunnyOptions(ReduceRule rule) {
+  FusionOptions o;
+  o.quality.weights = *qualityPreset("bunny");
+  o.quality.area_edge = o.max_gap;
+  o.reduce_rule = rule;
+  return o;
+}
+
+TEST(TiledFusion, BunnySplitMatchesInCoreForTileSizesAndThreads) {
+  const std::string dir = testing::bunnyDir();
+  if (dir.empty()) return;
+  auto z = readPly(dir + "/reconstruction/bun_zipper.ply");
+  ASSERT_TRUE(z.isOk());
+  auto split = experiments::splitBunny(*z);
+  ASSERT_TRUE(split.isOk());
+  struct Case {
+    ReduceRule rule;
+    bool noisy;
+    double tile, halo;  // halo 0: the default; a narrow one forces tiles to widen theirs
+    int threads;
+  };
+  for (const Case& c : {Case{ReduceRule::kHoleFree, false, 0.015, 0, 1},
+                        Case{ReduceRule::kHoleFree, true, 0.04, 0.008, 2},
+                        Case{ReduceRule::kPaper, false, 0.04, 0, 4},
+                        Case{ReduceRule::kPaper, true, 0.025, 0.012, 2}}) {
+    std::string name = c.rule == ReduceRule::kPaper ? "paper" : "hole-free";
+    if (c.noisy) name.append(", noisy");
+    SCOPED_TRACE(name);
+    TiledOptions t;
+    t.tile_size = c.tile;
+    t.halo = c.halo;
+    t.threads = c.threads;
+    expectSameAsInCore({c.noisy ? split->bottom_noisy : split->bottom, split->top},
+                       bunnyOptions(c.rule), t, 0.05);
+  }
+}
+
+TEST(TiledFusion, TenBunnyScansMatchInCore) {
+  const std::string dir = testing::bunnyDir();
+  if (dir.empty()) return;
+  auto reg = readConf(dir + "/data/bun.conf");
+  ASSERT_TRUE(reg.isOk());
+  LoadOptions lo;
+  lo.registration = &*reg;
+  std::vector<ScanMesh> scans;
+  for (const auto& e : reg->entries) {
+    auto s = loadScan(reg->resolve(e), lo);
+    ASSERT_TRUE(s.isOk()) << s.status().message();
+    scans.push_back(std::move(s).value());
+  }
+  FusionOptions o = bunnyOptions(ReduceRule::kHoleFree);
+  for (int threads : {4}) {
+    TiledOptions t;
+    t.tile_size = 0.05;
+    t.threads = threads;
+    expectSameAsInCore(scans, o, t, 0.05);
+  }
+}
+
+// Two scans of one long strip, 1 mm apart, quality (intensity) falling along it: every
+// triangle's fate hangs on a chain of redundant partners back to the strip's start. Tiles see
+// the chain cut off by their halo, must notice, and widen it until they see the start.
+std::vector<ScanMesh> chainStrips(int cells) {
+  std::vector<ScanMesh> scans(2);
+  for (int s = 0; s < 2; ++s) {
+    ScanMesh& m = scans[s];
+    m.file = std::string(1, static_cast<char>('A' + s));
+    m.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+    AttributeColumn intensity{"intensity", ScalarType::kFloat32, {}};
+    const double shift = s == 0 ? 0.0 : 0.005, z = s == 0 ? 0.0 : 0.001;
+    for (int i = 0; i <= cells; ++i)
+      for (int j = 0; j < 2; ++j) {
+        const double x = 0.01 * i + shift;
+        m.positions.push_back({x, 0.01 * j, z});
+        // Falls along x; scan B a little below scan A at the same x.
+        const float v = static_cast<float>(1.0 - 0.4 * x - (s == 0 ? 0.0 : 0.001));
+        const auto* b = reinterpret_cast<const unsigned char*>(&v);
+        intensity.bytes.insert(intensity.bytes.end(), b, b + 4);
+      }
+    m.attributes.push_back(std::move(intensity));
+    for (uint32_t i = 0; i < static_cast<uint32_t>(cells); ++i) {
+      const uint32_t a = 2 * i, b = a + 2, c = a + 3, d = a + 1;
+      m.triangles.push_back({a, b, c});
+      m.triangles.push_back({a, c, d});
+    }
+  }
+  return scans;
+}
+
+TEST(TiledFusion, ALongChainOfDecisionsWidensTheHalo) {
+  const std::vector<ScanMesh> scans = chainStrips(200);  // 2 m
+  FusionOptions o;
+  o.min_gap = 0.004;
+  o.max_gap = 0.008;
+  o.quality.weights = {0, 0, 1, 0, 0};  // intensity only
+  o.quality_rings = 0;
+  TiledOptions t;
+  t.tile_size = 0.1;
+  t.threads = 2;
+  const Comparison c = expectSameAsInCore(scans, o, t, 0);
+  EXPECT_GT(c.report.widened, 0u);
+  // With the halo it starts from and no widening allowed, a tile says so instead of guessing.
+  std::vector<ScanMesh> copy = scans;
+  TiledReport r;
+  t.max_halo_doublings = 0;
+  auto refused = fuseTiled(copy, o, t, r);
+  ASSERT_FALSE(refused.isOk());
+  EXPECT_NE(refused.status().message().find("depends on faces farther than"), std::string::npos)
+      << refused.status().message();
+}
+
+TEST(TiledFusion, SimulatedHallMatchesInCore) {
+  // Two stations 20 m apart in the default hall, 0.5 degree steps (the TLS claim's setup).
+  const std::string ptx = testing::scratchDir() + "/hall.ptx";
+  experiments::TlsClaimSetup setup = experiments::defaultTlsClaimSetup(0.5, ptx);
+  auto scene = Scene::tryHall(setup.hall);
+  ASSERT_TRUE(scene.isOk());
+  {
+    auto writer = PtxWriter::create(ptx, false);
+    ASSERT_TRUE(writer.isOk());
+    const scansim::ScanSimulator sim(*scene, setup.scan);
+    std::vector<PtxPoint> column;
+    for (uint32_t s = 0; s < setup.stations.size(); ++s) {
+      ASSERT_TRUE((*writer)->beginScan(sim.header(setup.stations[s])).isOk());
+      for (uint32_t col = 0; col < sim.grid().cols; ++col) {
+        sim.column(setup.stations[s], s, col, column);
+        ASSERT_TRUE((*writer)->writeColumn(column).isOk());
+      }
+    }
+    ASSERT_TRUE((*writer)->commit().isOk());
+  }
+  auto scans = loadScans(ptx, LoadOptions{});
+  ASSERT_TRUE(scans.isOk()) << scans.status().message();
+  FusionOptions o;  // as the TLS claim test fuses this setup (0.5 degree steps: 4 cm at 5 m)
+  o.min_gap = 0.02;
+  o.max_gap = 0.25;
+  o.quality.weights = *qualityPreset("tls");
+  o.quality.area_edge = o.max_gap;
+  o.quality.distance_max = 30;
+  for (const auto& [tile, threads] : {std::pair{1.5, 2}, std::pair{4.0, 1}}) {
+    TiledOptions t;
+    t.tile_size = tile;
+    t.threads = threads;
+    expectSameAsInCore(*scans, o, t, 0.05);
+  }
+}
+
+}  // namespace
+}  // namespace meshfuse
