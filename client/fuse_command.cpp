@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_common.h"
+#include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/conf_reader.h"
 #include "meshfuse/io/fused_ply_writer.h"
@@ -32,6 +33,8 @@ struct FuseArgs {
   double distance_max = 30, intensity_max = 1;
   std::string stats_json;
   bool ascii = false, quiet = false;
+  double tile_size = 0, halo = 0;
+  int threads = 1;
 };
 
 double since(std::chrono::steady_clock::time_point t0) {
@@ -111,7 +114,35 @@ int runFuse(const FuseArgs& a) {
   }
 
   FuseReport report;
-  auto fused = fuseScans(scans, opt, report, &progress);
+  const bool tiled = a.tile_size > 0 || a.threads > 1;
+  TiledReport tiled_report;
+  Result<std::vector<FusedFace>> fused = Status::internal("not run");
+  if (!tiled) {
+    fused = fuseScans(scans, opt, report, &progress);
+  } else {
+    TiledOptions to;
+    to.tile_size = a.tile_size;
+    to.halo = a.halo;
+    to.threads = a.threads;
+    progress.beginPhase("tiles", 0);
+    fused = fuseTiled(scans, opt, to, tiled_report, [&](uint64_t done, uint64_t total) {
+      if (done == 1) progress.beginPhase("tiles", total);
+      progress.advance(done);
+    });
+    progress.endPhase();
+    if (fused.isOk()) {
+      // What the tiles kept, per input (deleted includes the bow-tie repair's drops).
+      report.inputs.resize(scans.size());
+      for (size_t s = 0; s < scans.size(); ++s) {
+        report.inputs[s].file = scans[s].file;
+        report.inputs[s].vertices = scans[s].vertexCount();
+        report.inputs[s].triangles = scans[s].triangles.size();
+      }
+      for (const FusedFace& f : *fused)
+        if (f.scan >= 0) ++report.inputs[f.scan].kept;
+      for (InputReport& in : report.inputs) in.deleted = in.triangles - in.kept;
+    }
+  }
   if (!fused.isOk()) return fail(exitCodeFor(fused.status()), fused.status().message());
 
   const auto t_write = std::chrono::steady_clock::now();
@@ -171,6 +202,11 @@ int runFuse(const FuseArgs& a) {
                   {"normal_angle", a.normal_angle},
                   {"opposite_angle", a.opposite_angle},
                   {"max_crease", a.max_crease}};
+  if (tiled)
+    j["tiles"] = {{"tile_size", tiled_report.tile_size}, {"halo", tiled_report.halo},
+                  {"tiles", tiled_report.tiles},         {"runs", tiled_report.tile_runs},
+                  {"widened", tiled_report.widened},     {"max_loaded", tiled_report.max_loaded},
+                  {"created", tiled_report.created},     {"threads", a.threads}};
   j["diagnostics"] = {{"candidate_faces", report.candidate_faces},
                       {"redundant_pairs_tested", report.redundant_pairs_tested},
                       {"border_vertices", report.border_vertices},
@@ -185,13 +221,25 @@ int runFuse(const FuseArgs& a) {
       in_tri += in.triangles;
       deleted += in.deleted + in.dropped_bow_tie;
     }
-    std::fprintf(stderr,
-                 "meshfuse: %zu inputs, %llu triangles; deleted %llu, created %llu (%llu seeds, "
-                 "%llu stitched); wrote %s (%llu vertices, %zu faces) in %.2f s\n",
-                 scans.size(), (unsigned long long)in_tri, (unsigned long long)deleted,
-                 (unsigned long long)(report.seeds + report.stitched),
-                 (unsigned long long)report.seeds, (unsigned long long)report.stitched,
-                 a.output.c_str(), (unsigned long long)out_vertices, fused->size(), since(t_start));
+    if (tiled)
+      std::fprintf(stderr,
+                   "meshfuse: %zu inputs, %llu triangles; %llu tiles of %.3g m (halo %.3g m, %llu "
+                   "widened), %d threads; deleted %llu, created %llu; wrote %s (%llu vertices, "
+                   "%zu faces) in %.2f s\n",
+                   scans.size(), (unsigned long long)in_tri, (unsigned long long)tiled_report.tiles,
+                   tiled_report.tile_size, tiled_report.halo,
+                   (unsigned long long)tiled_report.widened, a.threads, (unsigned long long)deleted,
+                   (unsigned long long)tiled_report.created, a.output.c_str(),
+                   (unsigned long long)out_vertices, fused->size(), since(t_start));
+    else
+      std::fprintf(stderr,
+                   "meshfuse: %zu inputs, %llu triangles; deleted %llu, created %llu (%llu seeds, "
+                   "%llu stitched); wrote %s (%llu vertices, %zu faces) in %.2f s\n",
+                   scans.size(), (unsigned long long)in_tri, (unsigned long long)deleted,
+                   (unsigned long long)(report.seeds + report.stitched),
+                   (unsigned long long)report.seeds, (unsigned long long)report.stitched,
+                   a.output.c_str(), (unsigned long long)out_vertices, fused->size(),
+                   since(t_start));
   }
   return 0;
 }
@@ -253,6 +301,19 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "degrees; range-grid triangles more oblique to the beam are rejected")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 90.0));
+  cmd->add_option("--tile-size", args->tile_size,
+                  "metres; fuse tile by tile (core + halo, in memory), same result as in one "
+                  "piece (0: one piece, or automatic tiles with --threads > 1)")
+      ->capture_default_str()
+      ->check(kNonNegative);
+  cmd->add_option("--halo", args->halo,
+                  "metres; halo around each tile (0: from minGap, maxGap and the median edge; "
+                  "a tile widens it where a decision needs more)")
+      ->capture_default_str()
+      ->check(kNonNegative);
+  cmd->add_option("--threads", args->threads, "worker threads over tiles (> 1 implies tiles)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
   cmd->add_option("--quality-rings", args->quality_rings,
                   "reduce compares qualities averaged over this many vertex rings (0: per "
                   "triangle, as in the paper); keeps seams between equally good scans clean")

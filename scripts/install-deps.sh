@@ -9,6 +9,7 @@ packages=(
   libpng-dev                          # meshfuse-render
   libnanoflann-dev                    # the k-d tree the benchmark compares with
   libcgal-dev libopenmesh-dev         # independent oracles in the tests
+  libtbb-dev                          # the tiled engine's workers
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -22,11 +22,11 @@ namespace fs = std::filesystem;
 using testing::CommandResult;
 using testing::describe;
 using testing::expectOneLineFailure;
-using testing::folderListing;
-using testing::slurp;
 using testing::fixture;
+using testing::folderListing;
 using testing::runMeshfuse;
 using testing::scratchDir;
+using testing::slurp;
 
 std::string gridA() { return fixture("good/grid_a.ply"); }
 std::string gridB() { return fixture("good/grid_b.ply"); }
@@ -38,8 +38,9 @@ TEST(Cli, HelpListsEveryOption) {
 
   const CommandResult fuse = runMeshfuse({"fuse", "--help"});
   EXPECT_EQ(fuse.exit_code, 0) << fuse.err;
-  for (const char* option : {"--output", "--conf", "--min-gap", "--max-gap", "--preset",
-                             "--weights", "--reduce-rule", "--stats-json", "--ascii", "--quiet"})
+  for (const char* option :
+       {"--output", "--conf", "--min-gap", "--max-gap", "--preset", "--weights", "--reduce-rule",
+        "--stats-json", "--ascii", "--quiet", "--tile-size", "--halo", "--threads"})
     EXPECT_NE(fuse.out.find(option), std::string::npos) << option << " missing from\n" << fuse.out;
   EXPECT_TRUE(fuse.err.empty()) << fuse.err;
 
@@ -117,6 +118,9 @@ TEST(Cli, BadOptionsFailWithOneLine) {
       {{"--normal-angle", "200"}, {"--normal-angle", "200"}},
       {{"--preset", "bunny", "--weights", "area=1"}, {"--weights", "--preset"}},
       {{"--no-such-option"}, {"--no-such-option"}},
+      {{"--threads", "0"}, {"--threads", "0"}},
+      {{"--tile-size", "-1"}, {"--tile-size", "-1"}},
+      {{"--halo", "-0.5"}, {"--halo", "-0.5"}},
   };
   for (const auto& [extra, mention] : cases) {
     std::vector<std::string> args = {"fuse", "-o", out};
@@ -158,15 +162,15 @@ TEST(Cli, OutputOrStatsOverwritingTheConfOrAnInputIsRefused) {
   const std::string conf = dir + "/grids.conf", a = dir + "/grid_a.ply";
   const std::string conf_before = slurp(conf), a_before = slurp(a);
   const std::vector<std::string> all = {"grid_a.ply", "grid_b.ply", "grids.conf"};
-  expectOneLineFailure({"fuse", "--conf", conf, "-o", conf}, 2, {"grids.conf", "--conf file"},
-                       dir, all);
+  expectOneLineFailure({"fuse", "--conf", conf, "-o", conf}, 2, {"grids.conf", "--conf file"}, dir,
+                       all);
   expectOneLineFailure({"fuse", "--conf", conf, "-o", dir + "/out.ply", "--stats-json", conf}, 2,
                        {"--stats-json", "--conf file"}, dir, all);
   expectOneLineFailure({"fuse", "--conf", conf, "-o", dir + "/out.ply", "--stats-json", a}, 2,
                        {"--stats-json", "overwrite an input"}, dir, all);
-  expectOneLineFailure({"fuse", "--conf", conf, "-o", dir + "/out.ply", "--stats-json",
-                        dir + "/./out.ply"},
-                       2, {"same file"}, dir, all);
+  expectOneLineFailure(
+      {"fuse", "--conf", conf, "-o", dir + "/out.ply", "--stats-json", dir + "/./out.ply"}, 2,
+      {"same file"}, dir, all);
   EXPECT_EQ(slurp(conf), conf_before);
   EXPECT_EQ(slurp(a), a_before);
 }
@@ -186,12 +190,14 @@ struct RunOutput {
 };
 
 // Runs fuse on the two grids; checks what every output must satisfy.
-RunOutput runOnGrids(const std::string& dir, const std::string& name, bool ascii) {
+RunOutput runOnGrids(const std::string& dir, const std::string& name, bool ascii,
+                     const std::vector<std::string>& extra = {}) {
   RunOutput r;
   const std::string out = dir + "/" + name + ".ply";
   const std::string json = dir + "/" + name + ".json";
   std::vector<std::string> args = {"fuse", "-q", "-o", out, "--stats-json", json, gridA(), gridB()};
   if (ascii) args.push_back("--ascii");
+  args.insert(args.end(), extra.begin(), extra.end());
   const CommandResult run = runMeshfuse(args);
   EXPECT_EQ(run.exit_code, 0) << describe(args, run);
   EXPECT_TRUE(run.err.empty()) << "-q must keep stderr quiet: " << run.err;
@@ -295,6 +301,45 @@ TEST(Cli, FusesTwoGridsIntoAPlyWithProvenance) {
   EXPECT_EQ(j.at("output").at("faces"), out.triangles.size());
   EXPECT_EQ(j.at("output").at("vertices"), out.vertexCount());
   EXPECT_EQ(per_scan[0] + per_scan[1] + created, out.triangles.size());
+}
+
+// The output's faces as provenance triples (scan_id, source_vertex per corner), rotated to
+// start at the smallest, with the face's scan_id.
+std::set<std::pair<std::array<uint64_t, 3>, int32_t>> provenanceFaces(const ScanMesh& m) {
+  const AttributeColumn* scan = m.attribute("scan_id");
+  const AttributeColumn* source = m.attribute("source_vertex");
+  const AttributeColumn* face_scan = m.faceAttribute("scan_id");
+  std::set<std::pair<std::array<uint64_t, 3>, int32_t>> out;
+  if (!scan || !source || !face_scan) {
+    ADD_FAILURE() << "provenance columns missing";
+    return out;
+  }
+  for (size_t f = 0; f < m.triangles.size(); ++f) {
+    std::array<uint64_t, 3> k;
+    for (int i = 0; i < 3; ++i) {
+      const uint32_t v = m.triangles[f][i];
+      k[i] = static_cast<uint64_t>(scan->value(v)) << 32 | static_cast<uint64_t>(source->value(v));
+    }
+    std::rotate(k.begin(), std::min_element(k.begin(), k.end()), k.end());
+    out.insert({k, static_cast<int32_t>(face_scan->value(f))});
+  }
+  return out;
+}
+
+TEST(Cli, TiledFusionWritesTheSameMesh) {
+  const std::string dir = scratchDir();
+  const RunOutput whole = runOnGrids(dir, "whole", false);
+  // 5 mm tiles cut the 10 mm grids' overlap; 2 threads.
+  const RunOutput tiled =
+      runOnGrids(dir, "tiled", false, {"--tile-size", "0.005", "--threads", "2"});
+  ASSERT_GT(whole.mesh.triangles.size(), 0u);
+  EXPECT_EQ(provenanceFaces(tiled.mesh), provenanceFaces(whole.mesh));
+  EXPECT_EQ(tiled.mesh.vertexCount(), whole.mesh.vertexCount());
+  ASSERT_TRUE(tiled.stats.contains("tiles"));
+  EXPECT_GT(tiled.stats["tiles"]["tiles"].get<int>(), 1);
+  EXPECT_EQ(tiled.stats["tiles"]["threads"].get<int>(), 2);
+  EXPECT_EQ(tiled.stats["output"]["faces"], whole.stats["output"]["faces"]);
+  EXPECT_FALSE(whole.stats.contains("tiles"));
 }
 
 TEST(Cli, AsciiOutputIsTheSameMesh) {
