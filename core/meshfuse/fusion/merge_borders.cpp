@@ -1,6 +1,7 @@
 #include "meshfuse/fusion/merge_borders.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <chrono>
 #include <cmath>
@@ -85,6 +86,19 @@ class Merger {
   };
 
   const Vec3& pos(VertexId v) const { return p_.positions[v.index]; }
+  std::array<Vec3, 3> sortedCorners(FaceId f) const {
+    const auto vs = mesh_.faceVertices(f);
+    std::array<Vec3, 3> c = {pos(vs[0]), pos(vs[1]), pos(vs[2])};
+    std::sort(c.begin(), c.end(), lexLess);
+    return c;
+  }
+  static bool cornersLess(const std::array<Vec3, 3>& a, const std::array<Vec3, 3>& b) {
+    for (int i = 0; i < 3; ++i) {
+      if (lexLess(a[i], b[i])) return true;
+      if (lexLess(b[i], a[i])) return false;
+    }
+    return false;
+  }
   uint32_t scan(VertexId v) const { return p_.vertex_scan[v.index]; }
 
   bool alive(size_t created) const {
@@ -334,14 +348,27 @@ class Merger {
       for (uint32_t v : check) {
         if (excluded(VertexId(v)) || mesh_.borderGapCount(VertexId(v)) <= 1) continue;
         const auto fans = fansAt(mesh_, VertexId(v));
+        // The fan with the most input faces, then the most faces, then (so that the choice
+        // depends on the data, not on the order the fans are met in) the one holding the face
+        // whose sorted corner positions come first.
         size_t keep = 0, keep_inputs = 0;
+        std::array<Vec3, 3> keep_first{};
         for (size_t k = 0; k < fans.size(); ++k) {
           size_t inputs = 0;
-          for (FaceId f : fans[k]) inputs += f.index < n_input_;
+          std::array<Vec3, 3> first{};
+          for (size_t i = 0; i < fans[k].size(); ++i) {
+            const FaceId f = fans[k][i];
+            inputs += f.index < n_input_;
+            const std::array<Vec3, 3> key = sortedCorners(f);
+            if (i == 0 || cornersLess(key, first)) first = key;
+          }
           if (k == 0 || inputs > keep_inputs ||
-              (inputs == keep_inputs && fans[k].size() > fans[keep].size())) {
+              (inputs == keep_inputs && fans[k].size() > fans[keep].size()) ||
+              (inputs == keep_inputs && fans[k].size() == fans[keep].size() &&
+               cornersLess(first, keep_first))) {
             keep = k;
             keep_inputs = inputs;
+            keep_first = first;
           }
         }
         for (size_t k = 0; k < fans.size(); ++k)
