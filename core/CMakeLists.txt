@@ -38,3 +38,11 @@ add_library(meshfuse_engine STATIC
 )
 target_include_directories(meshfuse_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshfuse_engine PUBLIC meshfuse_core TBB::tbb PRIVATE meshfuse_warnings)
+
+# The tile store (DESIGN "Data flow"): RocksDB, schema v1, for out-of-core runs and resume.
+find_package(RocksDB CONFIG REQUIRED)
+add_library(meshfuse_store STATIC
+  meshfuse/store/tile_store.cpp
+)
+target_include_directories(meshfuse_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(meshfuse_store PUBLIC meshfuse_core PRIVATE RocksDB::rocksdb meshfuse_warnings)

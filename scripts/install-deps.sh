@@ -10,6 +10,7 @@ packages=(
   libnanoflann-dev                    # the k-d tree the benchmark compares with
   libcgal-dev libopenmesh-dev         # independent oracles in the tests
   libtbb-dev                          # the tiled engine's workers
+  librocksdb-dev                      # the tile store
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -1,0 +1,513 @@
+#include "meshfuse/store/tile_store.h"
+
+#include <rocksdb/convenience.h>
+#include <rocksdb/db.h>
+#include <rocksdb/options.h>
+#include <rocksdb/write_batch.h>
+
+#include <algorithm>
+#include <bit>
+#include <cinttypes>
+#include <cstdio>
+#include <limits>
+
+namespace meshfuse {
+namespace tile_store {
+namespace {
+
+void putLe32(uint32_t v, std::string& out) {
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>(static_cast<uint8_t>(v >> (8 * i))));
+}
+void putLe64(uint64_t v, std::string& out) {
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>(static_cast<uint8_t>(v >> (8 * i))));
+}
+void putBe32(uint32_t v, std::string& out) {
+  for (int i = 3; i >= 0; --i) out.push_back(static_cast<char>(static_cast<uint8_t>(v >> (8 * i))));
+}
+void putBe64(uint64_t v, std::string& out) {
+  for (int i = 7; i >= 0; --i) out.push_back(static_cast<char>(static_cast<uint8_t>(v >> (8 * i))));
+}
+uint8_t byteAt(const char* p, int i) { return static_cast<uint8_t>(p[i]); }
+uint32_t getLe32(const char* p) {
+  uint32_t v = 0;
+  for (int i = 3; i >= 0; --i) v = (v << 8) | byteAt(p, i);
+  return v;
+}
+uint64_t getLe64(const char* p) {
+  uint64_t v = 0;
+  for (int i = 7; i >= 0; --i) v = (v << 8) | byteAt(p, i);
+  return v;
+}
+uint32_t getBe32(const char* p) {
+  uint32_t v = 0;
+  for (int i = 0; i < 4; ++i) v = (v << 8) | byteAt(p, i);
+  return v;
+}
+uint64_t getBe64(const char* p) {
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | byteAt(p, i);
+  return v;
+}
+void putF64(double d, std::string& out) { putLe64(std::bit_cast<uint64_t>(d), out); }
+double getF64(const char* p) { return std::bit_cast<double>(getLe64(p)); }
+
+std::string hex64(uint64_t v) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "0x%016" PRIx64, v);
+  return buf;
+}
+
+constexpr uint64_t kU32Max = std::numeric_limits<uint32_t>::max();
+
+}  // namespace
+
+std::string inputKey(uint64_t morton, uint32_t scan, uint32_t chunk) {
+  std::string k;
+  k.reserve(16);
+  putBe64(morton, k);
+  putBe32(scan, k);
+  putBe32(chunk, k);
+  return k;
+}
+
+std::string tileKey(uint64_t morton) {
+  std::string k;
+  k.reserve(8);
+  putBe64(morton, k);
+  return k;
+}
+
+uint64_t keyMorton(std::string_view key) { return getBe64(key.data()); }
+uint32_t inputKeyScan(std::string_view key) { return getBe32(key.data() + 8); }
+uint32_t inputKeyChunk(std::string_view key) { return getBe32(key.data() + 12); }
+
+std::string keyName(std::string_view family, std::string_view key) {
+  std::string name(family);
+  name += '/';
+  if (family == kMeta) return name + std::string(key);
+  if (family == kInputs && key.size() == 16) {
+    return name + hex64(getBe64(key.data())) + "/" + std::to_string(getBe32(key.data() + 8)) + "/" +
+           std::to_string(getBe32(key.data() + 12));
+  }
+  if (family != kInputs && key.size() == 8) return name + hex64(getBe64(key.data()));
+  static const char* digits = "0123456789abcdef";
+  name += "raw:";
+  for (char c : key) {
+    const auto b = static_cast<uint8_t>(c);
+    name += digits[b >> 4];
+    name += digits[b & 15];
+  }
+  return name;
+}
+
+void encodeFace(const TileFaceRecord& f, std::string& out) {
+  putLe32(f.scan, out);
+  putLe32(f.face, out);
+  for (uint64_t v : f.v) putLe64(v, out);
+}
+
+void encodeVertex(const TileVertexRecord& v, std::string& out) {
+  putLe64(v.gid, out);
+  putF64(v.x, out);
+  putF64(v.y, out);
+  putF64(v.z, out);
+}
+
+void encodeFusedFace(const FusedFace& f, std::string& out) {
+  for (uint64_t v : f.v) putLe64(v, out);
+  putLe32(static_cast<uint32_t>(f.scan), out);
+}
+
+TileFaceRecord decodeFace(const char* p) {
+  TileFaceRecord f;
+  f.scan = getLe32(p);
+  f.face = getLe32(p + 4);
+  for (int i = 0; i < 3; ++i) f.v[i] = getLe64(p + 8 + 8 * i);
+  return f;
+}
+
+TileVertexRecord decodeVertex(const char* p) {
+  TileVertexRecord v;
+  v.gid = getLe64(p);
+  v.x = getF64(p + 8);
+  v.y = getF64(p + 16);
+  v.z = getF64(p + 24);
+  return v;
+}
+
+FusedFace decodeFusedFace(const char* p) {
+  FusedFace f;
+  for (int i = 0; i < 3; ++i) f.v[i] = getLe64(p + 8 * i);
+  f.scan = static_cast<int32_t>(getLe32(p + 24));
+  return f;
+}
+
+Result<std::string> encodeInput(const TileInput& input) {
+  const uint64_t stride = input.attribute_stride;
+  if (input.faces.size() > kU32Max || input.vertices.size() > kU32Max) {
+    return Status::invalid("tile input chunk with more than 2^32-1 faces or vertices");
+  }
+  if (input.vertex_attributes.size() != input.vertices.size() * stride) {
+    return Status::invalid("tile input chunk: " + std::to_string(input.vertex_attributes.size()) +
+                           " attribute bytes for " + std::to_string(input.vertices.size()) +
+                           " vertices of stride " + std::to_string(stride));
+  }
+  std::string out;
+  out.reserve(kInputHeaderBytes + input.faces.size() * kFaceRecordBytes +
+              input.vertices.size() * kVertexRecordBytes + input.vertex_attributes.size());
+  putLe32(static_cast<uint32_t>(input.faces.size()), out);
+  putLe32(static_cast<uint32_t>(input.vertices.size()), out);
+  putLe32(input.attribute_stride, out);
+  for (const auto& f : input.faces) encodeFace(f, out);
+  for (const auto& v : input.vertices) encodeVertex(v, out);
+  out.append(reinterpret_cast<const char*>(input.vertex_attributes.data()),
+             input.vertex_attributes.size());
+  return out;
+}
+
+Result<TileInput> decodeInput(std::string_view value) {
+  if (value.size() < kInputHeaderBytes) {
+    return Status::invalid("value of " + std::to_string(value.size()) +
+                           " bytes is shorter than a tile input header");
+  }
+  const char* p = value.data();
+  const uint64_t faces = getLe32(p), vertices = getLe32(p + 4), stride = getLe32(p + 8);
+  uint64_t rest = value.size() - kInputHeaderBytes;
+  bool fits = faces <= rest / kFaceRecordBytes;
+  if (fits) {
+    rest -= faces * kFaceRecordBytes;
+    const uint64_t per_vertex = kVertexRecordBytes + stride;
+    fits = vertices <= rest / per_vertex && rest == vertices * per_vertex;
+  }
+  if (!fits) {
+    return Status::invalid("value of " + std::to_string(value.size()) + " bytes does not hold " +
+                           std::to_string(faces) + " faces and " + std::to_string(vertices) +
+                           " vertices with " + std::to_string(stride) + " attribute bytes each");
+  }
+  TileInput in;
+  in.attribute_stride = static_cast<uint32_t>(stride);
+  p += kInputHeaderBytes;
+  in.faces.reserve(faces);
+  for (uint64_t i = 0; i < faces; ++i, p += kFaceRecordBytes) in.faces.push_back(decodeFace(p));
+  in.vertices.reserve(vertices);
+  for (uint64_t i = 0; i < vertices; ++i, p += kVertexRecordBytes) {
+    in.vertices.push_back(decodeVertex(p));
+  }
+  in.vertex_attributes.assign(reinterpret_cast<const uint8_t*>(p),
+                              reinterpret_cast<const uint8_t*>(value.data() + value.size()));
+  return in;
+}
+
+Result<std::string> encodeResult(const TileResult& result) {
+  if (result.faces.size() > kU32Max) {
+    return Status::invalid("tile result with more than 2^32-1 faces");
+  }
+  std::string out;
+  out.reserve(kResultHeaderBytes + result.faces.size() * kFusedFaceBytes);
+  putLe32(static_cast<uint32_t>(result.faces.size()), out);
+  putLe32(result.runs, out);
+  putF64(result.halo, out);
+  for (const auto& f : result.faces) encodeFusedFace(f, out);
+  return out;
+}
+
+Result<TileResult> decodeResult(std::string_view value) {
+  if (value.size() < kResultHeaderBytes) {
+    return Status::invalid("value of " + std::to_string(value.size()) +
+                           " bytes is shorter than a tile result header");
+  }
+  const char* p = value.data();
+  const uint64_t faces = getLe32(p);
+  const uint64_t rest = value.size() - kResultHeaderBytes;
+  if (faces > rest / kFusedFaceBytes || rest != faces * kFusedFaceBytes) {
+    return Status::invalid("value of " + std::to_string(value.size()) + " bytes does not hold " +
+                           std::to_string(faces) + " fused faces");
+  }
+  TileResult r;
+  r.runs = getLe32(p + 4);
+  r.halo = getF64(p + 8);
+  p += kResultHeaderBytes;
+  r.faces.reserve(faces);
+  for (uint64_t i = 0; i < faces; ++i, p += kFusedFaceBytes) r.faces.push_back(decodeFusedFace(p));
+  return r;
+}
+
+std::string encodeU32(uint32_t value) {
+  std::string out;
+  putLe32(value, out);
+  return out;
+}
+
+Result<uint32_t> decodeU32(std::string_view value) {
+  if (value.size() != 4) {
+    return Status::invalid("value of " + std::to_string(value.size()) + " bytes, not a 4-byte u32");
+  }
+  return getLe32(value.data());
+}
+
+}  // namespace tile_store
+
+namespace {
+
+namespace ts = tile_store;
+
+Status rocksError(const std::string& dir, const std::string& operation, const rocksdb::Status& s) {
+  return Status::ioError(dir + ": " + operation + ": " + s.ToString());
+}
+
+std::string_view view(const rocksdb::Slice& s) { return {s.data(), s.size()}; }
+
+// zstd if this RocksDB has it, else lz4, else none.
+rocksdb::CompressionType pickCompression(const char*& name) {
+  const auto supported = rocksdb::GetSupportedCompressions();
+  auto has = [&](rocksdb::CompressionType t) {
+    return std::find(supported.begin(), supported.end(), t) != supported.end();
+  };
+  if (has(rocksdb::kZSTD)) {
+    name = "zstd";
+    return rocksdb::kZSTD;
+  }
+  if (has(rocksdb::kLZ4Compression)) {
+    name = "lz4";
+    return rocksdb::kLZ4Compression;
+  }
+  name = "none";
+  return rocksdb::kNoCompression;
+}
+
+}  // namespace
+
+TileStore::TileStore() = default;
+
+TileStore::~TileStore() {
+  if (!db_) return;
+  for (auto* h : handles_) db_->DestroyColumnFamilyHandle(h).PermitUncheckedError();
+  db_->Close().PermitUncheckedError();
+}
+
+Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
+                                                   const std::string& fingerprint) {
+  std::unique_ptr<TileStore> store(new TileStore());
+  store->dir_ = dir;
+
+  rocksdb::DBOptions db_options;
+  db_options.create_if_missing = true;
+  db_options.create_missing_column_families = true;
+  db_options.keep_log_file_num = 2;
+  rocksdb::ColumnFamilyOptions cf_options;
+  cf_options.compression = pickCompression(store->compression_);
+  const std::vector<rocksdb::ColumnFamilyDescriptor> families = {
+      {rocksdb::kDefaultColumnFamilyName, cf_options},
+      {ts::kMeta, cf_options},
+      {ts::kInputs, cf_options},
+      {ts::kResults, cf_options},
+      {ts::kState, cf_options},
+  };
+  rocksdb::DB* db = nullptr;
+  const auto s = rocksdb::DB::Open(db_options, dir, families, &store->handles_, &db);
+  if (!s.ok()) return rocksError(dir, "opening the tile store", s);
+  store->db_.reset(db);
+  store->meta_ = store->handles_[1];
+  store->inputs_ = store->handles_[2];
+  store->results_ = store->handles_[3];
+  store->state_ = store->handles_[4];
+  MESHFUSE_RETURN_IF_ERROR(store->init(fingerprint));
+  return store;
+}
+
+Result<bool> TileStore::familyEmpty(rocksdb::ColumnFamilyHandle* cf) {
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), cf));
+  it->SeekToFirst();
+  const bool empty = !it->Valid();
+  if (!it->status().ok()) return rocksError(dir_, "reading " + cf->GetName(), it->status());
+  return empty;
+}
+
+Status TileStore::init(const std::string& fingerprint) {
+  std::string value;
+  auto s = db_->Get(rocksdb::ReadOptions(), meta_, ts::kSchemaVersionKey, &value);
+  if (s.IsNotFound()) {
+    for (auto* cf : {meta_, inputs_, results_, state_}) {
+      auto empty = familyEmpty(cf);
+      if (!empty.isOk()) return empty.status();
+      if (!*empty) {
+        return Status::invalid(dir_ + ": holds data but no schema version (not a tile store)");
+      }
+    }
+    rocksdb::WriteBatch batch;
+    s = batch.Put(meta_, ts::kSchemaVersionKey, ts::encodeU32(kTileStoreSchemaVersion));
+    if (s.ok()) s = batch.Put(meta_, ts::kFingerprintKey, fingerprint);
+    rocksdb::WriteOptions sync;
+    sync.sync = true;
+    if (s.ok()) s = db_->Write(sync, &batch);
+    if (!s.ok()) return rocksError(dir_, "writing the schema version and fingerprint", s);
+    return Status::ok();
+  }
+  if (!s.ok()) return rocksError(dir_, "reading the schema version", s);
+  auto version = ts::decodeU32(value);
+  if (!version.isOk()) {
+    return version.status().withContext(dir_ + ": " +
+                                        ts::keyName(ts::kMeta, ts::kSchemaVersionKey));
+  }
+  if (*version != kTileStoreSchemaVersion) {
+    return Status::invalid(dir_ + ": tile store has schema version " + std::to_string(*version) +
+                           ", this build reads version " + std::to_string(kTileStoreSchemaVersion));
+  }
+  s = db_->Get(rocksdb::ReadOptions(), meta_, ts::kFingerprintKey, &value);
+  if (s.IsNotFound()) return Status::invalid(dir_ + ": tile store has no job fingerprint");
+  if (!s.ok()) return rocksError(dir_, "reading the job fingerprint", s);
+  if (value != fingerprint) {
+    return Status::invalid(dir_ + ": store was made with other inputs or options");
+  }
+  return Status::ok();
+}
+
+Status TileStore::putScanTable(const std::string& table) {
+  rocksdb::WriteOptions sync;
+  sync.sync = true;
+  const auto s = db_->Put(sync, meta_, ts::kScanTableKey, table);
+  if (!s.ok()) return rocksError(dir_, "writing the scan table", s);
+  return Status::ok();
+}
+
+Result<std::string> TileStore::scanTable() {
+  std::string value;
+  const auto s = db_->Get(rocksdb::ReadOptions(), meta_, ts::kScanTableKey, &value);
+  if (s.IsNotFound()) return Status::notFound(dir_ + ": tile store has no scan table");
+  if (!s.ok()) return rocksError(dir_, "reading the scan table", s);
+  return value;
+}
+
+// IngestBatch
+
+TileStore::IngestBatch::IngestBatch(TileStore* store, size_t flush_bytes)
+    : store_(store), flush_bytes_(flush_bytes), batch_(std::make_unique<rocksdb::WriteBatch>()) {}
+TileStore::IngestBatch::~IngestBatch() = default;
+TileStore::IngestBatch::IngestBatch(IngestBatch&&) noexcept = default;
+TileStore::IngestBatch& TileStore::IngestBatch::operator=(IngestBatch&&) noexcept = default;
+
+TileStore::IngestBatch TileStore::ingest(size_t flush_bytes) { return {this, flush_bytes}; }
+
+Status TileStore::IngestBatch::add(uint64_t morton, const TileInput& input) {
+  const std::string key = ts::inputKey(morton, input.scan, input.chunk);
+  auto value = ts::encodeInput(input);
+  if (!value.isOk()) return value.status().withContext(ts::keyName(ts::kInputs, key));
+  const auto s = batch_->Put(store_->inputs_, key, *value);
+  if (!s.ok()) return rocksError(store_->dir_, "batching " + ts::keyName(ts::kInputs, key), s);
+  if (batch_->GetDataSize() >= flush_bytes_) return write(false);
+  return Status::ok();
+}
+
+Status TileStore::IngestBatch::flush() { return write(true); }
+
+Status TileStore::IngestBatch::write(bool sync) {
+  if (batch_->Count() == 0) return Status::ok();
+  rocksdb::WriteOptions options;
+  options.sync = sync;
+  const auto s = store_->db_->Write(options, batch_.get());
+  if (!s.ok()) return rocksError(store_->dir_, "writing a batch of tile inputs", s);
+  batch_->Clear();
+  ++writes_;
+  return Status::ok();
+}
+
+// Reads
+
+Result<std::vector<TileInput>> TileStore::inputs(uint64_t morton) {
+  const std::string prefix = ts::tileKey(morton);
+  std::vector<TileInput> out;
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), inputs_));
+  for (it->Seek(prefix); it->Valid() && it->key().starts_with(prefix); it->Next()) {
+    const auto key = view(it->key());
+    if (key.size() != 16) {
+      return Status::invalid(dir_ + ": " + ts::keyName(ts::kInputs, key) + ": not a 16-byte key");
+    }
+    auto in = ts::decodeInput(view(it->value()));
+    if (!in.isOk()) return in.status().withContext(dir_ + ": " + ts::keyName(ts::kInputs, key));
+    in->scan = ts::inputKeyScan(key);
+    in->chunk = ts::inputKeyChunk(key);
+    out.push_back(std::move(*in));
+  }
+  if (!it->status().ok()) {
+    return rocksError(dir_, "reading the inputs of tile " + std::to_string(morton), it->status());
+  }
+  return out;
+}
+
+Result<std::vector<uint64_t>> TileStore::inputTiles() {
+  std::vector<uint64_t> out;
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), inputs_));
+  it->SeekToFirst();
+  while (it->Valid()) {
+    const auto key = view(it->key());
+    if (key.size() != 16) {
+      return Status::invalid(dir_ + ": " + ts::keyName(ts::kInputs, key) + ": not a 16-byte key");
+    }
+    const uint64_t morton = ts::keyMorton(key);
+    out.push_back(morton);
+    if (morton == std::numeric_limits<uint64_t>::max()) break;
+    it->Seek(ts::tileKey(morton + 1));  // skip the tile's other chunks
+  }
+  if (!it->status().ok()) return rocksError(dir_, "listing the input tiles", it->status());
+  return out;
+}
+
+Status TileStore::putResult(uint64_t morton, const TileResult& result) {
+  const std::string key = ts::tileKey(morton);
+  auto value = ts::encodeResult(result);
+  if (!value.isOk())
+    return value.status().withContext(dir_ + ": " + ts::keyName(ts::kResults, key));
+  rocksdb::WriteBatch batch;
+  auto s = batch.Put(results_, key, *value);
+  if (s.ok()) s = batch.Put(state_, key, ts::encodeU32(ts::kStateDone));
+  rocksdb::WriteOptions sync;
+  sync.sync = true;
+  if (s.ok()) s = db_->Write(sync, &batch);
+  if (!s.ok()) return rocksError(dir_, "writing " + ts::keyName(ts::kResults, key), s);
+  return Status::ok();
+}
+
+Result<bool> TileStore::isDone(uint64_t morton) {
+  const std::string key = ts::tileKey(morton);
+  std::string value;
+  const auto s = db_->Get(rocksdb::ReadOptions(), state_, key, &value);
+  if (s.IsNotFound()) return false;
+  if (!s.ok()) return rocksError(dir_, "reading " + ts::keyName(ts::kState, key), s);
+  auto state = ts::decodeU32(value);
+  if (!state.isOk()) return state.status().withContext(dir_ + ": " + ts::keyName(ts::kState, key));
+  if (*state != ts::kStateDone) {
+    return Status::invalid(dir_ + ": " + ts::keyName(ts::kState, key) + ": unknown tile state " +
+                           std::to_string(*state));
+  }
+  return true;
+}
+
+Result<TileResult> TileStore::result(uint64_t morton) {
+  const std::string key = ts::tileKey(morton);
+  std::string value;
+  const auto s = db_->Get(rocksdb::ReadOptions(), results_, key, &value);
+  if (s.IsNotFound()) {
+    return Status::notFound(dir_ + ": no result for " + ts::keyName(ts::kResults, key));
+  }
+  if (!s.ok()) return rocksError(dir_, "reading " + ts::keyName(ts::kResults, key), s);
+  auto r = ts::decodeResult(value);
+  if (!r.isOk()) return r.status().withContext(dir_ + ": " + ts::keyName(ts::kResults, key));
+  return r;
+}
+
+Status TileStore::forEachResult(const std::function<Status(uint64_t, const TileResult&)>& fn) {
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), results_));
+  for (it->SeekToFirst(); it->Valid(); it->Next()) {
+    const auto key = view(it->key());
+    if (key.size() != 8) {
+      return Status::invalid(dir_ + ": " + ts::keyName(ts::kResults, key) + ": not an 8-byte key");
+    }
+    auto r = ts::decodeResult(view(it->value()));
+    if (!r.isOk()) return r.status().withContext(dir_ + ": " + ts::keyName(ts::kResults, key));
+    MESHFUSE_RETURN_IF_ERROR(fn(ts::keyMorton(key), *r));
+  }
+  if (!it->status().ok()) return rocksError(dir_, "reading the tile results", it->status());
+  return Status::ok();
+}
+
+}  // namespace meshfuse

@@ -1,0 +1,192 @@
+// The tile store, schema v1 (DESIGN "Data flow", "Tiling rules"): a RocksDB database holding a
+// job's input triangles bucketed by tile, the tiles' fused results and their completion marks,
+// so a tiled run can work out of core and resume after a stop.
+//
+// Column families (plus "default", which RocksDB requires and the store leaves empty):
+//   meta     "schema_version" -> u32; "fingerprint" -> the caller's job fingerprint (opaque);
+//            "scan_table" -> the caller's scan table (opaque)
+//   inputs   [morton u64][scan u32][chunk u32] -> an encoded TileInput (one scan's chunk of a tile)
+//   results  [morton u64] -> an encoded TileResult
+//   state    [morton u64] -> the tile's state (v1: done), written with its result in one batch
+// Keys are big-endian and fixed width, so RocksDB's byte order is Morton order (then scan, then
+// chunk). Values are fixed-width little-endian records, compressed by RocksDB (zstd if the
+// library has it, else lz4, else none).
+//
+// Errors come back as Status naming the store folder and the operation; a value that does not
+// decode names its key ("results/0x...").
+//
+// Thread safety: a TileStore may be used from several threads at once for reads (inputs,
+// inputTiles, isDone, result, forEachResult, scanTable) and putResult: RocksDB's DB is thread-
+// safe and every such call is one RocksDB read or one atomic write. An IngestBatch belongs to
+// one thread at a time (several threads may each have their own). Only one TileStore (one
+// process) may have a folder open at a time: RocksDB locks it.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "meshfuse/common/status.h"
+#include "meshfuse/fusion/fuse_scans.h"
+
+namespace rocksdb {
+class DB;
+class ColumnFamilyHandle;
+class WriteBatch;
+}  // namespace rocksdb
+
+namespace meshfuse {
+
+inline constexpr uint32_t kTileStoreSchemaVersion = 1;
+
+// An input face: (scan, index in the scan) and its corners' global vertex ids.
+struct TileFaceRecord {
+  uint32_t scan = 0, face = 0;
+  uint64_t v[3] = {0, 0, 0};
+  bool operator==(const TileFaceRecord&) const = default;
+};
+
+// An input vertex: global id and position (its attribute bytes are in TileInput).
+struct TileVertexRecord {
+  uint64_t gid = 0;
+  double x = 0, y = 0, z = 0;
+  bool operator==(const TileVertexRecord&) const = default;
+};
+
+// One scan's chunk of a tile's inputs. scan and chunk name it in the key (they are not part of
+// the value); a tile may get several chunks per scan (e.g. one per ingest pass).
+struct TileInput {
+  uint32_t scan = 0, chunk = 0;
+  std::vector<TileFaceRecord> faces;
+  std::vector<TileVertexRecord> vertices;
+  // attribute_stride bytes per vertex, in vertex order (size = vertices.size() * stride).
+  std::vector<uint8_t> vertex_attributes;
+  uint32_t attribute_stride = 0;
+  bool operator==(const TileInput&) const = default;
+};
+
+// A tile's fused result: the owned faces it keeps, how many fusion runs it took and the halo
+// of the last run.
+struct TileResult {
+  std::vector<FusedFace> faces;
+  uint32_t runs = 0;
+  double halo = 0;
+};
+
+// The schema's keys and records, for the store and for tests that look at the raw database.
+namespace tile_store {
+
+inline constexpr const char* kMeta = "meta";
+inline constexpr const char* kInputs = "inputs";
+inline constexpr const char* kResults = "results";
+inline constexpr const char* kState = "state";
+inline constexpr const char* kSchemaVersionKey = "schema_version";
+inline constexpr const char* kFingerprintKey = "fingerprint";
+inline constexpr const char* kScanTableKey = "scan_table";
+inline constexpr uint32_t kStateDone = 1;
+
+inline constexpr size_t kFaceRecordBytes = 32;    // scan u32, face u32, v u64 x 3
+inline constexpr size_t kVertexRecordBytes = 32;  // gid u64, x y z f64
+inline constexpr size_t kFusedFaceBytes = 28;     // v u64 x 3, scan i32
+inline constexpr size_t kInputHeaderBytes = 12;   // faces u32, vertices u32, stride u32
+inline constexpr size_t kResultHeaderBytes = 16;  // faces u32, runs u32, halo f64
+
+std::string inputKey(uint64_t morton, uint32_t scan, uint32_t chunk);
+std::string tileKey(uint64_t morton);  // results and state
+// The parts of a key (of at least 8, resp. exactly 16 bytes; the caller checks the length).
+uint64_t keyMorton(std::string_view key);
+uint32_t inputKeyScan(std::string_view key);
+uint32_t inputKeyChunk(std::string_view key);
+// "inputs/0x<morton>/<scan>/<chunk>", "results/0x<morton>"; raw hex if the length is wrong.
+std::string keyName(std::string_view family, std::string_view key);
+
+void encodeFace(const TileFaceRecord& f, std::string& out);  // appends
+void encodeVertex(const TileVertexRecord& v, std::string& out);
+void encodeFusedFace(const FusedFace& f, std::string& out);
+TileFaceRecord decodeFace(const char* p);  // reads kFaceRecordBytes
+TileVertexRecord decodeVertex(const char* p);
+FusedFace decodeFusedFace(const char* p);
+
+// Whole values. encode* fail only when a count does not fit its u32 field.
+Result<std::string> encodeInput(const TileInput& input);
+Result<TileInput> decodeInput(std::string_view value);  // scan and chunk left 0
+Result<std::string> encodeResult(const TileResult& result);
+Result<TileResult> decodeResult(std::string_view value);
+std::string encodeU32(uint32_t value);
+Result<uint32_t> decodeU32(std::string_view value);
+
+}  // namespace tile_store
+
+class TileStore {
+ public:
+  // Opens the store in dir: creates it (and the folder) if empty, reuses it if it was made with
+  // this fingerprint; refuses another schema version or another fingerprint.
+  static Result<std::unique_ptr<TileStore>> open(const std::string& dir,
+                                                 const std::string& fingerprint);
+  ~TileStore();
+  TileStore(const TileStore&) = delete;
+  TileStore& operator=(const TileStore&) = delete;
+
+  const std::string& dir() const { return dir_; }
+  // The compression RocksDB applies to values: "zstd", "lz4" or "none".
+  const char* compression() const { return compression_; }
+
+  Status putScanTable(const std::string& table);  // synced
+  Result<std::string> scanTable();                // kNotFound if none was put
+
+  // Collects input chunks into one RocksDB write batch, written when its size passes
+  // flush_bytes and on flush(). Chunks not flushed when the batch is destroyed are dropped.
+  // A batch must not outlive its store.
+  class IngestBatch {
+   public:
+    ~IngestBatch();
+    IngestBatch(IngestBatch&&) noexcept;
+    IngestBatch& operator=(IngestBatch&&) noexcept;
+    // Adds (or replaces) the chunk (morton, input.scan, input.chunk).
+    Status add(uint64_t morton, const TileInput& input);
+    Status flush();                              // writes what is pending, synced
+    uint64_t writes() const { return writes_; }  // batches written so far
+
+   private:
+    friend class TileStore;
+    IngestBatch(TileStore* store, size_t flush_bytes);
+    Status write(bool sync);
+    TileStore* store_;
+    size_t flush_bytes_;
+    std::unique_ptr<rocksdb::WriteBatch> batch_;
+    uint64_t writes_ = 0;
+  };
+  static constexpr size_t kDefaultFlushBytes = size_t{32} << 20;
+  IngestBatch ingest(size_t flush_bytes = kDefaultFlushBytes);
+
+  // All chunks of a tile, in key order (scan, then chunk); empty if it has none.
+  Result<std::vector<TileInput>> inputs(uint64_t morton);
+  // The tiles holding inputs, ascending.
+  Result<std::vector<uint64_t>> inputTiles();
+
+  // Writes the tile's result and its done mark in one synced write batch.
+  Status putResult(uint64_t morton, const TileResult& result);
+  Result<bool> isDone(uint64_t morton);
+  Result<TileResult> result(uint64_t morton);  // kNotFound if the tile is not done
+  // Every result, in Morton order; stops at the first error fn returns.
+  Status forEachResult(const std::function<Status(uint64_t, const TileResult&)>& fn);
+
+ private:
+  TileStore();
+  Status init(const std::string& fingerprint);
+  Result<bool> familyEmpty(rocksdb::ColumnFamilyHandle* cf);
+
+  std::string dir_;
+  const char* compression_ = "none";
+  std::unique_ptr<rocksdb::DB> db_;
+  std::vector<rocksdb::ColumnFamilyHandle*> handles_;  // default, meta, inputs, results, state
+  rocksdb::ColumnFamilyHandle* meta_ = nullptr;
+  rocksdb::ColumnFamilyHandle* inputs_ = nullptr;
+  rocksdb::ColumnFamilyHandle* results_ = nullptr;
+  rocksdb::ColumnFamilyHandle* state_ = nullptr;
+};
+
+}  // namespace meshfuse
