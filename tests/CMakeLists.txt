@@ -3,6 +3,7 @@
 find_package(GTest CONFIG REQUIRED)
 find_package(CGAL CONFIG REQUIRED)
 find_package(OpenMesh CONFIG REQUIRED)
+find_package(RocksDB CONFIG REQUIRED)  # the store tests look at the raw database
 include(GoogleTest)
 
 set(MESHFUSE_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -37,5 +38,6 @@ add_subdirectory(core/fusion)
 add_subdirectory(core/scene)
 add_subdirectory(core/eval)
 add_subdirectory(core/engine)
+add_subdirectory(core/store)
 add_subdirectory(client)
 add_subdirectory(tools)

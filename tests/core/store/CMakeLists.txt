@@ -1,0 +1,2 @@
+meshfuse_add_test(store_tile_test tile_store_test.cpp)
+target_link_libraries(store_tile_test PRIVATE meshfuse_store RocksDB::rocksdb)

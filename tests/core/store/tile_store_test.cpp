@@ -1,0 +1,514 @@
+// The tile store, schema v1: records round-trip bit for bit, keys sort in Morton order, a store
+// resumes with its fingerprint and refuses another one or another schema version, bad values
+// give errors naming their key, and a tile's result and done mark are written together.
+#include <gtest/gtest.h>
+#include <rocksdb/db.h>
+#include <rocksdb/options.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+#include <thread>
+#include <tuple>
+
+#include "meshfuse/store/tile_store.h"
+#include "support/test_paths.h"
+
+namespace meshfuse {
+namespace {
+
+namespace ts = tile_store;
+
+double randomDouble(std::mt19937_64& rng) {  // any bit pattern but NaN: infinities, -0, denormals
+  for (;;) {
+    const double d = std::bit_cast<double>(rng());
+    if (!std::isnan(d)) return d;
+  }
+}
+bool sameBits(double a, double b) {
+  return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b);
+}
+
+TileFaceRecord randomFace(std::mt19937_64& rng) {
+  TileFaceRecord f;
+  f.scan = static_cast<uint32_t>(rng());
+  f.face = static_cast<uint32_t>(rng());
+  for (auto& v : f.v) v = rng();
+  return f;
+}
+TileVertexRecord randomVertex(std::mt19937_64& rng) {
+  return {rng(), randomDouble(rng), randomDouble(rng), randomDouble(rng)};
+}
+FusedFace randomFusedFace(std::mt19937_64& rng) {
+  FusedFace f;
+  for (auto& v : f.v) v = rng();
+  f.scan = static_cast<int32_t>(static_cast<uint32_t>(rng()));
+  return f;
+}
+TileInput randomInput(std::mt19937_64& rng, uint32_t scan, uint32_t chunk, size_t faces,
+                      size_t vertices, uint32_t stride) {
+  TileInput in;
+  in.scan = scan;
+  in.chunk = chunk;
+  for (size_t i = 0; i < faces; ++i) in.faces.push_back(randomFace(rng));
+  for (size_t i = 0; i < vertices; ++i) in.vertices.push_back(randomVertex(rng));
+  in.attribute_stride = stride;
+  for (size_t i = 0; i < vertices * stride; ++i) {
+    in.vertex_attributes.push_back(static_cast<uint8_t>(rng()));
+  }
+  return in;
+}
+TileResult randomResult(std::mt19937_64& rng, size_t faces) {
+  TileResult r;
+  for (size_t i = 0; i < faces; ++i) r.faces.push_back(randomFusedFace(rng));
+  r.runs = static_cast<uint32_t>(rng());
+  r.halo = randomDouble(rng);
+  return r;
+}
+
+void expectSame(const TileVertexRecord& a, const TileVertexRecord& b) {
+  EXPECT_EQ(a.gid, b.gid);
+  EXPECT_TRUE(sameBits(a.x, b.x) && sameBits(a.y, b.y) && sameBits(a.z, b.z));
+}
+void expectSame(const TileInput& a, const TileInput& b) {
+  EXPECT_EQ(a.scan, b.scan);
+  EXPECT_EQ(a.chunk, b.chunk);
+  EXPECT_EQ(a.faces, b.faces);
+  ASSERT_EQ(a.vertices.size(), b.vertices.size());
+  for (size_t i = 0; i < a.vertices.size(); ++i) expectSame(a.vertices[i], b.vertices[i]);
+  EXPECT_EQ(a.attribute_stride, b.attribute_stride);
+  EXPECT_EQ(a.vertex_attributes, b.vertex_attributes);
+}
+void expectSame(const FusedFace& a, const FusedFace& b) {
+  EXPECT_EQ(a.v, b.v);
+  EXPECT_EQ(a.scan, b.scan);
+}
+void expectSame(const TileResult& a, const TileResult& b) {
+  ASSERT_EQ(a.faces.size(), b.faces.size());
+  for (size_t i = 0; i < a.faces.size(); ++i) expectSame(a.faces[i], b.faces[i]);
+  EXPECT_EQ(a.runs, b.runs);
+  EXPECT_TRUE(sameBits(a.halo, b.halo));
+}
+
+std::unique_ptr<TileStore> openStore(const std::string& dir, const std::string& fingerprint) {
+  auto store = TileStore::open(dir, fingerprint);
+  EXPECT_TRUE(store.isOk()) << store.status().message();
+  if (!store.isOk()) return nullptr;
+  return std::move(store).value();
+}
+
+// The store's database opened directly, to look at (or spoil) what the API wrote.
+class RawDb {
+ public:
+  explicit RawDb(const std::string& dir) {
+    std::vector<rocksdb::ColumnFamilyDescriptor> families;
+    for (const char* name : {rocksdb::kDefaultColumnFamilyName.c_str(), ts::kMeta, ts::kInputs,
+                             ts::kResults, ts::kState}) {
+      families.emplace_back(name, rocksdb::ColumnFamilyOptions());
+    }
+    const auto s = rocksdb::DB::Open(rocksdb::DBOptions(), dir, families, &handles_, &db_);
+    EXPECT_TRUE(s.ok()) << s.ToString();
+  }
+  ~RawDb() {
+    if (!db_) return;
+    for (auto* h : handles_) db_->DestroyColumnFamilyHandle(h).PermitUncheckedError();
+    delete db_;
+  }
+  rocksdb::ColumnFamilyHandle* family(const std::string& name) {
+    for (auto* h : handles_) {
+      if (h->GetName() == name) return h;
+    }
+    ADD_FAILURE() << "no column family " << name;
+    return handles_[0];
+  }
+  void put(const std::string& cf, const std::string& key, const std::string& value) {
+    ASSERT_TRUE(db_->Put(rocksdb::WriteOptions(), family(cf), key, value).ok());
+  }
+  std::vector<std::string> keys(const std::string& cf) {
+    std::vector<std::string> out;
+    std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), family(cf)));
+    for (it->SeekToFirst(); it->Valid(); it->Next()) out.push_back(it->key().ToString());
+    EXPECT_TRUE(it->status().ok());
+    return out;
+  }
+
+ private:
+  rocksdb::DB* db_ = nullptr;
+  std::vector<rocksdb::ColumnFamilyHandle*> handles_;
+};
+
+TEST(TileStoreRecords, RoundTripBitForBit) {
+  std::mt19937_64 rng(7);
+  for (int i = 0; i < 1000; ++i) {
+    std::string bytes;
+    const auto f = randomFace(rng);
+    ts::encodeFace(f, bytes);
+    ASSERT_EQ(bytes.size(), ts::kFaceRecordBytes);
+    EXPECT_EQ(ts::decodeFace(bytes.data()), f);
+
+    bytes.clear();
+    const auto v = randomVertex(rng);
+    ts::encodeVertex(v, bytes);
+    ASSERT_EQ(bytes.size(), ts::kVertexRecordBytes);
+    expectSame(ts::decodeVertex(bytes.data()), v);
+
+    bytes.clear();
+    const auto ff = randomFusedFace(rng);
+    ts::encodeFusedFace(ff, bytes);
+    ASSERT_EQ(bytes.size(), ts::kFusedFaceBytes);
+    expectSame(ts::decodeFusedFace(bytes.data()), ff);
+  }
+  for (const auto& [faces, vertices, stride] : std::vector<std::tuple<size_t, size_t, uint32_t>>{
+           {0, 0, 0}, {1, 0, 0}, {0, 1, 3}, {17, 9, 0}, {50, 31, 7}, {200, 120, 16}}) {
+    auto in = randomInput(rng, 0, 0, faces, vertices, stride);
+    auto bytes = ts::encodeInput(in);
+    ASSERT_TRUE(bytes.isOk()) << bytes.status().message();
+    EXPECT_EQ(bytes->size(), ts::kInputHeaderBytes + faces * ts::kFaceRecordBytes +
+                                 vertices * (ts::kVertexRecordBytes + stride));
+    auto back = ts::decodeInput(*bytes);
+    ASSERT_TRUE(back.isOk()) << back.status().message();
+    expectSame(*back, in);
+
+    auto r = randomResult(rng, faces);
+    auto rbytes = ts::encodeResult(r);
+    ASSERT_TRUE(rbytes.isOk());
+    EXPECT_EQ(rbytes->size(), ts::kResultHeaderBytes + faces * ts::kFusedFaceBytes);
+    auto rback = ts::decodeResult(*rbytes);
+    ASSERT_TRUE(rback.isOk()) << rback.status().message();
+    expectSame(*rback, r);
+  }
+  auto u = ts::decodeU32(ts::encodeU32(0xdeadbeef));
+  ASSERT_TRUE(u.isOk());
+  EXPECT_EQ(*u, 0xdeadbeefu);
+}
+
+TEST(TileStoreRecords, ByteOrder) {
+  EXPECT_EQ(ts::encodeU32(0x01020304), std::string("\x04\x03\x02\x01", 4));  // values: little
+  EXPECT_EQ(ts::tileKey(0x0102030405060708), std::string("\x01\x02\x03\x04\x05\x06\x07\x08", 8));
+  EXPECT_EQ(ts::inputKey(0x0102030405060708, 0x0a0b0c0d, 0x11223344),
+            std::string("\x01\x02\x03\x04\x05\x06\x07\x08\x0a\x0b\x0c\x0d\x11\x22\x33\x44", 16));
+  std::string bytes;
+  ts::encodeVertex({0x0102030405060708, 1.0, 0, 0}, bytes);
+  EXPECT_EQ(bytes.substr(0, 16), std::string("\x08\x07\x06\x05\x04\x03\x02\x01"
+                                             "\x00\x00\x00\x00\x00\x00\xf0\x3f",
+                                             16));
+}
+
+TEST(TileStoreRecords, BadValuesAreErrorsNotCrashes) {
+  std::mt19937_64 rng(8);
+  const auto in = randomInput(rng, 0, 0, 3, 2, 5);
+  const std::string good = ts::encodeInput(in).value();
+  for (size_t n = 0; n < good.size(); ++n) {
+    EXPECT_FALSE(ts::decodeInput(good.substr(0, n)).isOk()) << n;
+  }
+  EXPECT_FALSE(ts::decodeInput(good + "x").isOk());
+  std::string huge = ts::encodeU32(0xffffffff) + ts::encodeU32(0xffffffff) +
+                     ts::encodeU32(0xffffffff) + std::string(64, '\0');
+  EXPECT_FALSE(ts::decodeInput(huge).isOk());
+  EXPECT_FALSE(ts::decodeResult(huge).isOk());
+  const std::string rgood = ts::encodeResult(randomResult(rng, 4)).value();
+  for (size_t n = 0; n < rgood.size(); ++n) {
+    EXPECT_FALSE(ts::decodeResult(rgood.substr(0, n)).isOk()) << n;
+  }
+  EXPECT_FALSE(ts::decodeResult(rgood + "x").isOk());
+  EXPECT_FALSE(ts::decodeU32("abc").isOk());
+
+  auto bad = in;
+  bad.vertex_attributes.pop_back();
+  EXPECT_FALSE(ts::encodeInput(bad).isOk());
+}
+
+TEST(TileStore, IngestWithTinyFlushLimitKeepsEveryChunkInKeyOrder) {
+  const auto dir = testing::scratchDir() + "/store";
+  auto store = openStore(dir, "job");
+  ASSERT_TRUE(store);
+  std::mt19937_64 rng(9);
+  const std::vector<uint64_t> tiles = {3, 0x100, 0xff, 42};
+  std::vector<std::pair<uint64_t, TileInput>> chunks;
+  for (uint64_t m : tiles) {
+    for (uint32_t scan : {0u, 1u, 0x100u}) {
+      for (uint32_t chunk : {0u, 1u, 2u}) {
+        chunks.emplace_back(m, randomInput(rng, scan, chunk, rng() % 20, rng() % 12, scan % 5));
+      }
+    }
+  }
+  std::vector<std::pair<uint64_t, TileInput>> shuffled = chunks;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  auto batch = store->ingest(64);  // bytes: a write every chunk or two
+  for (const auto& [m, in] : shuffled) ASSERT_TRUE(batch.add(m, in).isOk());
+  ASSERT_TRUE(batch.flush().isOk());
+  EXPECT_GT(batch.writes(), chunks.size() / 2);
+
+  for (uint64_t m : tiles) {
+    auto got = store->inputs(m);
+    ASSERT_TRUE(got.isOk()) << got.status().message();
+    std::vector<const TileInput*> want;
+    for (const auto& [cm, in] : chunks) {
+      if (cm == m) want.push_back(&in);  // chunks was built in key order
+    }
+    ASSERT_EQ(got->size(), want.size());
+    for (size_t i = 0; i < want.size(); ++i) expectSame((*got)[i], *want[i]);
+  }
+  auto none = store->inputs(4);
+  ASSERT_TRUE(none.isOk());
+  EXPECT_TRUE(none->empty());
+
+  // The default limit: nothing is written (or seen) until flush().
+  auto big = store->ingest();
+  ASSERT_TRUE(big.add(7, randomInput(rng, 0, 0, 5, 5, 0)).isOk());
+  EXPECT_EQ(big.writes(), 0u);
+  EXPECT_TRUE(store->inputs(7)->empty());
+  ASSERT_TRUE(big.flush().isOk());
+  EXPECT_EQ(big.writes(), 1u);
+  EXPECT_EQ(store->inputs(7)->size(), 1u);
+}
+
+TEST(TileStore, KeysSortInMortonOrder) {
+  const auto dir = testing::scratchDir() + "/store";
+  std::mt19937_64 rng(10);
+  // Codes whose little-endian bytes would sort differently.
+  std::vector<uint64_t> mortons = {0x100,
+                                   0xff,
+                                   1,
+                                   0,
+                                   0x0100000000000000,
+                                   0x00ffffffffffffff,
+                                   std::numeric_limits<uint64_t>::max(),
+                                   0x8000000000000000};
+  for (int i = 0; i < 40; ++i) mortons.push_back(rng() >> (rng() % 64));
+  std::set<std::tuple<uint64_t, uint32_t, uint32_t>> keys;
+  {
+    auto store = openStore(dir, "job");
+    ASSERT_TRUE(store);
+    auto batch = store->ingest(256);
+    for (uint64_t m : mortons) {
+      for (uint32_t scan : {0x100u, 1u}) {
+        const uint32_t chunk = static_cast<uint32_t>(rng() >> (rng() % 64));
+        keys.emplace(m, scan, chunk);
+        ASSERT_TRUE(batch.add(m, randomInput(rng, scan, chunk, 1, 1, 0)).isOk());
+      }
+      ASSERT_TRUE(store->putResult(m, randomResult(rng, 2)).isOk());
+    }
+    ASSERT_TRUE(batch.flush().isOk());
+
+    std::vector<uint64_t> sorted(mortons);
+    std::sort(sorted.begin(), sorted.end());
+    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
+    auto tiles = store->inputTiles();
+    ASSERT_TRUE(tiles.isOk()) << tiles.status().message();
+    EXPECT_EQ(*tiles, sorted);
+    std::vector<uint64_t> visited;
+    ASSERT_TRUE(store
+                    ->forEachResult([&](uint64_t m, const TileResult& r) {
+                      EXPECT_EQ(r.faces.size(), 2u);
+                      visited.push_back(m);
+                      return Status::ok();
+                    })
+                    .isOk());
+    EXPECT_EQ(visited, sorted);
+  }
+  // RocksDB's own iteration order over the raw keys.
+  RawDb raw(dir);
+  std::vector<std::tuple<uint64_t, uint32_t, uint32_t>> seen;
+  for (const auto& k : raw.keys(ts::kInputs)) {
+    ASSERT_EQ(k.size(), 16u);
+    seen.emplace_back(ts::keyMorton(k), ts::inputKeyScan(k), ts::inputKeyChunk(k));
+  }
+  EXPECT_EQ(seen, std::vector(keys.begin(), keys.end()));
+}
+
+TEST(TileStore, ReopenWithTheSameFingerprintResumes) {
+  const auto dir = testing::scratchDir() + "/store";
+  std::mt19937_64 rng(11);
+  const auto r1 = randomResult(rng, 30), r9 = randomResult(rng, 0);
+  const auto input = randomInput(rng, 2, 0, 4, 3, 2);
+  {
+    auto store = openStore(dir, "inputs a.ply 123 456; tile 2");
+    ASSERT_TRUE(store);
+    EXPECT_TRUE(std::string(store->compression()) == "zstd" ||
+                std::string(store->compression()) == "lz4" ||
+                std::string(store->compression()) == "none");
+    EXPECT_EQ(store->scanTable().status().code(), StatusCode::kNotFound);
+    ASSERT_TRUE(store->putScanTable(std::string("scan\0table", 10)).isOk());
+    auto batch = store->ingest();
+    ASSERT_TRUE(batch.add(1, input).isOk());
+    ASSERT_TRUE(batch.flush().isOk());
+    ASSERT_TRUE(store->putResult(1, r1).isOk());
+    ASSERT_TRUE(store->putResult(9, r9).isOk());
+  }
+  auto store = openStore(dir, "inputs a.ply 123 456; tile 2");
+  ASSERT_TRUE(store);
+  for (uint64_t m : {1, 9}) {
+    auto done = store->isDone(m);
+    ASSERT_TRUE(done.isOk());
+    EXPECT_TRUE(*done) << m;
+  }
+  EXPECT_FALSE(store->isDone(2).value());
+  EXPECT_EQ(store->result(2).status().code(), StatusCode::kNotFound);
+  expectSame(store->result(1).value(), r1);
+  expectSame(store->result(9).value(), r9);
+  EXPECT_EQ(store->scanTable().value(), std::string("scan\0table", 10));
+  auto inputs = store->inputs(1);
+  ASSERT_TRUE(inputs.isOk());
+  ASSERT_EQ(inputs->size(), 1u);
+  expectSame((*inputs)[0], input);
+}
+
+TEST(TileStore, AnotherFingerprintIsRefused) {
+  const auto dir = testing::scratchDir() + "/store";
+  ASSERT_TRUE(openStore(dir, "job a"));
+  auto other = TileStore::open(dir, "job b");
+  ASSERT_FALSE(other.isOk());
+  EXPECT_EQ(other.status().message(), dir + ": store was made with other inputs or options");
+  EXPECT_TRUE(openStore(dir, "job a"));  // the refusal changed nothing
+}
+
+TEST(TileStore, AnotherSchemaVersionIsRefused) {
+  const auto dir = testing::scratchDir() + "/store";
+  ASSERT_TRUE(openStore(dir, "job"));
+  {
+    RawDb raw(dir);
+    raw.put(ts::kMeta, ts::kSchemaVersionKey, ts::encodeU32(2));
+  }
+  auto store = TileStore::open(dir, "job");
+  ASSERT_FALSE(store.isOk());
+  const auto& message = store.status().message();
+  EXPECT_EQ(message.rfind(dir + ": ", 0), 0u) << message;
+  EXPECT_NE(message.find("schema version 2"), std::string::npos) << message;
+  EXPECT_NE(message.find("version 1"), std::string::npos) << message;
+}
+
+TEST(TileStore, DataWithoutSchemaVersionIsRefused) {
+  const auto dir = testing::scratchDir() + "/store";
+  {
+    rocksdb::DBOptions options;
+    options.create_if_missing = true;
+    options.create_missing_column_families = true;
+    std::vector<rocksdb::ColumnFamilyDescriptor> families = {
+        {rocksdb::kDefaultColumnFamilyName, {}},
+        {ts::kMeta, {}},
+        {ts::kInputs, {}},
+        {ts::kResults, {}},
+        {ts::kState, {}}};
+    std::vector<rocksdb::ColumnFamilyHandle*> handles;
+    rocksdb::DB* db = nullptr;
+    ASSERT_TRUE(rocksdb::DB::Open(options, dir, families, &handles, &db).ok());
+    ASSERT_TRUE(db->Put(rocksdb::WriteOptions(), handles[3], ts::tileKey(1), "x").ok());
+    for (auto* h : handles) ASSERT_TRUE(db->DestroyColumnFamilyHandle(h).ok());
+    delete db;
+  }
+  auto store = TileStore::open(dir, "job");
+  ASSERT_FALSE(store.isOk());
+  EXPECT_NE(store.status().message().find(dir), std::string::npos);
+}
+
+TEST(TileStore, CorruptValuesNameTheirKey) {
+  const auto dir = testing::scratchDir() + "/store";
+  std::mt19937_64 rng(12);
+  const auto good = randomResult(rng, 3);
+  {
+    auto store = openStore(dir, "job");
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->putResult(5, good).isOk());
+  }
+  {
+    RawDb raw(dir);
+    raw.put(ts::kResults, ts::tileKey(7), "garbage");
+    raw.put(ts::kState, ts::tileKey(8), "garbage");
+    raw.put(ts::kInputs, ts::inputKey(9, 2, 3), "garbage, long enough for a header");
+  }
+  auto store = openStore(dir, "job");
+  ASSERT_TRUE(store);
+  expectSame(store->result(5).value(), good);
+
+  auto r = store->result(7);
+  ASSERT_FALSE(r.isOk());
+  EXPECT_NE(r.status().message().find(dir + ": results/0x0000000000000007"), std::string::npos)
+      << r.status().message();
+  const Status all = store->forEachResult([](uint64_t, const TileResult&) { return Status::ok(); });
+  ASSERT_FALSE(all.isOk());
+  EXPECT_NE(all.message().find("results/0x0000000000000007"), std::string::npos) << all.message();
+
+  auto done = store->isDone(8);
+  ASSERT_FALSE(done.isOk());
+  EXPECT_NE(done.status().message().find("state/0x0000000000000008"), std::string::npos)
+      << done.status().message();
+
+  auto in = store->inputs(9);
+  ASSERT_FALSE(in.isOk());
+  EXPECT_NE(in.status().message().find("inputs/0x0000000000000009/2/3"), std::string::npos)
+      << in.status().message();
+}
+
+TEST(TileStore, ResultAndDoneMarkAreWrittenTogether) {
+  const auto dir = testing::scratchDir() + "/store";
+  std::mt19937_64 rng(13);
+  {
+    auto store = openStore(dir, "job");
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->putScanTable("table").isOk());
+    auto batch = store->ingest(100);
+    for (uint64_t m = 0; m < 20; ++m) {
+      ASSERT_TRUE(batch.add(m, randomInput(rng, 0, 0, 3, 3, 1)).isOk());
+      EXPECT_FALSE(store->isDone(m).value());
+    }
+    ASSERT_TRUE(batch.flush().isOk());
+    for (uint64_t m = 0; m < 20; m += 3) {
+      const auto r = randomResult(rng, m);
+      ASSERT_TRUE(store->putResult(m, r).isOk());
+      EXPECT_TRUE(store->isDone(m).value());
+      expectSame(store->result(m).value(), r);
+    }
+    ASSERT_TRUE(store->putResult(3, randomResult(rng, 1)).isOk());  // again
+  }
+  // Every write of the API above: the results and state families hold the same tiles.
+  RawDb raw(dir);
+  const auto results = raw.keys(ts::kResults);
+  EXPECT_EQ(results.size(), 7u);
+  EXPECT_EQ(results, raw.keys(ts::kState));
+  EXPECT_TRUE(raw.keys(rocksdb::kDefaultColumnFamilyName).empty());
+}
+
+TEST(TileStore, ConcurrentPutResultOfDistinctTilesAllLand) {
+  const auto dir = testing::scratchDir() + "/store";
+  auto store = openStore(dir, "job");
+  ASSERT_TRUE(store);
+  constexpr int kThreads = 4, kPerThread = 40;
+  std::vector<std::vector<TileResult>> want(kThreads);
+  std::mt19937_64 rng(14);
+  for (auto& w : want) {
+    for (int i = 0; i < kPerThread; ++i) w.push_back(randomResult(rng, rng() % 50));
+  }
+  std::vector<std::thread> threads;
+  std::vector<int> failures(kThreads, 0);
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kPerThread; ++i) {
+        const uint64_t m = static_cast<uint64_t>(i * kThreads + t);
+        if (!store->putResult(m, want[t][i]).isOk()) ++failures[t];
+        auto done = store->isDone(m);
+        if (!done.isOk() || !*done) ++failures[t];
+        auto other = store->isDone(static_cast<uint64_t>(i * kThreads + (t + 1) % kThreads));
+        if (!other.isOk()) ++failures[t];
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(failures, std::vector<int>(kThreads, 0));
+  uint64_t count = 0;
+  ASSERT_TRUE(store
+                  ->forEachResult([&](uint64_t m, const TileResult& r) {
+                    EXPECT_EQ(m, count);
+                    expectSame(r, want[m % kThreads][m / kThreads]);
+                    ++count;
+                    return Status::ok();
+                  })
+                  .isOk());
+  EXPECT_EQ(count, uint64_t{kThreads * kPerThread});
+}
+
+}  // namespace
+}  // namespace meshfuse
