@@ -564,22 +564,25 @@ PtxPoint point(Vec3 p, float intensity, uint8_t r = 0, uint8_t g = 0, uint8_t b 
   return q;
 }
 
+// Two scans, three points and a no-return, written with `options` to `path`: the file the
+// exact-format tests compare.
+void writeFormatSample(const std::string& path, const PtxWriteOptions& options) {
+  auto w = PtxWriter::create(path, options);
+  ASSERT_TRUE(w.isOk());
+  ASSERT_TRUE((*w)->beginScan(identityHeader(2, 1)).isOk());
+  ASSERT_TRUE((*w)->writeColumn({point({1.5, -2, 0.1}, 0.5f)}).isOk());
+  ASSERT_TRUE((*w)->writeColumn({PtxPoint{}}).isOk());
+  ASSERT_TRUE((*w)->beginScan(rotatedHeader(1, 2)).isOk());
+  // World (1e5, 200001, 30) is local (1, 0, 0); (99996, 199997, 25) is (-3, 4, -5).
+  ASSERT_TRUE((*w)->writeColumn({point({1e5, 200001, 30}, 0.25f), point({99996, 199997, 25}, 2047)})
+                  .isOk());
+  ASSERT_TRUE((*w)->commit().isOk());
+}
+
 TEST(PtxWriter, WritesExactlyTheFormat) {
   const std::string dir = scratchDir();
   const std::string path = dir + "/exact.ptx";
-  {
-    auto w = PtxWriter::create(path, false);
-    ASSERT_TRUE(w.isOk());
-    ASSERT_TRUE((*w)->beginScan(identityHeader(2, 1)).isOk());
-    ASSERT_TRUE((*w)->writeColumn({point({1.5, -2, 0.1}, 0.5f)}).isOk());
-    ASSERT_TRUE((*w)->writeColumn({PtxPoint{}}).isOk());
-    ASSERT_TRUE((*w)->beginScan(rotatedHeader(1, 2)).isOk());
-    // World (1e5, 200001, 30) is local (1, 0, 0); (99996, 199997, 25) is (-3, 4, -5).
-    ASSERT_TRUE(
-        (*w)->writeColumn({point({1e5, 200001, 30}, 0.25f), point({99996, 199997, 25}, 2047)})
-            .isOk());
-    ASSERT_TRUE((*w)->commit().isOk());
-  }
+  writeFormatSample(path, PtxWriteOptions{});
   EXPECT_EQ(slurp(path),
             "2\n1\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"
             "1.5 -2 0.1 0.5\n0 0 0 0\n"
@@ -867,19 +870,7 @@ std::vector<std::vector<std::string>> pointTokens(const std::string& text) {
 TEST(PtxWriterFixed, WritesExactlyTheFormat) {
   const std::string dir = scratchDir();
   const std::string path = dir + "/exact.ptx";
-  {
-    auto w = PtxWriter::create(path, fixedOptions(6));
-    ASSERT_TRUE(w.isOk());
-    ASSERT_TRUE((*w)->beginScan(identityHeader(2, 1)).isOk());
-    ASSERT_TRUE((*w)->writeColumn({point({1.5, -2, 0.1}, 0.5f)}).isOk());
-    ASSERT_TRUE((*w)->writeColumn({PtxPoint{}}).isOk());
-    ASSERT_TRUE((*w)->beginScan(rotatedHeader(1, 2)).isOk());
-    // World (1e5, 200001, 30) is local (1, 0, 0); (99996, 199997, 25) is (-3, 4, -5).
-    ASSERT_TRUE(
-        (*w)->writeColumn({point({1e5, 200001, 30}, 0.25f), point({99996, 199997, 25}, 2047)})
-            .isOk());
-    ASSERT_TRUE((*w)->commit().isOk());
-  }
+  writeFormatSample(path, fixedOptions(6));
   // Headers as with shortest digits; no-returns `0 0 0 0` as always.
   EXPECT_EQ(slurp(path),
             "2\n1\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"
