@@ -340,6 +340,9 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
   EXPECT_EQ(tiled.stats["tiles"]["threads"].get<int>(), 2);
   EXPECT_EQ(tiled.stats["output"]["faces"], whole.stats["output"]["faces"]);
   EXPECT_FALSE(whole.stats.contains("tiles"));
+  // Tiles of 0.5 mm: some hold no input triangle, only part of the gap merge closes.
+  const RunOutput tiny = runOnGrids(dir, "tiny", false, {"--tile-size", "0.0005"});
+  EXPECT_EQ(provenanceFaces(tiny.mesh), provenanceFaces(whole.mesh));
 }
 
 TEST(Cli, AsciiOutputIsTheSameMesh) {

@@ -118,9 +118,10 @@ struct TileOutcome {
 // What a tile needs of the whole input beyond the faces themselves.
 struct InputIndex {
   const std::vector<ScanMesh>* scans = nullptr;
-  std::vector<std::vector<uint32_t>> degree;  // per scan vertex: faces using it
-  std::map<uint64_t, size_t> by_code;         // Morton code -> job
-  std::vector<TileJob> jobs;                  // in Morton order
+  std::vector<std::vector<uint32_t>> degree;      // per scan vertex: faces using it
+  std::vector<std::vector<uint32_t>> first_face;  // per scan vertex: the first face using it
+  std::map<uint64_t, size_t> by_code;             // Morton code -> job
+  std::vector<TileJob> jobs;                      // in Morton order
   double max_reach = 0;
 };
 
@@ -201,6 +202,18 @@ class TileFuser {
                                          std::pair{gid(t[1]), p.positions[t[1]]},
                                          std::pair{gid(t[2]), p.positions[t[2]]}})) == job.coord;
     };
+    // A created triangle whose owner point lies in a tile without input faces (a tile inside
+    // a gap) goes to the tile owning the first input face of its vertex of smallest id.
+    auto ownedCreated = [&](const Triangle& t) {
+      const TileCoord tile = lattice_.tileOf(ownerPoint({std::pair{gid(t[0]), p.positions[t[0]]},
+                                                         std::pair{gid(t[1]), p.positions[t[1]]},
+                                                         std::pair{gid(t[2]), p.positions[t[2]]}}));
+      if (in_.by_code.count(mortonCode(tile))) return tile == job.coord;
+      const uint64_t first = std::min({gid(t[0]), gid(t[1]), gid(t[2])});
+      const uint32_t s = scanOf(first);
+      const Triangle& f = scans[s].triangles[in_.first_face[s][vertexOf(first)]];
+      return lattice_.tileOf(ownerPoint(scans[s], s, f)) == job.coord;
+    };
     // Vertices all of whose faces are loaded.
     std::vector<uint8_t> vertex_complete(p.vertexCount(), 0);
     {
@@ -233,7 +246,7 @@ class TileFuser {
           {{gid(t[0]), gid(t[1]), gid(t[2])}, static_cast<int32_t>(sub.scan_of[p.face_scan[f]])});
     }
     for (const Triangle& t : run->merge.created) {
-      if (!owned(t)) continue;
+      if (!ownedCreated(t)) continue;
       out.faces.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, -1});
       ++out.created;
     }
@@ -368,10 +381,14 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
     repairInputMesh(s);
     if (s.triangles.empty()) return Status::invalid(s.file + ": no triangles");
     std::vector<uint32_t>& degree = in.degree.emplace_back(s.vertexCount(), 0);
+    std::vector<uint32_t>& first = in.first_face.emplace_back(s.vertexCount(), kNoIndex);
     const size_t stride = std::max<size_t>(1, s.triangles.size() / 4096);
     for (size_t f = 0; f < s.triangles.size(); ++f) {
       const Triangle& t = s.triangles[f];
-      for (uint32_t v : t) ++degree[v];
+      for (uint32_t v : t) {
+        ++degree[v];
+        first[v] = std::min(first[v], static_cast<uint32_t>(f));
+      }
       const Vec3 &a = s.positions[t[0]], &b = s.positions[t[1]], &c = s.positions[t[2]];
       area += 0.5 * norm(cross(b - a, c - a));
       if (f % stride == 0) edges.push_back(distance(a, b));
