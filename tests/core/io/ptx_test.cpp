@@ -754,8 +754,9 @@ std::vector<WrittenScan> randomScans(uint64_t seed, bool rgb, bool near) {
   return scans;
 }
 
-void writeScans(const std::string& path, const std::vector<WrittenScan>& scans, bool rgb) {
-  auto w = PtxWriter::create(path, rgb);
+void writeScans(const std::string& path, const std::vector<WrittenScan>& scans,
+                const PtxWriteOptions& options) {
+  auto w = PtxWriter::create(path, options);
   ASSERT_TRUE(w.isOk());
   for (const auto& s : scans) {
     ASSERT_TRUE((*w)->beginScan(s.header).isOk());
@@ -776,7 +777,8 @@ TEST(PtxWriter, RoundTripRandomGeoreferencedScans) {
       SCOPED_TRACE(std::string(rgb ? "rgb" : "no rgb") + (near ? ", near" : ", far"));
       const auto written = randomScans(seed++, rgb, near);
       const std::string path = dir + "/random.ptx";
-      writeScans(path, written, rgb);
+      ASSERT_NO_FATAL_FAILURE(
+          writeScans(path, written, PtxWriteOptions{.rgb = rgb, .fixed_decimals = std::nullopt}));
       auto r = readAll(path);
       ASSERT_TRUE(r.isOk()) << r.status().message();
       ASSERT_EQ(r->size(), written.size());
@@ -1019,19 +1021,7 @@ TEST(PtxWriterFixed, RoundTripIsWithinTheQuantisationBound) {
                      (near ? ", near" : ", far"));
         const auto written = randomScans(seed++, rgb, near);
         const std::string path = dir + "/random_fixed.ptx";
-        {
-          auto w = PtxWriter::create(path, fixedOptions(d, rgb));
-          ASSERT_TRUE(w.isOk());
-          for (const auto& s : written) {
-            ASSERT_TRUE((*w)->beginScan(s.header).isOk());
-            for (uint32_t c = 0; c < s.header.cols; ++c) {
-              const std::vector<PtxPoint> column(s.points.begin() + c * s.header.rows,
-                                                 s.points.begin() + (c + 1) * s.header.rows);
-              ASSERT_TRUE((*w)->writeColumn(column).isOk());
-            }
-          }
-          ASSERT_TRUE((*w)->commit().isOk());
-        }
+        ASSERT_NO_FATAL_FAILURE(writeScans(path, written, fixedOptions(d, rgb)));
         auto r = readAll(path);
         ASSERT_TRUE(r.isOk()) << r.status().message();
         ASSERT_EQ(r->size(), written.size());
