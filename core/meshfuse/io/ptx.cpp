@@ -871,19 +871,12 @@ class PtxFileWriter final : public PtxWriter {
           &PtxFileWriter::writeFixedColumn<7>, &PtxFileWriter::writeFixedColumn<8>};
       return (this->*kFixed[decimals_ - 1])(column);
     }
-    // Checked before anything is written, so a refused column leaves the file as it was. The
-    // local coordinates are kept for writing (one column's worth).
-    local_.resize(column.size());
-    for (size_t r = 0; r < column.size(); ++r) {
-      const PtxPoint& p = column[r];
-      if (!p.valid) continue;
-      if (!finite(p)) [[unlikely]]
-        return notFinite(r);
-      local_[r] = toLocal(p.position);
-      if (local_[r] == Vec3{0, 0, 0})
-        return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
-                       ": point at the scanner would read back as no return");
-    }
+    MESHFUSE_RETURN_IF_ERROR(prepareColumn(
+        column, [&](const Vec3& world) { return toLocal(world); },
+        [](const Vec3& local) {
+          return local == Vec3{0, 0, 0};
+        },
+        [] { return std::string("point at the scanner would read back as no return"); }));
     for (size_t r = 0; r < column.size(); ++r) {
       const PtxPoint& p = column[r];
       if (!p.valid) {
@@ -944,24 +937,40 @@ class PtxFileWriter final : public PtxWriter {
     return isFinite(p.position) && std::isfinite(p.intensity);
   }
 
-  // writeColumn with PtxWriteOptions::fixed_decimals = D. The local coordinates are the plain
-  // (world - t) R^T: refining them against the reader's toWorld (as toLocal does) would move
-  // them by about 1e-9 m at most, far below the 0.5 10^-D of the rounding that follows.
-  template <int D>
-  Status writeFixedColumn(const std::vector<PtxPoint>& column) {
+  // Checks a column before anything is written, so a refused column leaves the file as it
+  // was, and keeps its local coordinates in local_ (one column's worth): local_of(world) for
+  // each valid point; a point whose local coordinates would read back as no return
+  // (no_return(local)) is refused with why().
+  template <typename LocalOf, typename NoReturn, typename Why>
+  Status prepareColumn(const std::vector<PtxPoint>& column, LocalOf&& local_of,
+                       NoReturn&& no_return, Why&& why) {
     local_.resize(column.size());
     for (size_t r = 0; r < column.size(); ++r) {
       const PtxPoint& p = column[r];
       if (!p.valid) continue;
       if (!finite(p)) [[unlikely]]
         return notFinite(r);
-      local_[r] = rotateBack(p.position - translation());
-      if (roundsToZero<D>(local_[r]))
+      local_[r] = local_of(p.position);
+      if (no_return(local_[r]))
         return invalid("column " + std::to_string(columns_written_) + " row " + std::to_string(r) +
-                       ": point within 0.5e-" + std::to_string(D) +
-                       " of the scanner on each axis: its local coordinates round to 0 0 0 at " +
-                       std::to_string(D) + " decimals and would read back as no return");
+                       ": " + why());
     }
+    return Status::ok();
+  }
+
+  // writeColumn with PtxWriteOptions::fixed_decimals = D. The local coordinates are the plain
+  // (world - t) R^T: refining them against the reader's toWorld (as toLocal does) would move
+  // them by about 1e-9 m at most, far below the 0.5 10^-D of the rounding that follows.
+  template <int D>
+  Status writeFixedColumn(const std::vector<PtxPoint>& column) {
+    MESHFUSE_RETURN_IF_ERROR(prepareColumn(
+        column, [&](const Vec3& world) { return rotateBack(world - translation()); },
+        [](const Vec3& local) { return roundsToZero<D>(local); },
+        [] {
+          return "point within 0.5e-" + std::to_string(D) +
+                 " of the scanner on each axis: its local coordinates round to 0 0 0 at " +
+                 std::to_string(D) + " decimals and would read back as no return";
+        }));
     for (size_t r = 0; r < column.size(); ++r) {
       const PtxPoint& p = column[r];
       if (!p.valid) {
