@@ -125,9 +125,10 @@ int runFuse(const FuseArgs& a) {
     to.halo = a.halo;
     to.threads = a.threads;
     progress.beginPhase("tiles", 0);
-    fused = fuseTiled(scans, opt, to, tiled_report, [&](uint64_t done, uint64_t total) {
-      if (done == 1) progress.beginPhase("tiles", total);
-      progress.advance(done);
+    fused = fuseTiled(scans, opt, to, tiled_report, [&](const TiledProgress& p) {
+      if (p.done == 1) progress.beginPhase("tiles", p.total);
+      progress.advance(p.done);
+      return true;
     });
     progress.endPhase();
     if (fused.isOk()) {

@@ -31,13 +31,6 @@ target_include_directories(meshfuse_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshfuse_core PRIVATE meshfuse_warnings)
 target_link_libraries(meshfuse_core PRIVATE nlohmann_json::nlohmann_json)
 
-# The tiled engine: TBB workers over tiles (the pure geometry above stays free of TBB).
-find_package(TBB CONFIG REQUIRED)
-add_library(meshfuse_engine STATIC
-  meshfuse/engine/tiled_fusion.cpp
-)
-target_include_directories(meshfuse_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(meshfuse_engine PUBLIC meshfuse_core TBB::tbb PRIVATE meshfuse_warnings)
 
 # The tile store (DESIGN "Data flow"): RocksDB, schema v1, for out-of-core runs and resume.
 find_package(RocksDB CONFIG REQUIRED)
@@ -46,3 +39,14 @@ add_library(meshfuse_store STATIC
 )
 target_include_directories(meshfuse_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshfuse_store PUBLIC meshfuse_core PRIVATE RocksDB::rocksdb meshfuse_warnings)
+
+# The tiled engine: TBB workers over tiles, in memory or out of the tile store (the pure
+# geometry above stays free of TBB and RocksDB).
+find_package(TBB CONFIG REQUIRED)
+add_library(meshfuse_engine STATIC
+  meshfuse/engine/tile_fuser.cpp
+  meshfuse/engine/tiled_fusion.cpp
+)
+target_include_directories(meshfuse_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(meshfuse_engine PUBLIC meshfuse_core meshfuse_store TBB::tbb
+                      PRIVATE nlohmann_json::nlohmann_json meshfuse_warnings)

@@ -47,8 +47,21 @@ struct TiledReport {
 // too), and widens the halo where that was not enough.
 double haloWidth(const FusionOptions& options, double typical_edge);
 
-// Progress: tiles done so far, of total.
-using TileProgress = std::function<void(uint64_t done, uint64_t total)>;
+// Progress of a tiled run, for a progress bar or a service's job state.
+struct TiledProgress {
+  const char* phase = "";  // "ingest" (done/total: inputs), "tiles", "write" (done/total: tiles)
+  uint64_t done = 0, total = 0;
+  uint64_t resumed = 0;        // tiles: found done in the store, not fused again
+  uint64_t triangles_in = 0;   // input triangles the tiles done so far own
+  uint64_t triangles_out = 0;  // triangles they keep or create
+  uint64_t bytes = 0;          // ingest: input bytes stored; write: output bytes written
+};
+// Called from one thread at a time; return false to cancel the run (it stops at the next tile
+// and fails with kCancelled; a stored run keeps what it finished).
+using TileProgress = std::function<bool(const TiledProgress&)>;
+
+// Refuses bad fusion or tiling options (one message naming the option).
+Status checkTiledOptions(const FusionOptions& options, const TiledOptions& tiled);
 
 // Fuses in tiles, in memory. The scans are repaired first as fuseScans repairs them (zero-area
 // and non-manifold faces dropped), so the two see the same inputs; face and vertex ids in the

@@ -77,6 +77,8 @@ std::string tileKey(uint64_t morton) {
   return k;
 }
 
+std::string vertexKey(uint64_t gid) { return tileKey(gid); }
+
 uint64_t keyMorton(std::string_view key) { return getBe64(key.data()); }
 uint32_t inputKeyScan(std::string_view key) { return getBe32(key.data() + 8); }
 uint32_t inputKeyChunk(std::string_view key) { return getBe32(key.data() + 12); }
@@ -111,6 +113,9 @@ void encodeVertex(const TileVertexRecord& v, std::string& out) {
   putF64(v.x, out);
   putF64(v.y, out);
   putF64(v.z, out);
+  putLe32(v.source, out);
+  putLe32(v.degree, out);
+  putLe64(v.first_tile, out);
 }
 
 void encodeFusedFace(const FusedFace& f, std::string& out) {
@@ -132,6 +137,9 @@ TileVertexRecord decodeVertex(const char* p) {
   v.x = getF64(p + 8);
   v.y = getF64(p + 16);
   v.z = getF64(p + 24);
+  v.source = getLe32(p + 32);
+  v.degree = getLe32(p + 36);
+  v.first_tile = getLe64(p + 40);
   return v;
 }
 
@@ -158,6 +166,7 @@ Result<std::string> encodeInput(const TileInput& input) {
   putLe32(static_cast<uint32_t>(input.faces.size()), out);
   putLe32(static_cast<uint32_t>(input.vertices.size()), out);
   putLe32(input.attribute_stride, out);
+  putF64(input.reach, out);
   for (const auto& f : input.faces) encodeFace(f, out);
   for (const auto& v : input.vertices) encodeVertex(v, out);
   out.append(reinterpret_cast<const char*>(input.vertex_attributes.data()),
@@ -186,6 +195,7 @@ Result<TileInput> decodeInput(std::string_view value) {
   }
   TileInput in;
   in.attribute_stride = static_cast<uint32_t>(stride);
+  in.reach = getF64(p + 12);
   p += kInputHeaderBytes;
   in.faces.reserve(faces);
   for (uint64_t i = 0; i < faces; ++i, p += kFaceRecordBytes) in.faces.push_back(decodeFace(p));
@@ -230,6 +240,29 @@ Result<TileResult> decodeResult(std::string_view value) {
   r.faces.reserve(faces);
   for (uint64_t i = 0; i < faces; ++i, p += kFusedFaceBytes) r.faces.push_back(decodeFusedFace(p));
   return r;
+}
+
+void encodeStoredVertex(const StoredVertex& v, std::string& out) {
+  putF64(v.x, out);
+  putF64(v.y, out);
+  putF64(v.z, out);
+  putLe32(v.source, out);
+  out.append(v.attributes);
+}
+
+Result<StoredVertex> decodeStoredVertex(std::string_view value) {
+  if (value.size() < kStoredVertexHeaderBytes) {
+    return Status::invalid("value of " + std::to_string(value.size()) +
+                           " bytes is shorter than a stored vertex");
+  }
+  StoredVertex v;
+  const char* p = value.data();
+  v.x = getF64(p);
+  v.y = getF64(p + 8);
+  v.z = getF64(p + 16);
+  v.source = getLe32(p + 24);
+  v.attributes = value.substr(kStoredVertexHeaderBytes);
+  return v;
 }
 
 std::string encodeU32(uint32_t value) {
@@ -302,6 +335,7 @@ Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
       {ts::kInputs, cf_options},
       {ts::kResults, cf_options},
       {ts::kState, cf_options},
+      {ts::kVertices, cf_options},
   };
   rocksdb::DB* db = nullptr;
   const auto s = rocksdb::DB::Open(db_options, dir, families, &store->handles_, &db);
@@ -311,6 +345,7 @@ Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
   store->inputs_ = store->handles_[2];
   store->results_ = store->handles_[3];
   store->state_ = store->handles_[4];
+  store->vertices_ = store->handles_[5];
   MESHFUSE_RETURN_IF_ERROR(store->init(fingerprint));
   return store;
 }
@@ -327,7 +362,7 @@ Status TileStore::init(const std::string& fingerprint) {
   std::string value;
   auto s = db_->Get(rocksdb::ReadOptions(), meta_, ts::kSchemaVersionKey, &value);
   if (s.IsNotFound()) {
-    for (auto* cf : {meta_, inputs_, results_, state_}) {
+    for (auto* cf : {meta_, inputs_, results_, state_, vertices_}) {
       auto empty = familyEmpty(cf);
       if (!empty.isOk()) return empty.status();
       if (!*empty) {
@@ -363,18 +398,26 @@ Status TileStore::init(const std::string& fingerprint) {
 }
 
 Status TileStore::putScanTable(const std::string& table) {
+  return putMeta(ts::kScanTableKey, table);
+}
+
+Result<std::string> TileStore::scanTable() { return meta(ts::kScanTableKey); }
+
+Status TileStore::putMeta(const std::string& key, const std::string& value) {
+  if (key == ts::kSchemaVersionKey || key == ts::kFingerprintKey)
+    return Status::invalid(dir_ + ": " + ts::keyName(ts::kMeta, key) + " is the store's own");
   rocksdb::WriteOptions sync;
   sync.sync = true;
-  const auto s = db_->Put(sync, meta_, ts::kScanTableKey, table);
-  if (!s.ok()) return rocksError(dir_, "writing the scan table", s);
+  const auto s = db_->Put(sync, meta_, key, value);
+  if (!s.ok()) return rocksError(dir_, "writing " + ts::keyName(ts::kMeta, key), s);
   return Status::ok();
 }
 
-Result<std::string> TileStore::scanTable() {
+Result<std::string> TileStore::meta(const std::string& key) {
   std::string value;
-  const auto s = db_->Get(rocksdb::ReadOptions(), meta_, ts::kScanTableKey, &value);
-  if (s.IsNotFound()) return Status::notFound(dir_ + ": tile store has no scan table");
-  if (!s.ok()) return rocksError(dir_, "reading the scan table", s);
+  const auto s = db_->Get(rocksdb::ReadOptions(), meta_, key, &value);
+  if (s.IsNotFound()) return Status::notFound(dir_ + ": no " + ts::keyName(ts::kMeta, key));
+  if (!s.ok()) return rocksError(dir_, "reading " + ts::keyName(ts::kMeta, key), s);
   return value;
 }
 
@@ -452,7 +495,8 @@ Result<std::vector<uint64_t>> TileStore::inputTiles() {
   return out;
 }
 
-Status TileStore::putResult(uint64_t morton, const TileResult& result) {
+Status TileStore::putResult(uint64_t morton, const TileResult& result,
+                             const std::vector<StoredVertex>& vertices) {
   const std::string key = ts::tileKey(morton);
   auto value = ts::encodeResult(result);
   if (!value.isOk())
@@ -460,6 +504,12 @@ Status TileStore::putResult(uint64_t morton, const TileResult& result) {
   rocksdb::WriteBatch batch;
   auto s = batch.Put(results_, key, *value);
   if (s.ok()) s = batch.Put(state_, key, ts::encodeU32(ts::kStateDone));
+  std::string vertex_value;
+  for (size_t i = 0; i < vertices.size() && s.ok(); ++i) {
+    vertex_value.clear();
+    ts::encodeStoredVertex(vertices[i], vertex_value);
+    s = batch.Put(vertices_, ts::vertexKey(vertices[i].gid), vertex_value);
+  }
   rocksdb::WriteOptions sync;
   sync.sync = true;
   if (s.ok()) s = db_->Write(sync, &batch);
@@ -508,6 +558,48 @@ Status TileStore::forEachResult(const std::function<Status(uint64_t, const TileR
   }
   if (!it->status().ok()) return rocksError(dir_, "reading the tile results", it->status());
   return Status::ok();
+}
+
+Status TileStore::forEachVertex(const std::function<Status(const StoredVertex&)>& fn) {
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), vertices_));
+  for (it->SeekToFirst(); it->Valid(); it->Next()) {
+    const auto key = view(it->key());
+    if (key.size() != 8) {
+      return Status::invalid(dir_ + ": " + ts::keyName(ts::kVertices, key) + ": not an 8-byte key");
+    }
+    auto v = ts::decodeStoredVertex(view(it->value()));
+    if (!v.isOk()) return v.status().withContext(dir_ + ": " + ts::keyName(ts::kVertices, key));
+    v->gid = ts::keyMorton(key);
+    MESHFUSE_RETURN_IF_ERROR(fn(*v));
+  }
+  if (!it->status().ok()) return rocksError(dir_, "reading the stored vertices", it->status());
+  return Status::ok();
+}
+
+Result<std::vector<StoredVertex>> TileStore::vertices(const std::vector<uint64_t>& gids,
+                                                      std::vector<std::string>& buffer) {
+  std::vector<std::string> keys;
+  keys.reserve(gids.size());
+  for (uint64_t g : gids) keys.push_back(ts::vertexKey(g));
+  std::vector<rocksdb::Slice> slices(keys.begin(), keys.end());
+  std::vector<rocksdb::ColumnFamilyHandle*> families(keys.size(), vertices_);
+  buffer.clear();
+  const auto statuses = db_->MultiGet(rocksdb::ReadOptions(), families, slices, &buffer);
+  std::vector<StoredVertex> out;
+  out.reserve(gids.size());
+  for (size_t i = 0; i < gids.size(); ++i) {
+    if (statuses[i].IsNotFound()) {
+      return Status::notFound(dir_ + ": no " + ts::keyName(ts::kVertices, keys[i]));
+    }
+    if (!statuses[i].ok()) {
+      return rocksError(dir_, "reading " + ts::keyName(ts::kVertices, keys[i]), statuses[i]);
+    }
+    auto v = ts::decodeStoredVertex(buffer[i]);
+    if (!v.isOk()) return v.status().withContext(dir_ + ": " + ts::keyName(ts::kVertices, keys[i]));
+    v->gid = gids[i];
+    out.push_back(*v);
+  }
+  return out;
 }
 
 }  // namespace meshfuse

@@ -4,10 +4,13 @@
 //
 // Column families (plus "default", which RocksDB requires and the store leaves empty):
 //   meta     "schema_version" -> u32; "fingerprint" -> the caller's job fingerprint (opaque);
-//            "scan_table" -> the caller's scan table (opaque)
+//            "scan_table" -> the caller's scan table (opaque); any other key the caller puts
+//            (putMeta: the engine's ingest marks and tiling)
 //   inputs   [morton u64][scan u32][chunk u32] -> an encoded TileInput (one scan's chunk of a tile)
 //   results  [morton u64] -> an encoded TileResult
 //   state    [morton u64] -> the tile's state (v1: done), written with its result in one batch
+//   vertices [gid u64] -> an encoded StoredVertex (a vertex some result uses), written with
+//            that result; a vertex several tiles use is written by each, with the same value
 // Keys are big-endian and fixed width, so RocksDB's byte order is Morton order (then scan, then
 // chunk). Values are fixed-width little-endian records, compressed by RocksDB (zstd if the
 // library has it, else lz4, else none).
@@ -49,10 +52,14 @@ struct TileFaceRecord {
   bool operator==(const TileFaceRecord&) const = default;
 };
 
-// An input vertex: global id and position (its attribute bytes are in TileInput).
+// An input vertex: global id, position, its point in the source file (ScanMesh::sourceIndex),
+// how many faces of its scan use it (after input repair), and the tile owning the first of
+// them (its attribute bytes are in TileInput).
 struct TileVertexRecord {
   uint64_t gid = 0;
   double x = 0, y = 0, z = 0;
+  uint32_t source = 0, degree = 0;
+  uint64_t first_tile = 0;
   bool operator==(const TileVertexRecord&) const = default;
 };
 
@@ -60,12 +67,23 @@ struct TileVertexRecord {
 // the value); a tile may get several chunks per scan (e.g. one per ingest pass).
 struct TileInput {
   uint32_t scan = 0, chunk = 0;
+  // How far the faces' boxes reach beyond the tile's cube (metres, >= 0).
+  double reach = 0;
   std::vector<TileFaceRecord> faces;
   std::vector<TileVertexRecord> vertices;
   // attribute_stride bytes per vertex, in vertex order (size = vertices.size() * stride).
   std::vector<uint8_t> vertex_attributes;
   uint32_t attribute_stride = 0;
   bool operator==(const TileInput&) const = default;
+};
+
+// A vertex of the output as the vertices family holds it: position, source point and the
+// scan's attribute bytes (a view into the caller's or the store's buffer).
+struct StoredVertex {
+  uint64_t gid = 0;
+  double x = 0, y = 0, z = 0;
+  uint32_t source = 0;
+  std::string_view attributes;
 };
 
 // A tile's fused result: the owned faces it keeps, how many fusion runs it took and the halo
@@ -83,19 +101,23 @@ inline constexpr const char* kMeta = "meta";
 inline constexpr const char* kInputs = "inputs";
 inline constexpr const char* kResults = "results";
 inline constexpr const char* kState = "state";
+inline constexpr const char* kVertices = "vertices";
 inline constexpr const char* kSchemaVersionKey = "schema_version";
 inline constexpr const char* kFingerprintKey = "fingerprint";
 inline constexpr const char* kScanTableKey = "scan_table";
 inline constexpr uint32_t kStateDone = 1;
 
 inline constexpr size_t kFaceRecordBytes = 32;    // scan u32, face u32, v u64 x 3
-inline constexpr size_t kVertexRecordBytes = 32;  // gid u64, x y z f64
+inline constexpr size_t kVertexRecordBytes = 48;  // gid u64, x y z f64, source u32, degree u32,
+                                                  // first_tile u64
 inline constexpr size_t kFusedFaceBytes = 28;     // v u64 x 3, scan i32
-inline constexpr size_t kInputHeaderBytes = 12;   // faces u32, vertices u32, stride u32
+inline constexpr size_t kInputHeaderBytes = 20;   // faces u32, vertices u32, stride u32, reach f64
 inline constexpr size_t kResultHeaderBytes = 16;  // faces u32, runs u32, halo f64
+inline constexpr size_t kStoredVertexHeaderBytes = 28;  // x y z f64, source u32; then attributes
 
 std::string inputKey(uint64_t morton, uint32_t scan, uint32_t chunk);
 std::string tileKey(uint64_t morton);  // results and state
+std::string vertexKey(uint64_t gid);
 // The parts of a key (of at least 8, resp. exactly 16 bytes; the caller checks the length).
 uint64_t keyMorton(std::string_view key);
 uint32_t inputKeyScan(std::string_view key);
@@ -115,6 +137,8 @@ Result<std::string> encodeInput(const TileInput& input);
 Result<TileInput> decodeInput(std::string_view value);  // scan and chunk left 0
 Result<std::string> encodeResult(const TileResult& result);
 Result<TileResult> decodeResult(std::string_view value);
+void encodeStoredVertex(const StoredVertex& v, std::string& out);  // without the gid (the key)
+Result<StoredVertex> decodeStoredVertex(std::string_view value);   // gid left 0; views value
 std::string encodeU32(uint32_t value);
 Result<uint32_t> decodeU32(std::string_view value);
 
@@ -136,6 +160,9 @@ class TileStore {
 
   Status putScanTable(const std::string& table);  // synced
   Result<std::string> scanTable();                // kNotFound if none was put
+  // Other meta keys (not the schema version or fingerprint). put is synced.
+  Status putMeta(const std::string& key, const std::string& value);
+  Result<std::string> meta(const std::string& key);  // kNotFound if none was put
 
   // Collects input chunks into one RocksDB write batch, written when its size passes
   // flush_bytes and on flush(). Chunks not flushed when the batch is destroyed are dropped.
@@ -167,12 +194,20 @@ class TileStore {
   // The tiles holding inputs, ascending.
   Result<std::vector<uint64_t>> inputTiles();
 
-  // Writes the tile's result and its done mark in one synced write batch.
-  Status putResult(uint64_t morton, const TileResult& result);
+  // Writes the tile's result, its done mark and the vertices its faces use in one synced
+  // write batch.
+  Status putResult(uint64_t morton, const TileResult& result,
+                   const std::vector<StoredVertex>& vertices = {});
   Result<bool> isDone(uint64_t morton);
   Result<TileResult> result(uint64_t morton);  // kNotFound if the tile is not done
   // Every result, in Morton order; stops at the first error fn returns.
   Status forEachResult(const std::function<Status(uint64_t, const TileResult&)>& fn);
+  // Every stored vertex, in gid order (the view is valid during the call only).
+  Status forEachVertex(const std::function<Status(const StoredVertex&)>& fn);
+  // The stored vertices with these gids, in the order given; kNotFound naming the first
+  // missing one. The views point into `buffer`.
+  Result<std::vector<StoredVertex>> vertices(const std::vector<uint64_t>& gids,
+                                             std::vector<std::string>& buffer);
 
  private:
   TileStore();
@@ -182,11 +217,13 @@ class TileStore {
   std::string dir_;
   const char* compression_ = "none";
   std::unique_ptr<rocksdb::DB> db_;
-  std::vector<rocksdb::ColumnFamilyHandle*> handles_;  // default, meta, inputs, results, state
+  // default, meta, inputs, results, state, vertices
+  std::vector<rocksdb::ColumnFamilyHandle*> handles_;
   rocksdb::ColumnFamilyHandle* meta_ = nullptr;
   rocksdb::ColumnFamilyHandle* inputs_ = nullptr;
   rocksdb::ColumnFamilyHandle* results_ = nullptr;
   rocksdb::ColumnFamilyHandle* state_ = nullptr;
+  rocksdb::ColumnFamilyHandle* vertices_ = nullptr;
 };
 
 }  // namespace meshfuse

@@ -40,7 +40,11 @@ TileFaceRecord randomFace(std::mt19937_64& rng) {
   return f;
 }
 TileVertexRecord randomVertex(std::mt19937_64& rng) {
-  return {rng(), randomDouble(rng), randomDouble(rng), randomDouble(rng)};
+  TileVertexRecord v{rng(), randomDouble(rng), randomDouble(rng), randomDouble(rng)};
+  v.source = static_cast<uint32_t>(rng());
+  v.degree = static_cast<uint32_t>(rng());
+  v.first_tile = rng();
+  return v;
 }
 FusedFace randomFusedFace(std::mt19937_64& rng) {
   FusedFace f;
@@ -53,6 +57,7 @@ TileInput randomInput(std::mt19937_64& rng, uint32_t scan, uint32_t chunk, size_
   TileInput in;
   in.scan = scan;
   in.chunk = chunk;
+  in.reach = std::abs(randomDouble(rng));
   for (size_t i = 0; i < faces; ++i) in.faces.push_back(randomFace(rng));
   for (size_t i = 0; i < vertices; ++i) in.vertices.push_back(randomVertex(rng));
   in.attribute_stride = stride;
@@ -72,10 +77,14 @@ TileResult randomResult(std::mt19937_64& rng, size_t faces) {
 void expectSame(const TileVertexRecord& a, const TileVertexRecord& b) {
   EXPECT_EQ(a.gid, b.gid);
   EXPECT_TRUE(sameBits(a.x, b.x) && sameBits(a.y, b.y) && sameBits(a.z, b.z));
+  EXPECT_EQ(a.source, b.source);
+  EXPECT_EQ(a.degree, b.degree);
+  EXPECT_EQ(a.first_tile, b.first_tile);
 }
 void expectSame(const TileInput& a, const TileInput& b) {
   EXPECT_EQ(a.scan, b.scan);
   EXPECT_EQ(a.chunk, b.chunk);
+  EXPECT_TRUE(sameBits(a.reach, b.reach));
   EXPECT_EQ(a.faces, b.faces);
   ASSERT_EQ(a.vertices.size(), b.vertices.size());
   for (size_t i = 0; i < a.vertices.size(); ++i) expectSame(a.vertices[i], b.vertices[i]);
@@ -106,7 +115,7 @@ class RawDb {
   explicit RawDb(const std::string& dir) {
     std::vector<rocksdb::ColumnFamilyDescriptor> families;
     for (const char* name : {rocksdb::kDefaultColumnFamilyName.c_str(), ts::kMeta, ts::kInputs,
-                             ts::kResults, ts::kState}) {
+                             ts::kResults, ts::kState, ts::kVertices}) {
       families.emplace_back(name, rocksdb::ColumnFamilyOptions());
     }
     const auto s = rocksdb::DB::Open(rocksdb::DBOptions(), dir, families, &handles_, &db_);
@@ -470,6 +479,51 @@ TEST(TileStore, ResultAndDoneMarkAreWrittenTogether) {
   EXPECT_EQ(results.size(), 7u);
   EXPECT_EQ(results, raw.keys(ts::kState));
   EXPECT_TRUE(raw.keys(rocksdb::kDefaultColumnFamilyName).empty());
+}
+
+TEST(TileStore, VerticesLandWithTheirResultAndReadBackInGidOrder) {
+  const auto dir = testing::scratchDir() + "/store";
+  std::mt19937_64 rng(17);
+  // Two tiles sharing vertex 7 (written by both, same value); gids out of order.
+  const std::string attrs_a("\x01\x02\x03", 3), attrs_b;
+  const std::vector<StoredVertex> tile1 = {{9, 1.5, -2, 3, 90, attrs_a}, {7, 0.25, 0, -0.0, 70, attrs_b}};
+  const std::vector<StoredVertex> tile2 = {{7, 0.25, 0, -0.0, 70, attrs_b},
+                                           {(uint64_t{3} << 32) | 1, 4, 5, 6, 11, attrs_a}};
+  {
+    auto store = openStore(dir, "job");
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->putResult(1, randomResult(rng, 2), tile1).isOk());
+    ASSERT_TRUE(store->putResult(2, randomResult(rng, 2), tile2).isOk());
+    ASSERT_TRUE(store->putMeta("ingested/0", "yes").isOk());
+    EXPECT_FALSE(store->putMeta(ts::kFingerprintKey, "other").isOk());
+    EXPECT_FALSE(store->putMeta(ts::kSchemaVersionKey, ts::encodeU32(1)).isOk());
+  }
+  auto store = openStore(dir, "job");
+  ASSERT_TRUE(store);
+  EXPECT_EQ(store->meta("ingested/0").value(), "yes");
+  EXPECT_EQ(store->meta("ingested/1").status().code(), StatusCode::kNotFound);
+  std::vector<std::tuple<uint64_t, double, uint32_t, std::string>> seen;
+  ASSERT_TRUE(store
+                  ->forEachVertex([&](const StoredVertex& v) {
+                    seen.emplace_back(v.gid, v.x, v.source, std::string(v.attributes));
+                    return Status::ok();
+                  })
+                  .isOk());
+  const std::vector<std::tuple<uint64_t, double, uint32_t, std::string>> want = {
+      {7, 0.25, 70, ""}, {9, 1.5, 90, attrs_a}, {(uint64_t{3} << 32) | 1, 4, 11, attrs_a}};
+  EXPECT_EQ(seen, want);
+  std::vector<std::string> buffer;
+  auto got = store->vertices({(uint64_t{3} << 32) | 1, 7}, buffer);
+  ASSERT_TRUE(got.isOk()) << got.status().message();
+  ASSERT_EQ(got->size(), 2u);
+  EXPECT_EQ((*got)[0].y, 5);
+  EXPECT_EQ((*got)[0].attributes, attrs_a);
+  EXPECT_EQ((*got)[1].gid, 7u);
+  EXPECT_TRUE(std::signbit((*got)[1].z));
+  auto missing = store->vertices({7, 8}, buffer);
+  ASSERT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(missing.status().message().find("vertices/0x0000000000000008"), std::string::npos)
+      << missing.status().message();
 }
 
 TEST(TileStore, ConcurrentPutResultOfDistinctTilesAllLand) {

@@ -1,0 +1,665 @@
+#include "meshfuse/engine/tile_fuser.h"
+
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <nlohmann/json.hpp>
+
+#include "meshfuse/fusion/face_frames.h"
+#include "meshfuse/fusion/reduce_overlap.h"
+#include "meshfuse/geometry/box_grid.h"
+
+namespace meshfuse::engine {
+
+uint32_t ScanInfo::attributeStride() const {
+  uint32_t stride = 0;
+  for (const auto& a : attributes) stride += static_cast<uint32_t>(scalarSize(a.second));
+  return stride;
+}
+
+ScanInfo scanInfo(const ScanMesh& s, uint64_t repaired_dropped) {
+  ScanInfo info;
+  info.file = s.file;
+  info.vertices = s.vertexCount();
+  info.triangles = s.triangles.size();
+  info.repaired_dropped = repaired_dropped;
+  info.position_type = s.position_type;
+  info.sensor = s.sensor;
+  for (const AttributeColumn& a : s.attributes) info.attributes.emplace_back(a.name, a.type);
+  return info;
+}
+
+std::string encodeScanTable(const std::vector<ScanInfo>& scans) {
+  nlohmann::ordered_json j = nlohmann::json::array();
+  for (const ScanInfo& s : scans) {
+    nlohmann::ordered_json attributes = nlohmann::json::array();
+    for (const auto& [name, type] : s.attributes)
+      attributes.push_back({{"name", name}, {"type", std::string(plyTypeName(type))}});
+    j.push_back({{"file", s.file},
+                 {"vertices", s.vertices},
+                 {"triangles", s.triangles},
+                 {"repaired_dropped", s.repaired_dropped},
+                 {"position_type",
+                  {std::string(plyTypeName(s.position_type[0])),
+                   std::string(plyTypeName(s.position_type[1])),
+                   std::string(plyTypeName(s.position_type[2]))}},
+                 {"sensor",
+                  {{"kind", static_cast<int>(s.sensor.kind)},
+                   {"position", {s.sensor.position.x, s.sensor.position.y, s.sensor.position.z}},
+                   {"toward",
+                    {s.sensor.toward_sensor.x, s.sensor.toward_sensor.y,
+                     s.sensor.toward_sensor.z}}}},
+                 {"attributes", attributes}});
+  }
+  return j.dump();
+}
+
+Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text) {
+  std::vector<ScanInfo> out;
+  try {
+    const auto j = nlohmann::json::parse(text);
+    auto type = [](const nlohmann::json& v) {
+      auto t = parsePlyType(v.get<std::string>());
+      if (!t) throw std::runtime_error("unknown scalar type " + v.get<std::string>());
+      return *t;
+    };
+    auto vec = [](const nlohmann::json& v) {
+      return Vec3{v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()};
+    };
+    for (const auto& s : j) {
+      ScanInfo info;
+      info.file = s.at("file").get<std::string>();
+      info.vertices = s.at("vertices").get<uint32_t>();
+      info.triangles = s.at("triangles").get<uint64_t>();
+      info.repaired_dropped = s.at("repaired_dropped").get<uint64_t>();
+      for (int a = 0; a < 3; ++a) info.position_type[a] = type(s.at("position_type").at(a));
+      const auto& sensor = s.at("sensor");
+      const int kind = sensor.at("kind").get<int>();
+      if (kind < 0 || kind > 2) throw std::runtime_error("unknown sensor kind");
+      info.sensor.kind = static_cast<SensorKind>(kind);
+      info.sensor.position = vec(sensor.at("position"));
+      info.sensor.toward_sensor = vec(sensor.at("toward"));
+      for (const auto& a : s.at("attributes"))
+        info.attributes.emplace_back(a.at("name").get<std::string>(), type(a.at("type")));
+      out.push_back(std::move(info));
+    }
+  } catch (const std::exception& e) {
+    return Status::invalid(std::string("scan table: ") + e.what());
+  }
+  return out;
+}
+
+uint64_t repairForFusion(ScanMesh& scan) {
+  uint64_t dropped = dropZeroAreaFaces(scan);
+  dropped += repairInputMesh(scan).dropped;
+  return dropped + scan.dropped_degenerate_faces;
+}
+
+std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
+                                       const FusionOptions& options, const TiledOptions& tiled) {
+  double area = 0;
+  uint64_t triangles = 0;
+  std::vector<double> edges;  // a sample, for the typical edge
+  for (const ScanMesh& s : scans) {
+    const size_t stride = std::max<size_t>(1, s.triangles.size() / 4096);
+    for (size_t f = 0; f < s.triangles.size(); ++f) {
+      const Triangle& t = s.triangles[f];
+      const Vec3 &a = s.positions[t[0]], &b = s.positions[t[1]], &c = s.positions[t[2]];
+      area += 0.5 * norm(cross(b - a, c - a));
+      if (f % stride == 0) edges.push_back(distance(a, b));
+    }
+    triangles += s.triangles.size();
+  }
+  double typical_edge = 0;
+  if (!edges.empty()) {
+    std::nth_element(edges.begin(), edges.begin() + edges.size() / 2, edges.end());
+    typical_edge = edges[edges.size() / 2];
+  }
+  const double halo = tiled.halo > 0 ? tiled.halo : haloWidth(options, typical_edge);
+  double size = tiled.tile_size;
+  if (size <= 0) {
+    // A flat surface of the mean triangle area: about target_triangles per tile.
+    size = triangles ? std::sqrt(static_cast<double>(tiled.target_triangles) * area /
+                                 static_cast<double>(triangles))
+                     : halo;
+    size = std::max(size, halo);
+  }
+  return {size, halo};
+}
+
+namespace {
+
+// The point that decides a triangle's tile: its centroid, summed in the order of the vertices'
+// global ids, so every tile computes the same bits for the same triangle.
+Vec3 ownerPoint(std::array<std::pair<uint64_t, Vec3>, 3> v) {
+  std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return (v[0].second + v[1].second + v[2].second) / 3.0;
+}
+
+bool contains(const Aabb& outer, const Aabb& inner) {
+  return outer.lo.x <= inner.lo.x && outer.lo.y <= inner.lo.y && outer.lo.z <= inner.lo.z &&
+         inner.hi.x <= outer.hi.x && inner.hi.y <= outer.hi.y && inner.hi.z <= outer.hi.z;
+}
+
+Vec3 position(const TileVertexRecord& v) { return {v.x, v.y, v.z}; }
+
+}  // namespace
+
+Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattice,
+                  const std::function<Status(uint64_t, TileInput&&)>& emit,
+                  uint32_t max_chunk_faces) {
+  const uint32_t nf = static_cast<uint32_t>(s.triangles.size());
+  std::vector<std::pair<uint64_t, uint32_t>> order(nf);  // (owner tile, face)
+  for (uint32_t f = 0; f < nf; ++f) {
+    const Triangle& t = s.triangles[f];
+    const Vec3 c = ownerPoint({std::pair{globalVertexId(scan_id, t[0]), s.positions[t[0]]},
+                               std::pair{globalVertexId(scan_id, t[1]), s.positions[t[1]]},
+                               std::pair{globalVertexId(scan_id, t[2]), s.positions[t[2]]}});
+    if (!lattice.inRange(c))
+      return Status::invalid(s.file + ": coordinates beyond " +
+                             std::to_string(lattice.size() * kTileCoordLimit) +
+                             " m from the origin for tiles of " + std::to_string(lattice.size()) +
+                             " m");
+    order[f] = {mortonCode(lattice.tileOf(c)), f};
+  }
+  std::vector<uint32_t> degree(s.vertexCount(), 0), first(s.vertexCount(), kNoIndex);
+  for (uint32_t f = 0; f < nf; ++f)
+    for (uint32_t v : s.triangles[f]) {
+      ++degree[v];
+      first[v] = std::min(first[v], f);
+    }
+  std::vector<uint64_t> first_tile(s.vertexCount(), 0);
+  for (uint32_t v = 0; v < s.vertexCount(); ++v)
+    if (first[v] != kNoIndex) first_tile[v] = order[first[v]].first;
+  std::sort(order.begin(), order.end());
+
+  const uint32_t stride = scanInfo(s, 0).attributeStride();
+  std::vector<uint32_t> used;
+  for (size_t i = 0; i < order.size();) {
+    const uint64_t morton = order[i].first;
+    size_t end = i;
+    while (end < order.size() && order[end].first == morton) ++end;
+    const Aabb tile = lattice.box(tileOfMorton(morton));
+    for (uint32_t chunk = 0; i < end; ++chunk) {
+      const size_t stop = std::min(end, i + max_chunk_faces);
+      TileInput in;
+      in.scan = scan_id;
+      in.chunk = chunk;
+      in.attribute_stride = stride;
+      used.clear();
+      in.faces.reserve(stop - i);
+      for (size_t k = i; k < stop; ++k) {
+        const uint32_t f = order[k].second;
+        const Triangle& t = s.triangles[f];
+        in.faces.push_back({scan_id,
+                            f,
+                            {globalVertexId(scan_id, t[0]), globalVertexId(scan_id, t[1]),
+                             globalVertexId(scan_id, t[2])}});
+        for (uint32_t v : t) {
+          used.push_back(v);
+          const Vec3& p = s.positions[v];
+          for (int a = 0; a < 3; ++a)
+            in.reach = std::max({in.reach, tile.lo[a] - p[a], p[a] - tile.hi[a]});
+        }
+      }
+      std::sort(used.begin(), used.end());
+      used.erase(std::unique(used.begin(), used.end()), used.end());
+      in.vertices.reserve(used.size());
+      in.vertex_attributes.reserve(used.size() * stride);
+      for (uint32_t v : used) {
+        const Vec3& p = s.positions[v];
+        in.vertices.push_back(
+            {globalVertexId(scan_id, v), p.x, p.y, p.z, s.sourceIndex(v), degree[v], first_tile[v]});
+        for (const AttributeColumn& a : s.attributes)
+          in.vertex_attributes.insert(in.vertex_attributes.end(), a.at(v),
+                                      a.at(v) + scalarSize(a.type));
+      }
+      MESHFUSE_RETURN_IF_ERROR(emit(morton, std::move(in)));
+      i = stop;
+    }
+  }
+  return Status::ok();
+}
+
+bool TileContext::hasTile(uint64_t morton) const {
+  return std::binary_search(tiles.begin(), tiles.end(), morton);
+}
+
+namespace {
+
+// A loaded vertex: its record and attribute bytes in a tile input.
+struct VertexRef {
+  const TileVertexRecord* rec = nullptr;
+  const uint8_t* attributes = nullptr;
+};
+
+// The loaded inputs around a tile.
+class Neighbourhood {
+ public:
+  // Inputs of every tile whose faces may reach `region`.
+  Status load(const TileContext& c, const TileCoord& center, double halo, const Aabb& region,
+              std::vector<TileChunks>& hold) {
+    const auto r = static_cast<int32_t>(std::ceil((halo + c.max_reach) / c.lattice.size()));
+    chunks_.clear();
+    for (int32_t dx = -r; dx <= r; ++dx)
+      for (int32_t dy = -r; dy <= r; ++dy)
+        for (int32_t dz = -r; dz <= r; ++dz) {
+          const TileCoord n{center.x + dx, center.y + dy, center.z + dz};
+          auto outside = [](int32_t a) { return a < -kTileCoordLimit || a >= kTileCoordLimit; };
+          if (outside(n.x) || outside(n.y) || outside(n.z)) continue;
+          const uint64_t m = mortonCode(n);
+          if (!c.hasTile(m)) continue;
+          const Aabb box = c.lattice.box(n);
+          auto loaded = c.load(m);
+          if (!loaded.isOk()) return loaded.status();
+          bool any = false;
+          for (const TileInput& in : **loaded) {
+            if (!box.inflated(in.reach).overlaps(region)) continue;
+            chunks_.push_back(&in);
+            any = true;
+          }
+          if (any) hold.push_back(std::move(*loaded));
+        }
+    // By scan, then chunk, so a scan's chunks are together.
+    std::sort(chunks_.begin(), chunks_.end(), [](const TileInput* a, const TileInput* b) {
+      return a->scan != b->scan ? a->scan < b->scan : a < b;
+    });
+    return Status::ok();
+  }
+  const std::vector<const TileInput*>& chunks() const { return chunks_; }
+
+  static VertexRef find(const TileInput& in, uint64_t gid) {
+    const auto it = std::lower_bound(
+        in.vertices.begin(), in.vertices.end(), gid,
+        [](const TileVertexRecord& v, uint64_t g) { return v.gid < g; });
+    if (it == in.vertices.end() || it->gid != gid) return {};
+    const size_t i = static_cast<size_t>(it - in.vertices.begin());
+    return {&*it, in.vertex_attributes.data() + i * in.attribute_stride};
+  }
+
+ private:
+  std::vector<const TileInput*> chunks_;
+};
+
+struct LoadedFace {
+  uint32_t scan, face;
+  std::array<VertexRef, 3> v;
+};
+
+// Sub-scans of the loaded faces (sorted by scan, then face), vertices by id.
+struct SubScans {
+  std::vector<ScanMesh> scans;
+  std::vector<uint32_t> scan_of;
+  std::vector<std::vector<VertexRef>> vertex_of;  // per sub-scan vertex
+};
+
+SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
+  SubScans out;
+  std::vector<VertexRef> used;
+  for (size_t i = 0; i < faces.size();) {
+    const uint32_t s = faces[i].scan;
+    size_t j = i;
+    while (j < faces.size() && faces[j].scan == s) ++j;
+    used.clear();
+    for (size_t k = i; k < j; ++k)
+      for (const VertexRef& v : faces[k].v) used.push_back(v);
+    auto by_gid = [](const VertexRef& a, const VertexRef& b) { return a.rec->gid < b.rec->gid; };
+    std::sort(used.begin(), used.end(), by_gid);
+    used.erase(std::unique(used.begin(), used.end(),
+                           [](const VertexRef& a, const VertexRef& b) {
+                             return a.rec->gid == b.rec->gid;
+                           }),
+               used.end());
+    const ScanInfo& info = c.scans[s];
+    ScanMesh sub;
+    sub.file = info.file;
+    sub.position_type = info.position_type;
+    sub.sensor = info.sensor;
+    sub.positions.reserve(used.size());
+    for (const VertexRef& v : used) sub.positions.push_back(position(*v.rec));
+    size_t offset = 0;
+    for (const auto& [name, type] : info.attributes) {
+      AttributeColumn col{name, type, {}};
+      const size_t w = scalarSize(type);
+      col.bytes.resize(used.size() * w);
+      for (size_t n = 0; n < used.size(); ++n)
+        std::copy_n(used[n].attributes + offset, w, col.bytes.data() + n * w);
+      offset += w;
+      sub.attributes.push_back(std::move(col));
+    }
+    auto local = [&](const VertexRef& v) {
+      return static_cast<uint32_t>(std::lower_bound(used.begin(), used.end(), v, by_gid) -
+                                   used.begin());
+    };
+    sub.triangles.reserve(j - i);
+    for (size_t k = i; k < j; ++k)
+      sub.triangles.push_back({local(faces[k].v[0]), local(faces[k].v[1]), local(faces[k].v[2])});
+    out.scans.push_back(std::move(sub));
+    out.scan_of.push_back(s);
+    out.vertex_of.push_back(used);
+    i = j;
+  }
+  return out;
+}
+
+class TileFuser {
+ public:
+  explicit TileFuser(const TileContext& c) : c_(c) {}
+
+  TileOutcome fuse(uint64_t morton, bool want_vertices) const {
+    TileOutcome out;
+    const TileCoord coord = tileOfMorton(morton);
+    double halo = c_.halo;
+    for (int attempt = 0;; ++attempt) {
+      bool trusted = false;
+      out.hold.clear();
+      out.status = fuseOnce(coord, halo, out, trusted);
+      ++out.runs;
+      out.halo = halo;
+      if (!out.status.isOk()) return out;
+      if (trusted) break;
+      if (attempt >= c_.tiled.max_halo_doublings) {
+        out.status = Status::internal(
+            "tile " + std::to_string(coord.x) + "," + std::to_string(coord.y) + "," +
+            std::to_string(coord.z) + ": a reduce decision depends on faces farther than " +
+            std::to_string(halo) + " m; allow more halo doublings or give a wider --halo");
+        return out;
+      }
+      out.widened = true;
+      halo *= 2;
+    }
+    if (want_vertices) collectVertices(out);
+    return out;
+  }
+
+ private:
+  // The vertices the kept faces use, from the loaded inputs.
+  void collectVertices(TileOutcome& out) const {
+    std::vector<uint64_t> gids;
+    for (const FusedFace& f : out.faces) gids.insert(gids.end(), f.v.begin(), f.v.end());
+    std::sort(gids.begin(), gids.end());
+    gids.erase(std::unique(gids.begin(), gids.end()), gids.end());
+    out.vertices.reserve(gids.size());
+    for (uint64_t g : gids) {
+      VertexRef ref = lookup(g);
+      const uint32_t stride = c_.scans[scanOf(g)].attributeStride();
+      out.vertices.push_back({g, ref.rec->x, ref.rec->y, ref.rec->z, ref.rec->source,
+                              std::string_view(reinterpret_cast<const char*>(ref.attributes),
+                                               stride)});
+    }
+  }
+  VertexRef lookup(uint64_t gid) const {
+    for (const TileInput* in : hood_.chunks())
+      if (in->scan == scanOf(gid))
+        if (VertexRef r = Neighbourhood::find(*in, gid); r.rec) return r;
+    return {};  // unreachable: every face's vertices are in its chunk
+  }
+
+  Status fuseOnce(const TileCoord& coord, double halo, TileOutcome& out, bool& trusted) const {
+    const uint64_t morton = mortonCode(coord);
+    const Aabb core = c_.lattice.box(coord);
+    const Aabb region = core.inflated(halo);
+    MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, halo, region, out.hold));
+    std::vector<LoadedFace> faces;
+    out.owned_inputs = 0;
+    for (const TileInput* in : hood_.chunks()) {
+      for (const TileFaceRecord& f : in->faces) {
+        LoadedFace lf{f.scan, f.face, {}};
+        Aabb box;
+        for (int k = 0; k < 3; ++k) {
+          lf.v[k] = Neighbourhood::find(*in, f.v[k]);
+          if (!lf.v[k].rec)
+            return Status::invalid("tile input of scan " + std::to_string(f.scan) + ": face " +
+                                   std::to_string(f.face) + " uses a vertex it does not hold");
+          box.extend(position(*lf.v[k].rec));
+        }
+        if (box.overlaps(region)) faces.push_back(lf);
+      }
+    }
+    std::sort(faces.begin(), faces.end(), [](const LoadedFace& a, const LoadedFace& b) {
+      return a.scan != b.scan ? a.scan < b.scan : a.face < b.face;
+    });
+    out.loaded = std::max<uint64_t>(out.loaded, faces.size());
+    out.faces.clear();
+    out.created = 0;
+    auto gidOf = [](const VertexRef& v) { return v.rec->gid; };
+    auto ownedBy = [&](const std::array<std::pair<uint64_t, Vec3>, 3>& v) {
+      return mortonCode(c_.lattice.tileOf(ownerPoint(v)));
+    };
+    auto corners = [&](const LoadedFace& f) {
+      return std::array<std::pair<uint64_t, Vec3>, 3>{
+          std::pair{gidOf(f.v[0]), position(*f.v[0].rec)},
+          std::pair{gidOf(f.v[1]), position(*f.v[1].rec)},
+          std::pair{gidOf(f.v[2]), position(*f.v[2].rec)}};
+    };
+    for (const LoadedFace& f : faces) out.owned_inputs += ownedBy(corners(f)) == morton;
+    SubScans sub = restrict(c_, faces);
+    if (sub.scans.size() < 2) {
+      // One scan only: nothing to reduce or merge; every owned face stays.
+      for (const LoadedFace& f : faces)
+        if (ownedBy(corners(f)) == morton)
+          out.faces.push_back({{gidOf(f.v[0]), gidOf(f.v[1]), gidOf(f.v[2])},
+                               static_cast<int32_t>(f.scan)});
+      trusted = true;
+      return Status::ok();
+    }
+    FuseReport report;
+    auto run = runFusion(sub.scans, c_.options, report);
+    if (!run.isOk()) return run.status();
+    const FusionProblem& p = run->problem;
+    auto ref = [&](uint32_t v) -> const VertexRef& {
+      const uint32_t k = p.vertex_scan[v];
+      return sub.vertex_of[k][v - run->offsets[k]];
+    };
+    auto gid = [&](uint32_t v) { return ref(v).rec->gid; };
+    auto tileOfTriangle = [&](const Triangle& t) {
+      return ownedBy({std::pair{gid(t[0]), p.positions[t[0]]},
+                      std::pair{gid(t[1]), p.positions[t[1]]},
+                      std::pair{gid(t[2]), p.positions[t[2]]}});
+    };
+    // A created triangle whose owner point lies in a tile without input faces (a tile inside
+    // a gap) goes to the tile owning the first input face of its vertex of smallest id.
+    auto ownedCreated = [&](const Triangle& t) {
+      const uint64_t tile = tileOfTriangle(t);
+      if (c_.hasTile(tile)) return tile == morton;
+      uint32_t first = t[0];
+      for (uint32_t v : t)
+        if (gid(v) < gid(first)) first = v;
+      return ref(first).rec->first_tile == morton;
+    };
+    // Vertices all of whose faces are loaded.
+    std::vector<uint8_t> vertex_complete(p.vertexCount(), 0);
+    {
+      std::vector<uint32_t> loaded_degree(p.vertexCount(), 0);
+      for (const Triangle& t : p.faces)
+        for (uint32_t v : t) ++loaded_degree[v];
+      for (uint32_t v = 0; v < p.vertexCount(); ++v)
+        vertex_complete[v] = loaded_degree[v] == ref(v).rec->degree;
+    }
+    std::vector<uint8_t> owned(p.faceCount(), 0), checked(p.faceCount(), 0);
+    {
+      std::vector<uint8_t> near_owned(p.vertexCount(), 0);
+      for (uint32_t f = 0; f < p.faceCount(); ++f) {
+        owned[f] = tileOfTriangle(p.faces[f]) == morton;
+        if (owned[f])
+          for (uint32_t v : p.faces[f]) near_owned[v] = 1;
+      }
+      for (uint32_t f = 0; f < p.faceCount(); ++f)
+        for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
+    }
+    trusted = decisionsTrusted(*run, region, vertex_complete, checked);
+    if (!trusted) return Status::ok();
+
+    for (uint32_t f = 0; f < p.faceCount(); ++f) {
+      if (run->reduce.fate[f] != FaceFate::kKept || !owned[f]) continue;
+      const Triangle& t = p.faces[f];
+      out.faces.push_back(
+          {{gid(t[0]), gid(t[1]), gid(t[2])}, static_cast<int32_t>(sub.scan_of[p.face_scan[f]])});
+    }
+    for (const Triangle& t : run->merge.created) {
+      if (!ownedCreated(t)) continue;
+      out.faces.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, -1});
+      ++out.created;
+    }
+    return Status::ok();
+  }
+
+  // No decision kept from this run (faces `checked`: owned, or sharing a vertex with an owned
+  // face) may lean on what the halo cut off. A face is uncertain from the start if a face
+  // within minGap of it may be missing (its box grown by minGap leaves the region) or if its
+  // quality may be (a vertex within its quality rings lost faces); with uncertain quality its
+  // place in the priority order is uncertain too. Then, in priority order, a face reduce kept
+  // is tainted if a tainted redundant partner could rank above it (its deletion was needed); a
+  // face reduce deleted is tainted if every kept redundant partner above it is tainted (one
+  // certain one suffices). A face the bow-tie repair dropped was kept by reduce and counts as
+  // kept here.
+  bool decisionsTrusted(const FusionRun& run, const Aabb& region,
+                        const std::vector<uint8_t>& vertex_complete,
+                        const std::vector<uint8_t>& checked) const {
+    const FusionOptions& options = c_.options;
+    const FusionProblem& p = run.problem;
+    const FaceFrames& frames = run.frames;
+    const std::vector<uint32_t>& order = run.reduce.order;
+    const std::vector<FaceFate>& fate = run.reduce.fate;
+    const uint32_t n = p.faceCount();
+    // quality_ok[f]: every vertex within quality_rings - 1 rings of f is complete.
+    std::vector<uint8_t> quality_ok(n, 1);
+    if (options.quality_rings > 0) {
+      for (uint32_t f = 0; f < n; ++f)
+        for (uint32_t v : p.faces[f]) quality_ok[f] &= vertex_complete[v];
+      std::vector<uint8_t> vertex_ok(p.vertexCount());
+      for (int k = 1; k < options.quality_rings; ++k) {
+        std::fill(vertex_ok.begin(), vertex_ok.end(), 1);
+        for (uint32_t f = 0; f < n; ++f)
+          for (uint32_t v : p.faces[f]) vertex_ok[v] &= quality_ok[f];
+        for (uint32_t f = 0; f < n; ++f)
+          for (uint32_t v : p.faces[f]) quality_ok[f] &= vertex_ok[v];
+      }
+    }
+    std::vector<uint32_t> rank(n, kNoIndex);
+    for (uint32_t i = 0; i < order.size(); ++i) rank[order[i]] = i;
+    // A checked face that is no candidate has no other scan's face within reach of its box;
+    // certain only if none can be missing.
+    for (uint32_t f = 0; f < n; ++f)
+      if (checked[f] && rank[f] == kNoIndex &&
+          !contains(region, frames.box(p, f).inflated(options.min_gap)))
+        return false;
+    std::vector<uint8_t> tainted(n, 0), uncertain_rank(n, 0);
+    const double cell = faceGridCell(options.min_gap, frames);
+    Aabb bounds;
+    for (uint32_t f : order) bounds.extend(frames.box(p, f));
+    BoxGrid taint_grid;
+    taint_grid.reset(bounds.inflated(options.min_gap), cell);
+    auto taint = [&](uint32_t f) {
+      tainted[f] = 1;
+      taint_grid.insert(f, frames.box(p, f), p.face_scan[f]);
+    };
+    for (uint32_t f : order) {
+      uncertain_rank[f] = !quality_ok[f];
+      if (!quality_ok[f] || !contains(region, frames.box(p, f).inflated(options.min_gap)))
+        taint(f);
+    }
+    const RedundancyTest test(p, frames, options);
+    // Redundant, with the pair in priority order as reduce tests it.
+    auto redundant = [&](uint32_t a, uint32_t b) {
+      return rank[a] < rank[b] ? test.redundant(a, b) : test.redundant(b, a);
+    };
+    BoxGrid all;  // every candidate face, built when first needed
+    bool all_built = false;
+    for (uint32_t rf = 0; rf < order.size(); ++rf) {
+      const uint32_t f = order[rf];
+      if (tainted[f]) continue;
+      const bool kept = fate[f] != FaceFate::kRedundant;
+      const Aabb query = frames.box(p, f).inflated(options.min_gap);
+      bool t = false;
+      taint_grid.forEachOverlapping(query, [&](BoxGrid::Hit h) {
+        const uint32_t g = h.id;
+        if (t || h.tag == p.face_scan[f]) return;
+        if (kept) {
+          t = (rank[g] < rf || uncertain_rank[g]) && redundant(f, g);
+        } else {
+          t = rank[g] < rf && fate[g] != FaceFate::kRedundant && redundant(f, g);
+        }
+      });
+      if (t && !kept) {
+        // A tainted kept partner above f: f is still certain if a certain one is too.
+        if (!all_built) {
+          std::vector<uint32_t> tags(order.size());
+          for (uint32_t i = 0; i < order.size(); ++i) tags[i] = p.face_scan[order[i]];
+          all.buildWith(
+              static_cast<uint32_t>(order.size()),
+              [&](uint32_t i) { return frames.box(p, order[i]); }, tags, cell, order);
+          all_built = true;
+        }
+        all.forEachOverlapping(query, [&](BoxGrid::Hit h) {
+          const uint32_t g = h.id;
+          if (!t || h.tag == p.face_scan[f]) return;
+          if (rank[g] < rf && !tainted[g] && fate[g] != FaceFate::kRedundant && redundant(f, g))
+            t = false;
+        });
+      }
+      if (t) taint(f);
+    }
+    for (uint32_t f : order)
+      if (tainted[f] && checked[f]) return false;
+    return true;
+  }
+
+  const TileContext& c_;
+  mutable Neighbourhood hood_;
+};
+
+}  // namespace
+
+TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices) {
+  return TileFuser(context).fuse(morton, want_vertices);
+}
+
+Status runTiles(const TileContext& context, const std::vector<uint64_t>& todo, int threads,
+                bool want_vertices, const std::function<bool(uint64_t, TileOutcome&)>& done) {
+  Status failure;
+  std::atomic<bool> stop{false};
+  size_t next = 0;
+  struct Item {
+    uint64_t morton = 0;
+    TileOutcome outcome;
+  };
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_pipeline(
+        static_cast<size_t>(2 * threads),
+        tbb::make_filter<void, uint64_t>(tbb::filter_mode::serial_in_order,
+                                         [&](tbb::flow_control& fc) -> uint64_t {
+                                           if (stop || next == todo.size()) {
+                                             fc.stop();
+                                             return 0;
+                                           }
+                                           return todo[next++];
+                                         }) &
+            tbb::make_filter<uint64_t, std::shared_ptr<Item>>(
+                tbb::filter_mode::parallel,
+                [&](uint64_t m) {
+                  auto item = std::make_shared<Item>();
+                  item->morton = m;
+                  if (!stop) item->outcome = fuseTile(context, m, want_vertices);
+                  return item;
+                }) &
+            tbb::make_filter<std::shared_ptr<Item>, void>(
+                tbb::filter_mode::serial_out_of_order, [&](const std::shared_ptr<Item>& item) {
+                  if (stop) return;
+                  if (!item->outcome.status.isOk()) {
+                    failure = item->outcome.status;
+                    stop = true;
+                    return;
+                  }
+                  if (!done(item->morton, item->outcome)) stop = true;
+                }));
+  });
+  return failure;
+}
+
+}  // namespace meshfuse::engine

@@ -1,0 +1,98 @@
+// What the in-memory and the stored tiled engines share (DESIGN "Tiling rules"): the scan
+// table, bucketing a scan's triangles into tile inputs, and fusing one tile from the inputs of
+// the tiles around it. The two engines differ only in where tile inputs live (a map in memory,
+// or the RocksDB tile store) and where results go.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "meshfuse/common/status.h"
+#include "meshfuse/engine/tiled_fusion.h"
+#include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/mesh/scan_mesh.h"
+#include "meshfuse/store/tile_store.h"
+#include "meshfuse/tiling/tiling.h"
+
+namespace meshfuse::engine {
+
+// One (repaired) input scan without its data: what a tile needs to rebuild a piece of it, and
+// what the output header and the report need.
+struct ScanInfo {
+  std::string file;
+  uint32_t vertices = 0;
+  uint64_t triangles = 0;         // after input repair
+  uint64_t repaired_dropped = 0;  // faces input repair dropped
+  std::array<ScalarType, 3> position_type{ScalarType::kFloat32, ScalarType::kFloat32,
+                                          ScalarType::kFloat32};
+  Sensor sensor;
+  std::vector<std::pair<std::string, ScalarType>> attributes;  // in the scan's order
+  uint32_t attributeStride() const;
+};
+ScanInfo scanInfo(const ScanMesh& repaired, uint64_t repaired_dropped);
+
+// The scan table as JSON (doubles round-trip exactly).
+std::string encodeScanTable(const std::vector<ScanInfo>& scans);
+Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text);
+
+// Drops what fuseScans drops before fusing (zero-area and non-manifold faces); returns how
+// many faces went.
+uint64_t repairForFusion(ScanMesh& scan);
+
+// Tile size and halo for these scans (a sample of the job): TiledOptions' values, or the
+// defaults from the scans' mean triangle area and median edge.
+std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
+                                       const FusionOptions& options, const TiledOptions& tiled);
+
+// Buckets a repaired scan's triangles by owner tile: one TileInput per tile (several for a tile
+// with more than max_chunk_faces), emitted in Morton order, faces in scan order, vertices by
+// id. Fails on a triangle beyond the lattice's coordinate limit.
+Status bucketScan(const ScanMesh& scan, uint32_t scan_id, const TileLattice& lattice,
+                  const std::function<Status(uint64_t morton, TileInput&& input)>& emit,
+                  uint32_t max_chunk_faces = 1u << 20);
+
+// A tile's inputs (all chunks), shared so a cache can hand the same ones to several workers.
+using TileChunks = std::shared_ptr<const std::vector<TileInput>>;
+using TileLoader = std::function<Result<TileChunks>(uint64_t morton)>;
+
+struct TileContext {
+  TileLattice lattice{1};
+  FusionOptions options;
+  TiledOptions tiled;
+  double halo = 0;
+  double max_reach = 0;             // the largest reach of any tile input
+  std::vector<ScanInfo> scans;      // by scan id
+  std::vector<uint64_t> tiles;      // Morton codes of the tiles holding inputs, ascending
+  TileLoader load;
+  bool hasTile(uint64_t morton) const;
+};
+
+struct TileOutcome {
+  Status status;
+  std::vector<FusedFace> faces;       // owned, kept and created
+  std::vector<StoredVertex> vertices;  // the vertices `faces` use, by gid (views into `hold`)
+  std::vector<TileChunks> hold;
+  uint32_t runs = 0;
+  double halo = 0;  // of the last run
+  uint64_t loaded = 0, created = 0, owned_inputs = 0;
+  bool widened = false;
+};
+
+// Fuses one tile: loads the inputs of the tiles around it, fuses core + halo, checks that the
+// decisions it keeps are those of the in-core fusion (widening the halo if not) and keeps what
+// it owns. want_vertices: fill TileOutcome::vertices.
+TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices);
+
+// Runs fuseTile over `todo` (Morton codes) on `threads` workers with at most 2 x threads tiles
+// in flight, in order of the list; `done` is called once per tile, from one thread at a time,
+// in completion order; a false return (or a failed outcome) stops issuing tiles.
+Status runTiles(const TileContext& context, const std::vector<uint64_t>& todo, int threads,
+                bool want_vertices, const std::function<bool(uint64_t, TileOutcome&)>& done);
+
+}  // namespace meshfuse::engine
