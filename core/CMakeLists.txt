@@ -7,6 +7,7 @@ add_library(meshfuse_core STATIC
   meshfuse/geometry/triangle_geometry.cpp
   meshfuse/geometry/uniform_grid.cpp
   meshfuse/geometry/box_grid.cpp
+  meshfuse/io/atomic_file.cpp
   meshfuse/io/ply_reader.cpp
   meshfuse/io/conf_reader.cpp
   meshfuse/io/fused_ply_writer.cpp

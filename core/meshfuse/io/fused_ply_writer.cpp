@@ -1,15 +1,11 @@
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/common/huge_pages.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <bit>
-#include <cerrno>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <memory>
 
 namespace meshfuse {
@@ -125,33 +121,6 @@ Status writeScanPly(const std::string& path, const ScanMesh& scan, const PlyWrit
     w.putFace(idx, nullptr);
   }
   return writeFileAtomically(path, out);
-}
-
-Status writeFileAtomically(const std::string& path, const std::string& bytes) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  // Built by appending: GCC 12 warns falsely (-Wrestrict, PR105329) on "." + std::string&&.
-  std::string tmp_name(1, '.');
-  tmp_name += target.filename().string();
-  tmp_name += ".tmp.";
-  tmp_name += std::to_string(::getpid());
-  const fs::path tmp = target.parent_path() / tmp_name;
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) return Status::ioError(path + ": cannot create: " + std::strerror(errno));
-  const bool wrote = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  const int werr = errno;
-  const bool closed = std::fclose(f) == 0;
-  if (!wrote || !closed) {
-    std::remove(tmp.c_str());
-    return Status::ioError(path + ": write failed: " + std::strerror(wrote ? errno : werr));
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    return Status::ioError(path + ": cannot rename into place: " + ec.message());
-  }
-  return Status::ok();
 }
 
 Status writeFusedPly(const std::string& path, const std::vector<ScanMesh>& scans,

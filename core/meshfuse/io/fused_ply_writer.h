@@ -15,6 +15,7 @@
 
 #include "meshfuse/common/status.h"
 #include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/io/atomic_file.h"  // writeFileAtomically: its callers include this header
 #include "meshfuse/mesh/scan_mesh.h"
 
 namespace meshfuse {
@@ -32,8 +33,5 @@ Status writeFusedPly(const std::string& path, const std::vector<ScanMesh>& scans
 // Writes one scan as it is held: x y z, its vertex attributes, faces as triangles (no
 // provenance columns). Used for fixtures and by tools that prepare inputs.
 Status writeScanPly(const std::string& path, const ScanMesh& scan, const PlyWriteOptions& options);
-
-// Writes `bytes` to path via a temporary file in the same folder and an atomic rename.
-Status writeFileAtomically(const std::string& path, const std::string& bytes);
 
 }  // namespace meshfuse

@@ -8,10 +8,7 @@
 // actually read, so a lying header cannot make the reader reserve gigabytes.
 #include "meshfuse/io/ptx.h"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cerrno>
 #include <charconv>
@@ -21,6 +18,8 @@
 #include <filesystem>
 #include <limits>
 #include <string_view>
+
+#include "meshfuse/io/atomic_file.h"
 
 namespace meshfuse {
 namespace {
@@ -1255,25 +1254,14 @@ Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path, bo
 
 Result<std::unique_ptr<PtxWriter>> PtxWriter::create(const std::string& path,
                                                      const PtxWriteOptions& options) {
-  namespace fs = std::filesystem;
   if (options.fixed_decimals && (*options.fixed_decimals < PtxWriteOptions::kMinFixedDecimals ||
                                  *options.fixed_decimals > PtxWriteOptions::kMaxFixedDecimals))
     return Status::invalid(path + ": fixed_decimals " + std::to_string(*options.fixed_decimals) +
                            " outside " + std::to_string(PtxWriteOptions::kMinFixedDecimals) + ".." +
                            std::to_string(PtxWriteOptions::kMaxFixedDecimals));
-  static std::atomic<uint64_t> counter{0};
-  const fs::path target(path);
-  // Built by appending: GCC 12 warns falsely (-Wrestrict, PR105329) on "." + std::string&&.
-  std::string tmp_name(1, '.');
-  tmp_name += target.filename().string();
-  tmp_name += ".tmp.";
-  tmp_name += std::to_string(::getpid());
-  tmp_name += '.';
-  tmp_name += std::to_string(counter++);
-  const std::string tmp = (target.parent_path() / tmp_name).string();
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) return Status::ioError(path + ": cannot create: " + std::strerror(errno));
-  std::setvbuf(f, nullptr, _IONBF, 0);  // the writer buffers
+  std::string tmp;
+  FILE* f = nullptr;
+  MESHFUSE_RETURN_IF_ERROR(openTemporary(path, tmp, f));  // unbuffered: the writer buffers
   return std::unique_ptr<PtxWriter>(std::make_unique<PtxFileWriter>(path, tmp, f, options));
 }
 
