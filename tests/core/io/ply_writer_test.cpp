@@ -1,5 +1,6 @@
 // PLY writers: the exact bytes of a tiny scan (ascii and binary), the fused output's columns,
-// provenance and face remapping, and the atomic write that never leaves a partial file.
+// provenance and face remapping, the atomic write that never leaves a partial file, and the
+// streaming writer: the same bytes as writeFusedPly, and refused rows or counts leave nothing.
 #include "meshfuse/io/fused_ply_writer.h"
 
 #include <gtest/gtest.h>
@@ -214,6 +215,320 @@ TEST(PlyWriter, WriteOverAFolderFailsAndCleansUp) {
   EXPECT_NE(st.message().find("taken: cannot rename into place"), std::string::npos)
       << st.message();
   EXPECT_EQ(folderListing(dir), std::vector<std::string>{"taken"});
+}
+
+// Two inputs whose attribute sets differ: float intensity; uchar red/green/blue and a double
+// intensity (so intensity widens to double, and the first scan's colours are zeros). The second
+// is a PTX-like scan whose source vertices are not its indices.
+std::vector<ScanMesh> colourAndIntensityScans() {
+  std::vector<ScanMesh> s(2);
+  s[0].file = "grey.ply";
+  s[0].positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  s[0].attributes.push_back(column<float>("intensity", ScalarType::kFloat32, {0.5f, 0.25f, 2}));
+  s[0].triangles = {{0, 1, 2}};
+  s[1].file = "colour.ptx";
+  s[1].position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat32};
+  s[1].positions = {{0.1, 0.2, 1}, {1.5, 0.25, 1}, {0.1, 1.125, 1}, {3, 3, 3}};
+  s[1].attributes.push_back(column<uint8_t>("red", ScalarType::kUInt8, {255, 1, 2, 3}));
+  s[1].attributes.push_back(column<uint8_t>("green", ScalarType::kUInt8, {4, 5, 6, 7}));
+  s[1].attributes.push_back(column<uint8_t>("blue", ScalarType::kUInt8, {8, 9, 10, 11}));
+  s[1].attributes.push_back(column<double>("intensity", ScalarType::kFloat64, {0.1, 0.2, 0.3, 9}));
+  s[1].triangles = {{0, 1, 2}};
+  s[1].source_index = {10, 11, 13, 20};
+  return s;
+}
+
+// Vertex 3 of the second scan is not referenced: the stream below leaves it out as well.
+std::vector<FusedFace> colourAndIntensityFaces() {
+  return {{{globalVertexId(0, 0), globalVertexId(0, 1), globalVertexId(0, 2)}, 0},
+          {{globalVertexId(1, 0), globalVertexId(1, 1), globalVertexId(1, 2)}, 1},
+          {{globalVertexId(0, 1), globalVertexId(1, 1), globalVertexId(1, 0)}, -1}};
+}
+
+template <typename T>
+void pack(std::vector<unsigned char>& row, T v) {
+  const size_t at = row.size();
+  row.resize(at + sizeof(T));
+  std::memcpy(row.data() + at, &v, sizeof(T));
+}
+
+Result<std::unique_ptr<FusedPlyStream>> openStream(const std::string& path, uint64_t vertices,
+                                                   uint64_t faces, bool ascii = false) {
+  PlyWriteOptions o;
+  o.ascii = ascii;
+  std::vector<ScanColumns> cols;
+  for (const ScanMesh& s : twoScans()) cols.push_back(scanColumns(s));
+  return FusedPlyStream::create(path, cols, vertices, faces, o);
+}
+
+// Adds `n` rows of the first of twoScans() (its packed row is one uchar intensity).
+Status addVertices(FusedPlyStream& out, uint32_t n) {
+  const unsigned char intensity = 7;
+  for (uint32_t v = 0; v < n; ++v)
+    MESHFUSE_RETURN_IF_ERROR(out.addVertex(0, {double(v), 0, 0}, &intensity, v));
+  return Status::ok();
+}
+
+// A binary stream over twoScans() declared with `vertices` and `faces` rows and holding `added`
+// vertices; null (and a failure recorded) if that goes wrong.
+std::unique_ptr<FusedPlyStream> streamWith(const std::string& path, uint64_t vertices,
+                                           uint64_t faces, uint32_t added) {
+  auto s = openStream(path, vertices, faces);
+  if (!s.isOk()) {
+    ADD_FAILURE() << s.status().message();
+    return nullptr;
+  }
+  if (const Status st = addVertices(*s.value(), added); !st.isOk()) {
+    ADD_FAILURE() << st.message();
+    return nullptr;
+  }
+  return std::move(s).value();
+}
+
+void expectRefused(const Status& st, const std::string& path, const std::string& what) {
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(st.message().rfind(path + ": ", 0), 0u) << st.message();
+  EXPECT_NE(st.message().find(what), std::string::npos) << st.message();
+}
+
+// After a refused row the stream is spent: finish() fails too, and the folder holds nothing.
+void expectSpent(FusedPlyStream& s, const std::string& dir) {
+  EXPECT_FALSE(s.finish().isOk());
+  EXPECT_TRUE(folderListing(dir).empty());
+}
+
+TEST(FusedPlyStream, ScanColumnsAndStrideFollowTheScan) {
+  const auto scans = colourAndIntensityScans();
+  const ScanColumns c = scanColumns(scans[1]);
+  EXPECT_EQ(c.file, "colour.ptx");
+  EXPECT_EQ(c.position_type, scans[1].position_type);
+  using Col = std::pair<std::string, ScalarType>;
+  EXPECT_EQ(c.attributes, (std::vector<Col>{{"red", ScalarType::kUInt8},
+                                            {"green", ScalarType::kUInt8},
+                                            {"blue", ScalarType::kUInt8},
+                                            {"intensity", ScalarType::kFloat64}}));
+  EXPECT_EQ(attributeStride(c), 11u);
+  EXPECT_EQ(attributeStride(scanColumns(scans[0])), 4u);
+}
+
+TEST(FusedPlyStream, RowsGiveTheBytesOfWriteFusedPly) {
+  const std::string dir = testing::scratchDir();
+  const auto scans = colourAndIntensityScans();
+  std::vector<ScanColumns> cols;
+  for (const ScanMesh& s : scans) cols.push_back(scanColumns(s));
+  for (bool ascii : {false, true}) {
+    SCOPED_TRACE(ascii ? "ascii" : "binary");
+    PlyWriteOptions o;
+    o.ascii = ascii;
+    o.comments = {"two attribute sets"};
+    const std::string whole = dir + "/whole.ply", streamed = dir + "/streamed.ply";
+    ASSERT_TRUE(writeFusedPly(whole, scans, colourAndIntensityFaces(), o).isOk());
+
+    auto stream = FusedPlyStream::create(streamed, cols, 6, 3, o);
+    ASSERT_TRUE(stream.isOk()) << stream.status().message();
+    FusedPlyStream& out = *stream.value();
+    const float grey[] = {0.5f, 0.25f, 2};
+    for (uint32_t v = 0; v < 3; ++v) {
+      std::vector<unsigned char> row;
+      pack(row, grey[v]);
+      ASSERT_TRUE(out.addVertex(0, scans[0].positions[v], row.data(), v).isOk());
+    }
+    const uint8_t rgb[3][3] = {{255, 4, 8}, {1, 5, 9}, {2, 6, 10}};
+    const double intensity[] = {0.1, 0.2, 0.3};
+    const uint32_t source[] = {10, 11, 13};
+    for (uint32_t v = 0; v < 3; ++v) {
+      std::vector<unsigned char> row;
+      for (uint8_t c : rgb[v]) pack(row, c);
+      pack(row, intensity[v]);
+      ASSERT_EQ(row.size(), attributeStride(cols[1]));
+      ASSERT_TRUE(out.addVertex(1, scans[1].positions[v], row.data(), source[v]).isOk());
+    }
+    ASSERT_TRUE(out.addFace({0, 1, 2}, 0).isOk());
+    ASSERT_TRUE(out.addFace({3, 4, 5}, 1).isOk());
+    ASSERT_TRUE(out.addFace({1, 4, 3}, -1).isOk());
+    ASSERT_TRUE(out.finish().isOk());
+    EXPECT_EQ(slurp(streamed), slurp(whole));
+
+    // And what the columns hold: intensity widened to double, no colour in the grey scan.
+    auto back = readPly(streamed);
+    ASSERT_TRUE(back.isOk()) << back.status().message();
+    const AttributeColumn* in = back->attribute("intensity");
+    const AttributeColumn* red = back->attribute("red");
+    const AttributeColumn* src = back->attribute("source_vertex");
+    ASSERT_TRUE(in && red && src);
+    EXPECT_EQ(in->type, ScalarType::kFloat64);
+    EXPECT_EQ(in->value(1), 0.25);
+    EXPECT_EQ(in->value(3), 0.1);
+    EXPECT_EQ(red->value(0), 0);
+    EXPECT_EQ(red->value(3), 255);
+    EXPECT_EQ(src->value(5), 13);
+  }
+}
+
+TEST(FusedPlyStream, ManyRowsCrossTheFlushesIntact) {
+  // Several buffer flushes (each a few MB); the file must be exactly header + every row.
+  const std::string dir = testing::scratchDir();
+  const uint32_t n = 300000, faces = 100000;
+  ScanColumns c;
+  c.file = "big.ply";
+  for (bool ascii : {false, true}) {
+    SCOPED_TRACE(ascii ? "ascii" : "binary");
+    const std::string path = dir + "/big.ply";
+    PlyWriteOptions o;
+    o.ascii = ascii;
+    auto stream = FusedPlyStream::create(path, {c}, n, faces, o);
+    ASSERT_TRUE(stream.isOk()) << stream.status().message();
+    BodyWriter body(ascii ? Encoding::kAscii : Encoding::kLittle);
+    for (uint32_t v = 0; v < n; ++v) {
+      // Values below 1e5, which to_chars and %g spell alike.
+      const Vec3 p{v % 1000 + 0.5, double(v / 1000), -double(v % 7)};
+      ASSERT_TRUE(stream.value()->addVertex(0, p, nullptr, v * 2).isOk());
+      body.put(float(p.x)).put(float(p.y)).put(float(p.z)).put(uint32_t{0}).put(v * 2).endLine();
+    }
+    for (uint32_t f = 0; f < faces; ++f) {
+      const std::array<uint32_t, 3> idx{f, n - 1 - f, (f * 7) % n};
+      const int32_t scan = f % 3 == 0 ? -1 : 0;
+      ASSERT_TRUE(stream.value()->addFace(idx, scan).isOk());
+      body.put(uint8_t{3});
+      for (uint32_t i : idx) body.put(int32_t(i));
+      body.put(scan).endLine();
+    }
+    ASSERT_TRUE(stream.value()->finish().isOk());
+    const std::string header = std::string("ply\nformat ") +
+                               (ascii ? "ascii" : "binary_little_endian") +
+                               " 1.0\ncomment written by meshfuse\ncomment input 0 big.ply\n"
+                               "element vertex 300000\nproperty float x\nproperty float y\n"
+                               "property float z\nproperty uint scan_id\n"
+                               "property uint source_vertex\nelement face 100000\n"
+                               "property list uchar int vertex_indices\nproperty int scan_id\n"
+                               "end_header\n";
+    const std::string text = slurp(path);
+    ASSERT_GT(text.size(), size_t{6} << 20);
+    EXPECT_TRUE(text == header + body.str());  // not EXPECT_EQ: a diff of 6 MB helps nobody
+    EXPECT_EQ(folderListing(dir), std::vector<std::string>{"big.ply"});
+  }
+}
+
+TEST(FusedPlyStream, WrongCountsAreRefusedAndLeaveNoFile) {
+  const std::string dir = testing::scratchDir();
+  const std::string path = dir + "/out.ply";
+  {
+    auto s = streamWith(path, 3, 0, 2);
+    ASSERT_TRUE(s);
+    expectRefused(s->finish(), path, "2 of 3 vertices and 0 of 0 faces were added");
+    EXPECT_TRUE(folderListing(dir).empty());  // at once, not only when the stream goes
+  }
+  {
+    auto s = streamWith(path, 3, 1, 3);
+    ASSERT_TRUE(s);
+    expectRefused(s->finish(), path, "3 of 3 vertices and 0 of 1 faces were added");
+  }
+  {
+    auto s = streamWith(path, 2, 0, 2);
+    ASSERT_TRUE(s);
+    expectRefused(addVertices(*s, 1), path, "vertex 2: more than the 2 declared");
+    // The first error sticks: finish() reports it and writes nothing.
+    expectRefused(s->finish(), path, "vertex 2: more than the 2 declared");
+  }
+  {
+    auto s = streamWith(path, 3, 1, 3);
+    ASSERT_TRUE(s);
+    ASSERT_TRUE(s->addFace({0, 1, 2}, 0).isOk());
+    expectRefused(s->addFace({0, 1, 2}, 0), path, "face 1: more than the 1 declared");
+    expectSpent(*s, dir);
+  }
+}
+
+TEST(FusedPlyStream, DestroyedWithoutFinishLeavesTheOutputAlone) {
+  const std::string dir = testing::scratchDir();
+  const std::string path = dir + "/out.ply";
+  {
+    auto s = streamWith(path, 3, 0, 3);
+    ASSERT_TRUE(s);
+    const auto names = folderListing(dir);
+    ASSERT_EQ(names.size(), 1u);  // the temporary file, beside the output
+    EXPECT_EQ(names[0].rfind(".out.ply.tmp.", 0), 0u) << names[0];
+  }
+  EXPECT_TRUE(folderListing(dir).empty());
+
+  // An existing output is neither replaced nor removed.
+  ASSERT_TRUE(writeFileAtomically(path, "earlier run").isOk());
+  ASSERT_TRUE(streamWith(path, 3, 0, 3));
+  EXPECT_EQ(folderListing(dir), std::vector<std::string>{"out.ply"});
+  EXPECT_EQ(slurp(path), "earlier run");
+}
+
+TEST(FusedPlyStream, TwoStreamsOfOnePathKeepApart) {
+  // Each has a temporary file of its own: the one abandoned takes nothing of the other's.
+  const std::string dir = testing::scratchDir();
+  const std::string path = dir + "/out.ply";
+  auto first = streamWith(path, 2, 0, 2);
+  auto second = streamWith(path, 1, 0, 1);
+  ASSERT_TRUE(first && second);
+  EXPECT_EQ(folderListing(dir).size(), 2u);
+  first.reset();
+  ASSERT_TRUE(second->finish().isOk());
+  EXPECT_EQ(folderListing(dir), std::vector<std::string>{"out.ply"});
+  auto back = readPly(path);
+  ASSERT_TRUE(back.isOk()) << back.status().message();
+  EXPECT_EQ(back->vertexCount(), 1u);
+}
+
+TEST(FusedPlyStream, FaceIndexOutOfRangeIsRefused) {
+  const std::string dir = testing::scratchDir();
+  const std::string path = dir + "/out.ply";
+  auto s = streamWith(path, 3, 1, 3);
+  ASSERT_TRUE(s);
+  expectRefused(s->addFace({0, 3, 1}, 0), path, "face 0: vertex index 3 out of range (3 vertices)");
+  expectSpent(*s, dir);
+}
+
+TEST(FusedPlyStream, VertexAfterFaceIsRefused) {
+  const std::string dir = testing::scratchDir();
+  const std::string path = dir + "/out.ply";
+  auto s = streamWith(path, 3, 1, 3);
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(s->addFace({0, 1, 2}, -1).isOk());
+  expectRefused(addVertices(*s, 1), path, "vertex 3 after a face");
+  expectSpent(*s, dir);
+}
+
+TEST(FusedPlyStream, FaceBeforeTheLastVertexIsRefused) {
+  const std::string path = testing::scratchDir() + "/out.ply";
+  auto s = streamWith(path, 3, 1, 2);
+  ASSERT_TRUE(s);
+  expectRefused(s->addFace({0, 1, 1}, 0), path, "face 0 after only 2 of 3 vertices");
+}
+
+TEST(FusedPlyStream, ScanOutOfRangeIsRefused) {
+  const std::string path = testing::scratchDir() + "/out.ply";
+  const unsigned char row[16] = {};
+  auto s = streamWith(path, 1, 1, 0);
+  ASSERT_TRUE(s);
+  expectRefused(s->addVertex(2, {0, 0, 0}, row, 0), path,
+                "vertex 0: scan 2 out of range (2 scans)");
+  for (int32_t scan : {2, -2}) {
+    auto t = streamWith(path, 1, 1, 1);
+    ASSERT_TRUE(t);
+    expectRefused(
+        t->addFace({0, 0, 0}, scan), path,
+        "face 0: scan " + std::to_string(scan) + " out of range (2 scans, -1 for created)");
+  }
+}
+
+TEST(FusedPlyStream, CreateRefusesWhatItCannotWrite) {
+  const std::string dir = testing::scratchDir();
+  PlyWriteOptions o;
+  expectRefused(FusedPlyStream::create(dir + "/out.ply", {}, 0, 0, o).status(), dir + "/out.ply",
+                "at least one input scan");
+  // Face indices are PLY int: 2^31 vertices are the most they address.
+  expectRefused(openStream(dir + "/out.ply", uint64_t{1} << 32, 1).status(), dir + "/out.ply",
+                "more than int face indices can address");
+  const Status missing = openStream(dir + "/no_such_folder/out.ply", 1, 0).status();
+  EXPECT_EQ(missing.code(), StatusCode::kIoError);
+  EXPECT_NE(missing.message().find("no_such_folder/out.ply: cannot create"), std::string::npos)
+      << missing.message();
+  EXPECT_TRUE(folderListing(dir).empty());
 }
 
 }  // namespace
