@@ -28,27 +28,37 @@ CLI::Validator numberAtLeast(double lo, bool inclusive, const char* name) {
 const CLI::Validator kNonNegative = numberAtLeast(0, true, "NONNEGATIVE");
 const CLI::Validator kPositive = numberAtLeast(0, false, "POSITIVE");
 
-int loadInputs(const char* command, std::vector<std::string> inputs, const std::string& conf,
-               const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out,
-               bool triangulate) {
-  LoadOptions load;
-  load.grid = grid;
-  load.triangulate = triangulate;
+Result<InputFiles> resolveInputs(std::vector<std::string> inputs, const std::string& conf,
+                                 const RangeGridOptions& grid, bool triangulate) {
+  InputFiles out;
+  out.load.grid = grid;
+  out.load.triangulate = triangulate;
+  out.conf = conf;
   if (!conf.empty()) {
     auto r = readConf(conf);
-    if (!r.isOk()) return fail(command, exitCodeFor(r.status()), r.status().message());
+    if (!r.isOk()) return r.status();
     out.registration = std::move(r).value();
-    load.registration = &out.registration;
     if (inputs.empty())
       for (const auto& e : out.registration.entries) inputs.push_back(out.registration.resolve(e));
   }
-  progress.beginPhase("read", inputs.size());
-  for (size_t i = 0; i < inputs.size(); ++i) {
-    // PTX scans carry their own registration; a .conf registers the PLY inputs.
-    LoadOptions this_load = load;
-    if (isPtxPath(inputs[i])) this_load.registration = nullptr;
+  out.files = std::move(inputs);
+  return out;
+}
+
+Result<std::vector<ScanMesh>> loadInputFile(const InputFiles& in, size_t i,
+                                            std::vector<LoadReport>* reports) {
+  LoadOptions load = in.load;
+  // PTX scans carry their own registration; a .conf registers the PLY inputs.
+  load.registration = in.conf.empty() || isPtxPath(in.files[i]) ? nullptr : &in.registration;
+  return loadScans(in.files[i], load, reports);
+}
+
+int loadInputFiles(const char* command, const InputFiles& files, TerminalProgress& progress,
+                   LoadedInputs& out) {
+  progress.beginPhase("read", files.files.size());
+  for (size_t i = 0; i < files.files.size(); ++i) {
     std::vector<LoadReport> reports;
-    auto scans = loadScans(inputs[i], this_load, &reports);
+    auto scans = loadInputFile(files, i, &reports);
     if (!scans.isOk()) return fail(command, exitCodeFor(scans.status()), scans.status().message());
     for (size_t k = 0; k < scans->size(); ++k) {
       out.scans.push_back(std::move((*scans)[k]));
@@ -59,7 +69,16 @@ int loadInputs(const char* command, std::vector<std::string> inputs, const std::
     progress.advance(i + 1);
   }
   progress.endPhase();
+  out.registration = files.registration;
   return 0;
+}
+
+int loadInputs(const char* command, std::vector<std::string> inputs, const std::string& conf,
+               const RangeGridOptions& grid, TerminalProgress& progress, LoadedInputs& out,
+               bool triangulate) {
+  auto files = resolveInputs(std::move(inputs), conf, grid, triangulate);
+  if (!files.isOk()) return fail(command, exitCodeFor(files.status()), files.status().message());
+  return loadInputFiles(command, *files, progress, out);
 }
 
 bool sameFile(const std::string& a, const std::string& b) {

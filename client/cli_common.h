@@ -28,6 +28,23 @@ struct LoadedInputs {
   double seconds_read = 0, seconds_triangulate = 0;
 };
 
+// The input files of a run: `inputs`, or when empty and a .conf is given, every scan it lists;
+// with the options to load each (a .conf registers PLY inputs, PTX scans carry their own).
+struct InputFiles {
+  Registration registration;
+  std::vector<std::string> files;
+  LoadOptions load;
+  std::string conf;
+};
+Result<InputFiles> resolveInputs(std::vector<std::string> inputs, const std::string& conf,
+                                 const RangeGridOptions& grid, bool triangulate = true);
+// Every scan of input file i.
+Result<std::vector<ScanMesh>> loadInputFile(const InputFiles& in, size_t i,
+                                            std::vector<LoadReport>* reports);
+
+// Loads every scan of `files` (0, or the exit code after printing the error).
+int loadInputFiles(const char* command, const InputFiles& files, TerminalProgress& progress,
+                   LoadedInputs& out);
 // Loads `inputs` (or, when empty and a .conf is given, every scan it lists). Returns 0, or the
 // exit code after printing the error. triangulate = false: points only (LoadOptions).
 int loadInputs(const char* command, std::vector<std::string> inputs, const std::string& conf,

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_common.h"
+#include "meshfuse/engine/stored_fusion.h"
 #include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/conf_reader.h"
@@ -35,6 +36,8 @@ struct FuseArgs {
   bool ascii = false, quiet = false;
   double tile_size = 0, halo = 0;
   int threads = 1;
+  std::string store, tiles_dir;
+  double store_above_gb = 2;
 };
 
 double since(std::chrono::steady_clock::time_point t0) {
@@ -42,6 +45,145 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 int fail(int code, const std::string& message) { return cli::fail("fuse", code, message); }
+
+// What identifies the inputs of a stored run: each file's name, size and modification time,
+// the .conf's, and the load options.
+std::string inputFingerprint(const InputFiles& files, const FuseArgs& a) {
+  namespace fs = std::filesystem;
+  std::string s;
+  auto add = [&](const std::string& path) {
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    const auto time = fs::last_write_time(path, ec).time_since_epoch().count();
+    s += "file " + path + " " + std::to_string(size) + " " + std::to_string(time) + "\n";
+  };
+  if (!files.conf.empty()) add(files.conf);
+  for (const auto& f : files.files) add(f);
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "grid %a %a %a", a.max_edge, a.max_edge_factor, a.max_beam_angle);
+  return s + buf;
+}
+
+double seconds(std::chrono::steady_clock::duration d) {
+  return std::chrono::duration<double>(d).count();
+}
+
+// Out of core: ingest into the store, fuse tile by tile, stream the output from the store.
+int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& files,
+              const std::string& store, bool own_store, TerminalProgress& progress,
+              std::chrono::steady_clock::time_point t_start) {
+  if (sameFile(store, a.output)) return fail(2, store + ": --store and -o name the same path");
+  StoredInputs in;
+  in.files = files.files.size();
+  in.fingerprint = inputFingerprint(files, a);
+  double read_s = 0, tri_s = 0;
+  in.load = [&](size_t i) {
+    std::vector<LoadReport> reports;
+    auto scans = loadInputFile(files, i, &reports);
+    for (const auto& r : reports) {
+      read_s += r.seconds_read;
+      tri_s += r.seconds_triangulate;
+    }
+    return scans;
+  };
+  TiledOptions to;
+  to.tile_size = a.tile_size;
+  to.halo = a.halo;
+  to.threads = a.threads;
+  StoredOutput out;
+  out.path = a.output;
+  out.tiles_dir = a.tiles_dir;
+  out.ply.ascii = a.ascii;
+  StoredReport report;
+  std::string phase;
+  auto phase_start = std::chrono::steady_clock::now();
+  const Status st = fuseStored(in, opt, to, store, out, report, [&](const TiledProgress& p) {
+    if (phase != p.phase) {
+      if (!phase.empty()) progress.endPhase();
+      phase = p.phase;
+      progress.beginPhase(phase, p.total);
+      phase_start = std::chrono::steady_clock::now();
+    }
+    if (phase == "tiles" && p.done > p.resumed) {
+      // Rate of this run's tiles; time left from the tiles still to do.
+      const double secs = seconds(std::chrono::steady_clock::now() - phase_start);
+      const double per_tile = secs / static_cast<double>(p.done - p.resumed);
+      char detail[160];
+      std::snprintf(detail, sizeof detail, "%llu/%llu tiles, %.2f M triangles/s, ETA %.0f s",
+                    (unsigned long long)p.done, (unsigned long long)p.total,
+                    static_cast<double>(p.triangles_in) / std::max(secs, 1e-9) / 1e6,
+                    per_tile * static_cast<double>(p.total - p.done));
+      progress.setDetail(detail);
+    } else {
+      progress.setDetail("");
+    }
+    progress.advance(p.done);
+    return true;
+  });
+  if (!phase.empty()) progress.endPhase();
+  if (!st.isOk()) {
+    std::string message = st.message();
+    if (own_store && st.code() != StatusCode::kInvalidArgument)
+      message += " (finished work is kept in " + store + "; the same command resumes)";
+    return fail(exitCodeFor(st), message);
+  }
+  if (own_store) {
+    std::error_code ec;
+    std::filesystem::remove_all(store, ec);
+  }
+  const TiledReport& t = report.tiles;
+  nlohmann::ordered_json j;
+  j["inputs"] = nlohmann::json::array();
+  for (const InputReport& r : report.inputs)
+    j["inputs"].push_back({{"file", r.file},
+                           {"vertices", r.vertices},
+                           {"triangles", r.triangles},
+                           {"deleted", r.deleted},
+                           {"repaired_dropped", r.repaired_dropped},
+                           {"kept", r.kept}});
+  j["created"] = {{"total", t.created}};
+  j["output"] = {{"file", a.output},
+                 {"vertices", report.output_vertices},
+                 {"faces", report.output_faces},
+                 {"tile_files", report.tile_files}};
+  j["seconds"] = {{"read", read_s},
+                  {"triangulate", tri_s},
+                  {"ingest", report.seconds_ingest},
+                  {"tiles", report.seconds_tiles},
+                  {"write", report.seconds_write},
+                  {"total", since(t_start)}};
+  j["tiles"] = {{"tile_size", t.tile_size}, {"halo", t.halo},         {"tiles", t.tiles},
+                {"runs", t.tile_runs},      {"widened", t.widened},   {"max_loaded", t.max_loaded},
+                {"loaded", t.loaded},
+                {"created", t.created},     {"threads", a.threads}};
+  j["store"] = {{"dir", store},
+                {"kept", !own_store},
+                {"bytes", report.store_bytes},
+                {"compression", report.compression},
+                {"files_ingested", report.files_ingested},
+                {"files_resumed", report.files_resumed},
+                {"tiles_fused", report.tiles_fused},
+                {"tiles_resumed", report.tiles_resumed}};
+  if (!a.stats_json.empty()) {
+    Status js = writeFileAtomically(a.stats_json, j.dump(2) + "\n");
+    if (!js.isOk()) return fail(exitCodeFor(js), js.message());
+  }
+  if (!a.quiet) {
+    uint64_t deleted = 0;
+    for (const auto& r : report.inputs) deleted += r.deleted;
+    std::fprintf(stderr,
+                 "meshfuse: %zu inputs, %llu triangles; %llu tiles of %.3g m (halo %.3g m, %llu "
+                 "resumed, %llu widened), %d threads; deleted %llu, created %llu; wrote %s (%llu "
+                 "vertices, %llu faces) in %.2f s\n",
+                 report.inputs.size(), (unsigned long long)report.input_triangles,
+                 (unsigned long long)t.tiles, t.tile_size, t.halo,
+                 (unsigned long long)report.tiles_resumed, (unsigned long long)t.widened, a.threads,
+                 (unsigned long long)deleted, (unsigned long long)t.created, a.output.c_str(),
+                 (unsigned long long)report.output_vertices,
+                 (unsigned long long)report.output_faces, since(t_start));
+  }
+  return 0;
+}
 
 int runFuse(const FuseArgs& a) {
   const auto t_start = std::chrono::steady_clock::now();
@@ -93,25 +235,47 @@ int runFuse(const FuseArgs& a) {
   grid.max_edge = a.max_edge;
   grid.max_edge_factor = a.max_edge_factor;
   grid.max_beam_angle_deg = a.max_beam_angle;
+  auto files = resolveInputs(a.inputs, a.conf, grid);
+  if (!files.isOk()) return fail(exitCodeFor(files.status()), files.status().message());
+  {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    for (const auto& in : files->files) {
+      if (fs::equivalent(in, a.output, ec))
+        return fail(2, a.output + ": output would overwrite an input");
+      if (!a.stats_json.empty() && fs::equivalent(in, a.stats_json, ec))
+        return fail(2, a.stats_json + ": --stats-json would overwrite an input");
+    }
+  }
+  if (files->files.empty())
+    return fail(2,
+                "need at least two scans (two inputs, a multi-scan PTX, or a --conf listing them)");
   TerminalProgress progress(!a.quiet);
+  {
+    // Out of core with a store: when asked, or when the inputs are large.
+    std::string store = a.store;
+    bool own_store = false;
+    if (store.empty() && a.store_above_gb > 0) {
+      uint64_t bytes = 0;
+      std::error_code ec;
+      for (const auto& in : files->files) bytes += std::filesystem::file_size(in, ec);
+      if (static_cast<double>(bytes) > a.store_above_gb * 1e9) {
+        store = a.output + ".store";
+        own_store = true;
+      }
+    }
+    if (!a.tiles_dir.empty() && store.empty())
+      return fail(2, "--tiles-dir needs --store (per-tile output is written from the store)");
+    if (!store.empty()) return runStored(a, opt, *files, store, own_store, progress, t_start);
+  }
   LoadedInputs loaded;
-  if (int rc = loadInputs("fuse", a.inputs, a.conf, grid, progress, loaded)) return rc;
+  if (int rc = loadInputFiles("fuse", *files, progress, loaded)) return rc;
   std::vector<ScanMesh>& scans = loaded.scans;
   const std::vector<LoadReport>& loads = loaded.reports;
   const double read_s = loaded.seconds_read, tri_s = loaded.seconds_triangulate;
   if (scans.size() < 2)
     return fail(2,
                 "need at least two scans (two inputs, a multi-scan PTX, or a --conf listing them)");
-  {
-    namespace fs = std::filesystem;
-    std::error_code ec;
-    for (const auto& e : loaded.registration.entries) {
-      if (fs::equivalent(loaded.registration.resolve(e), a.output, ec))
-        return fail(2, a.output + ": output would overwrite an input");
-      if (!a.stats_json.empty() && fs::equivalent(loaded.registration.resolve(e), a.stats_json, ec))
-        return fail(2, a.stats_json + ": --stats-json would overwrite an input");
-    }
-  }
 
   FuseReport report;
   const bool tiled = a.tile_size > 0 || a.threads > 1;
@@ -207,6 +371,7 @@ int runFuse(const FuseArgs& a) {
     j["tiles"] = {{"tile_size", tiled_report.tile_size}, {"halo", tiled_report.halo},
                   {"tiles", tiled_report.tiles},         {"runs", tiled_report.tile_runs},
                   {"widened", tiled_report.widened},     {"max_loaded", tiled_report.max_loaded},
+                  {"loaded", tiled_report.loaded},
                   {"created", tiled_report.created},     {"threads", a.threads}};
   j["diagnostics"] = {{"candidate_faces", report.candidate_faces},
                       {"redundant_pairs_tested", report.redundant_pairs_tested},
@@ -315,6 +480,19 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--threads", args->threads, "worker threads over tiles (> 1 implies tiles)")
       ->capture_default_str()
       ->check(CLI::Range(1, 1024));
+  cmd->add_option("--store", args->store,
+                  "fuse out of core with a tile store (RocksDB) in this folder: inputs are "
+                  "ingested one file at a time, tiles fused from the store, the output streamed "
+                  "from it; the same command on the same store resumes a stopped run");
+  cmd->add_option("--store-above", args->store_above_gb,
+                  "GB; inputs larger than this in total are fused out of core without --store, "
+                  "with a store in OUTPUT.store (removed when done, kept to resume after a "
+                  "failure); 0: never")
+      ->capture_default_str()
+      ->check(kNonNegative);
+  cmd->add_option("--tiles-dir", args->tiles_dir,
+                  "with --store: also write each tile's triangles as DIR/tile_X_Y_Z.ply (own "
+                  "vertex numbering, same columns), for viewers that load tiles");
   cmd->add_option("--quality-rings", args->quality_rings,
                   "reduce compares qualities averaged over this many vertex rings (0: per "
                   "triangle, as in the paper); keeps seams between equally good scans clean")

@@ -16,6 +16,7 @@ void TerminalProgress::beginPhase(std::string_view name, uint64_t total) {
   phase_ = std::string(name);
   total_ = total;
   done_ = 0;
+  detail_.clear();
   start_ = last_draw_ = std::chrono::steady_clock::now();
 }
 
@@ -36,7 +37,9 @@ void TerminalProgress::draw(bool final) {
   if (!enabled_) return;
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  if (total_ > 0 && !final)
+  if (!detail_.empty() && !final)
+    std::fprintf(stderr, "\r\033[Kmeshfuse: %s %s (%.1f s)", phase_.c_str(), detail_.c_str(), secs);
+  else if (total_ > 0 && !final)
     std::fprintf(stderr, "\r\033[Kmeshfuse: %s %3.0f%% (%.1f s)", phase_.c_str(),
                  100.0 * static_cast<double>(done_) / static_cast<double>(total_), secs);
   else

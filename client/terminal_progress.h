@@ -16,11 +16,13 @@ class TerminalProgress final : public ProgressSink {
   void beginPhase(std::string_view name, uint64_t total) override;
   void advance(uint64_t done) override;
   void endPhase() override;
+  // Shown instead of the percentage (e.g. "12/40 tiles, 1.2 M triangles/s, ETA 30 s").
+  void setDetail(std::string detail) { detail_ = std::move(detail); }
 
  private:
   void draw(bool final);
   bool enabled_;
-  std::string phase_;
+  std::string phase_, detail_;
   uint64_t total_ = 0, done_ = 0;
   std::chrono::steady_clock::time_point start_, last_draw_;
   bool drawn_ = false;

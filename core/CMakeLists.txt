@@ -46,6 +46,7 @@ target_link_libraries(meshfuse_store PUBLIC meshfuse_core PRIVATE RocksDB::rocks
 find_package(TBB CONFIG REQUIRED)
 add_library(meshfuse_engine STATIC
   meshfuse/engine/tile_fuser.cpp
+  meshfuse/engine/stored_fusion.cpp
   meshfuse/engine/tiled_fusion.cpp
 )
 target_include_directories(meshfuse_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

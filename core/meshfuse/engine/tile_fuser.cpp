@@ -100,33 +100,51 @@ uint64_t repairForFusion(ScanMesh& scan) {
 }
 
 std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
-                                       const FusionOptions& options, const TiledOptions& tiled) {
-  double area = 0;
-  uint64_t triangles = 0;
+                                       const FusionOptions& options, const TiledOptions& tiled,
+                                       double weight) {
   std::vector<double> edges;  // a sample, for the typical edge
-  for (const ScanMesh& s : scans) {
-    const size_t stride = std::max<size_t>(1, s.triangles.size() / 4096);
-    for (size_t f = 0; f < s.triangles.size(); ++f) {
+  std::vector<Vec3> centroids;  // a sample, for the tile size
+  uint64_t triangles = 0;
+  for (const ScanMesh& s : scans) triangles += s.triangles.size();
+  const size_t stride = std::max<uint64_t>(1, triangles / 65536);
+  for (const ScanMesh& s : scans)
+    for (size_t f = 0; f < s.triangles.size(); f += stride) {
       const Triangle& t = s.triangles[f];
       const Vec3 &a = s.positions[t[0]], &b = s.positions[t[1]], &c = s.positions[t[2]];
-      area += 0.5 * norm(cross(b - a, c - a));
-      if (f % stride == 0) edges.push_back(distance(a, b));
+      edges.push_back(distance(a, b));
+      centroids.push_back((a + b + c) / 3.0);
     }
-    triangles += s.triangles.size();
-  }
   double typical_edge = 0;
   if (!edges.empty()) {
     std::nth_element(edges.begin(), edges.begin() + edges.size() / 2, edges.end());
     typical_edge = edges[edges.size() / 2];
   }
   const double halo = tiled.halo > 0 ? tiled.halo : haloWidth(options, typical_edge);
-  double size = tiled.tile_size;
-  if (size <= 0) {
-    // A flat surface of the mean triangle area: about target_triangles per tile.
-    size = triangles ? std::sqrt(static_cast<double>(tiled.target_triangles) * area /
-                                 static_cast<double>(triangles))
-                     : halo;
-    size = std::max(size, halo);
+  if (tiled.tile_size > 0) return {tiled.tile_size, halo};
+  // The largest size (the halo times a power of two) whose tiles hold about target_triangles
+  // as a typical triangle sees it: sum of squared counts over the sum of counts, estimated
+  // from the sample (each sample face standing for stride x weight faces).
+  const double per_sample = static_cast<double>(stride) * weight;
+  double size = std::max(halo, 1e-9);
+  for (int k = 0; k < 40 && !centroids.empty(); ++k) {
+    const double next = size * 2;
+    const TileLattice lattice(next);
+    std::vector<uint64_t> codes;
+    codes.reserve(centroids.size());
+    for (const Vec3& c : centroids)
+      if (lattice.inRange(c)) codes.push_back(mortonCode(lattice.tileOf(c)));
+    std::sort(codes.begin(), codes.end());
+    double sum = 0, sum_sq = 0;
+    for (size_t i = 0; i < codes.size();) {
+      size_t j = i;
+      while (j < codes.size() && codes[j] == codes[i]) ++j;
+      const double n = static_cast<double>(j - i) * per_sample;
+      sum += n;
+      sum_sq += n * n;
+      i = j;
+    }
+    if (sum == 0 || sum_sq / sum > static_cast<double>(tiled.target_triangles)) break;
+    size = next;
   }
   return {size, halo};
 }
@@ -225,6 +243,32 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
   return Status::ok();
 }
 
+size_t LoadedChunk::bytes() const {
+  return input.faces.size() * (sizeof(TileFaceRecord) + sizeof(corners[0]) + sizeof(Aabb)) +
+         input.vertices.size() * sizeof(TileVertexRecord) + input.vertex_attributes.size();
+}
+
+Result<LoadedChunk> prepareChunk(TileInput&& input) {
+  LoadedChunk c;
+  c.input = std::move(input);
+  const auto& vs = c.input.vertices;
+  c.corners.resize(c.input.faces.size());
+  c.boxes.resize(c.input.faces.size());
+  for (size_t f = 0; f < c.input.faces.size(); ++f) {
+    const TileFaceRecord& face = c.input.faces[f];
+    for (int k = 0; k < 3; ++k) {
+      const auto it = std::lower_bound(vs.begin(), vs.end(), face.v[k],
+                                       [](const TileVertexRecord& v, uint64_t g) { return v.gid < g; });
+      if (it == vs.end() || it->gid != face.v[k])
+        return Status::invalid("tile input of scan " + std::to_string(face.scan) + ": face " +
+                               std::to_string(face.face) + " uses a vertex it does not hold");
+      c.corners[f][k] = static_cast<uint32_t>(it - vs.begin());
+      c.boxes[f].extend({it->x, it->y, it->z});
+    }
+  }
+  return c;
+}
+
 bool TileContext::hasTile(uint64_t morton) const {
   return std::binary_search(tiles.begin(), tiles.end(), morton);
 }
@@ -257,32 +301,23 @@ class Neighbourhood {
           auto loaded = c.load(m);
           if (!loaded.isOk()) return loaded.status();
           bool any = false;
-          for (const TileInput& in : **loaded) {
-            if (!box.inflated(in.reach).overlaps(region)) continue;
+          for (const LoadedChunk& in : **loaded) {
+            if (!box.inflated(in.input.reach).overlaps(region)) continue;
             chunks_.push_back(&in);
             any = true;
           }
           if (any) hold.push_back(std::move(*loaded));
         }
     // By scan, then chunk, so a scan's chunks are together.
-    std::sort(chunks_.begin(), chunks_.end(), [](const TileInput* a, const TileInput* b) {
-      return a->scan != b->scan ? a->scan < b->scan : a < b;
+    std::sort(chunks_.begin(), chunks_.end(), [](const LoadedChunk* a, const LoadedChunk* b) {
+      return a->input.scan != b->input.scan ? a->input.scan < b->input.scan : a < b;
     });
     return Status::ok();
   }
-  const std::vector<const TileInput*>& chunks() const { return chunks_; }
-
-  static VertexRef find(const TileInput& in, uint64_t gid) {
-    const auto it = std::lower_bound(
-        in.vertices.begin(), in.vertices.end(), gid,
-        [](const TileVertexRecord& v, uint64_t g) { return v.gid < g; });
-    if (it == in.vertices.end() || it->gid != gid) return {};
-    const size_t i = static_cast<size_t>(it - in.vertices.begin());
-    return {&*it, in.vertex_attributes.data() + i * in.attribute_stride};
-  }
+  const std::vector<const LoadedChunk*>& chunks() const { return chunks_; }
 
  private:
-  std::vector<const TileInput*> chunks_;
+  std::vector<const LoadedChunk*> chunks_;
 };
 
 struct LoadedFace {
@@ -299,21 +334,24 @@ struct SubScans {
 
 SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
   SubScans out;
-  std::vector<VertexRef> used;
+  std::vector<uint64_t> keys;    // (vertex in its scan << 32) | corner slot, sorted
+  std::vector<uint32_t> local;   // per corner slot: the sub-scan vertex
   for (size_t i = 0; i < faces.size();) {
     const uint32_t s = faces[i].scan;
     size_t j = i;
     while (j < faces.size() && faces[j].scan == s) ++j;
-    used.clear();
-    for (size_t k = i; k < j; ++k)
-      for (const VertexRef& v : faces[k].v) used.push_back(v);
-    auto by_gid = [](const VertexRef& a, const VertexRef& b) { return a.rec->gid < b.rec->gid; };
-    std::sort(used.begin(), used.end(), by_gid);
-    used.erase(std::unique(used.begin(), used.end(),
-                           [](const VertexRef& a, const VertexRef& b) {
-                             return a.rec->gid == b.rec->gid;
-                           }),
-               used.end());
+    const size_t corners = 3 * (j - i);
+    keys.resize(corners);
+    for (size_t k = 0; k < corners; ++k)
+      keys[k] = uint64_t{vertexOf(faces[i + k / 3].v[k % 3].rec->gid)} << 32 | k;
+    std::sort(keys.begin(), keys.end());
+    local.resize(corners);
+    std::vector<VertexRef> used;
+    for (size_t k = 0; k < corners; ++k) {
+      const auto slot = static_cast<uint32_t>(keys[k]);
+      if (k == 0 || keys[k] >> 32 != keys[k - 1] >> 32) used.push_back(faces[i + slot / 3].v[slot % 3]);
+      local[slot] = static_cast<uint32_t>(used.size() - 1);
+    }
     const ScanInfo& info = c.scans[s];
     ScanMesh sub;
     sub.file = info.file;
@@ -331,16 +369,11 @@ SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
       offset += w;
       sub.attributes.push_back(std::move(col));
     }
-    auto local = [&](const VertexRef& v) {
-      return static_cast<uint32_t>(std::lower_bound(used.begin(), used.end(), v, by_gid) -
-                                   used.begin());
-    };
-    sub.triangles.reserve(j - i);
-    for (size_t k = i; k < j; ++k)
-      sub.triangles.push_back({local(faces[k].v[0]), local(faces[k].v[1]), local(faces[k].v[2])});
+    sub.triangles.resize(j - i);
+    for (size_t k = 0; k < corners; ++k) sub.triangles[k / 3][k % 3] = local[k];
     out.scans.push_back(std::move(sub));
     out.scan_of.push_back(s);
-    out.vertex_of.push_back(used);
+    out.vertex_of.push_back(std::move(used));
     i = j;
   }
   return out;
@@ -377,53 +410,55 @@ class TileFuser {
   }
 
  private:
-  // The vertices the kept faces use, from the loaded inputs.
+  // The vertices the kept faces use (their corners as fuseOnce saw them), by id.
   void collectVertices(TileOutcome& out) const {
-    std::vector<uint64_t> gids;
-    for (const FusedFace& f : out.faces) gids.insert(gids.end(), f.v.begin(), f.v.end());
-    std::sort(gids.begin(), gids.end());
-    gids.erase(std::unique(gids.begin(), gids.end()), gids.end());
-    out.vertices.reserve(gids.size());
-    for (uint64_t g : gids) {
-      VertexRef ref = lookup(g);
-      const uint32_t stride = c_.scans[scanOf(g)].attributeStride();
-      out.vertices.push_back({g, ref.rec->x, ref.rec->y, ref.rec->z, ref.rec->source,
+    auto by_gid = [](const VertexRef& a, const VertexRef& b) { return a.rec->gid < b.rec->gid; };
+    std::sort(corners_.begin(), corners_.end(), by_gid);
+    corners_.erase(std::unique(corners_.begin(), corners_.end(),
+                               [](const VertexRef& a, const VertexRef& b) {
+                                 return a.rec->gid == b.rec->gid;
+                               }),
+                   corners_.end());
+    out.vertices.reserve(corners_.size());
+    for (const VertexRef& ref : corners_) {
+      const uint32_t stride = c_.scans[scanOf(ref.rec->gid)].attributeStride();
+      out.vertices.push_back({ref.rec->gid, ref.rec->x, ref.rec->y, ref.rec->z, ref.rec->source,
                               std::string_view(reinterpret_cast<const char*>(ref.attributes),
                                                stride)});
     }
-  }
-  VertexRef lookup(uint64_t gid) const {
-    for (const TileInput* in : hood_.chunks())
-      if (in->scan == scanOf(gid))
-        if (VertexRef r = Neighbourhood::find(*in, gid); r.rec) return r;
-    return {};  // unreachable: every face's vertices are in its chunk
   }
 
   Status fuseOnce(const TileCoord& coord, double halo, TileOutcome& out, bool& trusted) const {
     const uint64_t morton = mortonCode(coord);
     const Aabb core = c_.lattice.box(coord);
-    const Aabb region = core.inflated(halo);
-    MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, halo, region, out.hold));
+    // The halo counts from the owned faces' boxes, which reach beyond the core.
+    double own_reach = 0;
+    {
+      auto own = c_.load(morton);
+      if (!own.isOk()) return own.status();
+      for (const LoadedChunk& in : **own) own_reach = std::max(own_reach, in.input.reach);
+    }
+    const Aabb region = core.inflated(halo + own_reach);
+    MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, halo + own_reach, region, out.hold));
     std::vector<LoadedFace> faces;
     out.owned_inputs = 0;
-    for (const TileInput* in : hood_.chunks()) {
-      for (const TileFaceRecord& f : in->faces) {
-        LoadedFace lf{f.scan, f.face, {}};
-        Aabb box;
-        for (int k = 0; k < 3; ++k) {
-          lf.v[k] = Neighbourhood::find(*in, f.v[k]);
-          if (!lf.v[k].rec)
-            return Status::invalid("tile input of scan " + std::to_string(f.scan) + ": face " +
-                                   std::to_string(f.face) + " uses a vertex it does not hold");
-          box.extend(position(*lf.v[k].rec));
-        }
-        if (box.overlaps(region)) faces.push_back(lf);
+    corners_.clear();
+    for (const LoadedChunk* chunk : hood_.chunks()) {
+      const TileInput& in = chunk->input;
+      auto ref = [&](uint32_t i) {
+        return VertexRef{&in.vertices[i], in.vertex_attributes.data() + i * in.attribute_stride};
+      };
+      for (size_t f = 0; f < in.faces.size(); ++f) {
+        if (!chunk->boxes[f].overlaps(region)) continue;
+        const auto& c = chunk->corners[f];
+        faces.push_back({in.faces[f].scan, in.faces[f].face, {ref(c[0]), ref(c[1]), ref(c[2])}});
       }
     }
     std::sort(faces.begin(), faces.end(), [](const LoadedFace& a, const LoadedFace& b) {
       return a.scan != b.scan ? a.scan < b.scan : a.face < b.face;
     });
     out.loaded = std::max<uint64_t>(out.loaded, faces.size());
+    out.loaded_sum += faces.size();
     out.faces.clear();
     out.created = 0;
     auto gidOf = [](const VertexRef& v) { return v.rec->gid; };
@@ -441,9 +476,11 @@ class TileFuser {
     if (sub.scans.size() < 2) {
       // One scan only: nothing to reduce or merge; every owned face stays.
       for (const LoadedFace& f : faces)
-        if (ownedBy(corners(f)) == morton)
+        if (ownedBy(corners(f)) == morton) {
           out.faces.push_back({{gidOf(f.v[0]), gidOf(f.v[1]), gidOf(f.v[2])},
                                static_cast<int32_t>(f.scan)});
+          corners_.insert(corners_.end(), f.v.begin(), f.v.end());
+        }
       trusted = true;
       return Status::ok();
     }
@@ -499,10 +536,12 @@ class TileFuser {
       const Triangle& t = p.faces[f];
       out.faces.push_back(
           {{gid(t[0]), gid(t[1]), gid(t[2])}, static_cast<int32_t>(sub.scan_of[p.face_scan[f]])});
+      for (uint32_t v : t) corners_.push_back(ref(v));
     }
     for (const Triangle& t : run->merge.created) {
       if (!ownedCreated(t)) continue;
       out.faces.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, -1});
+      for (uint32_t v : t) corners_.push_back(ref(v));
       ++out.created;
     }
     return Status::ok();
@@ -611,6 +650,7 @@ class TileFuser {
 
   const TileContext& c_;
   mutable Neighbourhood hood_;
+  mutable std::vector<VertexRef> corners_;  // corners of the faces kept, with repeats
 };
 
 }  // namespace

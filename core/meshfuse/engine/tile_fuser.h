@@ -45,10 +45,13 @@ Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text);
 // many faces went.
 uint64_t repairForFusion(ScanMesh& scan);
 
-// Tile size and halo for these scans (a sample of the job): TiledOptions' values, or the
-// defaults from the scans' mean triangle area and median edge.
+// Tile size and halo for these scans (a sample of the job, each of whose triangles stands for
+// `weight` of the job's): TiledOptions' values, or the defaults: the halo from the median edge
+// (haloWidth), the tile size the largest halo x 2^k for which a typical triangle's tile holds
+// at most about target_triangles.
 std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
-                                       const FusionOptions& options, const TiledOptions& tiled);
+                                       const FusionOptions& options, const TiledOptions& tiled,
+                                       double weight = 1);
 
 // Buckets a repaired scan's triangles by owner tile: one TileInput per tile (several for a tile
 // with more than max_chunk_faces), emitted in Morton order, faces in scan order, vertices by
@@ -57,8 +60,18 @@ Status bucketScan(const ScanMesh& scan, uint32_t scan_id, const TileLattice& lat
                   const std::function<Status(uint64_t morton, TileInput&& input)>& emit,
                   uint32_t max_chunk_faces = 1u << 20);
 
+// A tile input made ready for fusing: each face's corners as indices into the chunk's
+// vertices, and each face's box.
+struct LoadedChunk {
+  TileInput input;
+  std::vector<std::array<uint32_t, 3>> corners;
+  std::vector<Aabb> boxes;
+  size_t bytes() const;  // about what it holds in memory
+};
+// Fails on a face whose corner the chunk does not hold.
+Result<LoadedChunk> prepareChunk(TileInput&& input);
 // A tile's inputs (all chunks), shared so a cache can hand the same ones to several workers.
-using TileChunks = std::shared_ptr<const std::vector<TileInput>>;
+using TileChunks = std::shared_ptr<const std::vector<LoadedChunk>>;
 using TileLoader = std::function<Result<TileChunks>(uint64_t morton)>;
 
 struct TileContext {
@@ -80,7 +93,7 @@ struct TileOutcome {
   std::vector<TileChunks> hold;
   uint32_t runs = 0;
   double halo = 0;  // of the last run
-  uint64_t loaded = 0, created = 0, owned_inputs = 0;
+  uint64_t loaded = 0, loaded_sum = 0, created = 0, owned_inputs = 0;
   bool widened = false;
 };
 

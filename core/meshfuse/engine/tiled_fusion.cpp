@@ -45,12 +45,14 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   c.tiled = tiled;
   c.halo = halo;
 
-  std::map<uint64_t, std::vector<TileInput>> inputs;
+  std::map<uint64_t, std::vector<engine::LoadedChunk>> inputs;
   for (uint32_t s = 0; s < scans.size(); ++s)
     MESHFUSE_RETURN_IF_ERROR(
         engine::bucketScan(scans[s], s, c.lattice, [&](uint64_t m, TileInput&& in) {
           c.max_reach = std::max(c.max_reach, in.reach);
-          inputs[m].push_back(std::move(in));
+          auto chunk = engine::prepareChunk(std::move(in));
+          if (!chunk.isOk()) return chunk.status();
+          inputs[m].push_back(std::move(*chunk));
           return Status::ok();
         }));
   for (const auto& [m, chunks] : inputs) c.tiles.push_back(m);
@@ -70,6 +72,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
         report.tile_runs += o.runs;
         report.widened += o.widened;
         report.max_loaded = std::max(report.max_loaded, o.loaded);
+        report.loaded += o.loaded_sum;
         report.created += o.created;
         ++state.done;
         state.triangles_in += o.owned_inputs;

@@ -26,7 +26,7 @@ namespace meshfuse {
 
 struct TiledOptions {
   double tile_size = 0;  // metres; 0: about target_triangles input triangles per tile
-  uint64_t target_triangles = 250000;
+  uint64_t target_triangles = 1000000;
   double halo = 0;  // metres; 0: haloWidth()
   int threads = 1;
   int max_halo_doublings = 6;
@@ -38,6 +38,7 @@ struct TiledReport {
   uint64_t tile_runs = 0;   // fusions run (a widened tile runs again)
   uint64_t widened = 0;     // tiles fused again with a wider halo
   uint64_t max_loaded = 0;  // most triangles one tile run loaded (core + halo)
+  uint64_t loaded = 0;      // triangles loaded, summed over all tile runs (this call's)
   uint64_t created = 0;     // created triangles kept
 };
 

@@ -437,16 +437,25 @@ Status TileStore::IngestBatch::add(uint64_t morton, const TileInput& input) {
   if (!value.isOk()) return value.status().withContext(ts::keyName(ts::kInputs, key));
   const auto s = batch_->Put(store_->inputs_, key, *value);
   if (!s.ok()) return rocksError(store_->dir_, "batching " + ts::keyName(ts::kInputs, key), s);
-  if (batch_->GetDataSize() >= flush_bytes_) return write(false);
+  if (batch_->GetDataSize() >= flush_bytes_) return write();
   return Status::ok();
 }
 
-Status TileStore::IngestBatch::flush() { return write(true); }
+Status TileStore::IngestBatch::flush() {
+  MESHFUSE_RETURN_IF_ERROR(write());
+  // The batches skip the write-ahead log (inputs are written once, in bulk); flushing the
+  // memtable to a table file is what makes them durable.
+  rocksdb::FlushOptions wait;
+  wait.wait = true;
+  const auto s = store_->db_->Flush(wait, store_->inputs_);
+  if (!s.ok()) return rocksError(store_->dir_, "flushing the tile inputs", s);
+  return Status::ok();
+}
 
-Status TileStore::IngestBatch::write(bool sync) {
+Status TileStore::IngestBatch::write() {
   if (batch_->Count() == 0) return Status::ok();
   rocksdb::WriteOptions options;
-  options.sync = sync;
+  options.disableWAL = true;
   const auto s = store_->db_->Write(options, batch_.get());
   if (!s.ok()) return rocksError(store_->dir_, "writing a batch of tile inputs", s);
   batch_->Clear();

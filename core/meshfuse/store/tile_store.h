@@ -174,13 +174,15 @@ class TileStore {
     IngestBatch& operator=(IngestBatch&&) noexcept;
     // Adds (or replaces) the chunk (morton, input.scan, input.chunk).
     Status add(uint64_t morton, const TileInput& input);
-    Status flush();                              // writes what is pending, synced
+    // Writes what is pending and makes every chunk added so far durable. Chunks written
+    // before a crash without a flush may be lost (they skip the write-ahead log).
+    Status flush();
     uint64_t writes() const { return writes_; }  // batches written so far
 
    private:
     friend class TileStore;
     IngestBatch(TileStore* store, size_t flush_bytes);
-    Status write(bool sync);
+    Status write();
     TileStore* store_;
     size_t flush_bytes_;
     std::unique_ptr<rocksdb::WriteBatch> batch_;

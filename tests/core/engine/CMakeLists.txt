@@ -1,2 +1,4 @@
 meshfuse_add_test(engine_tiled_test tiled_fusion_test.cpp)
 target_link_libraries(engine_tiled_test PRIVATE meshfuse_engine meshfuse_scansim)
+meshfuse_add_test(engine_stored_test stored_fusion_test.cpp)
+target_link_libraries(engine_stored_test PRIVATE meshfuse_engine meshfuse_scansim)

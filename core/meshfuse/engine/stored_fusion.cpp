@@ -1,0 +1,442 @@
+#include "meshfuse/engine/stored_fusion.h"
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <list>
+#include <mutex>
+#include <unordered_map>
+
+#include "meshfuse/engine/tile_fuser.h"
+#include "meshfuse/store/tile_store.h"
+
+namespace meshfuse {
+
+namespace {
+
+using engine::ScanInfo;
+using engine::TileChunks;
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Doubles as hex floats: exact, and readable in a dump of the meta family.
+std::string hexDouble(double d) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%a", d);
+  return buf;
+}
+
+Result<std::vector<double>> parseDoubles(const std::string& text, size_t n, const std::string& what) {
+  std::vector<double> out;
+  const char* p = text.c_str();
+  for (size_t i = 0; i < n; ++i) {
+    char* end = nullptr;
+    const double d = std::strtod(p, &end);
+    if (end == p) return Status::invalid(what + ": not " + std::to_string(n) + " numbers");
+    out.push_back(d);
+    p = end;
+  }
+  return out;
+}
+
+std::string ingestedKey(size_t file) { return "ingested/" + std::to_string(file); }
+constexpr const char* kTilingKey = "tiling";
+constexpr const char* kTilesKey = "tiles";
+
+// Decoded tile inputs, shared by the workers, least recently used dropped past a byte budget.
+class TileCache {
+ public:
+  TileCache(TileStore& store, size_t budget) : store_(store), budget_(budget) {}
+
+  Result<TileChunks> get(uint64_t morton) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = map_.find(morton);
+      if (it != map_.end()) {
+        lru_.splice(lru_.begin(), lru_, it->second.pos);
+        return it->second.chunks;
+      }
+    }
+    auto loaded = store_.inputs(morton);
+    if (!loaded.isOk()) return loaded.status();
+    size_t bytes = 0;
+    std::vector<engine::LoadedChunk> prepared;
+    for (TileInput& in : *loaded) {
+      auto c = engine::prepareChunk(std::move(in));
+      if (!c.isOk()) return c.status().withContext(store_.dir() + ": tile " + std::to_string(morton));
+      bytes += c->bytes();
+      prepared.push_back(std::move(*c));
+    }
+    auto chunks = std::make_shared<const std::vector<engine::LoadedChunk>>(std::move(prepared));
+    std::lock_guard<std::mutex> lock(mutex_);
+    bytes_read_ += bytes;
+    if (map_.count(morton)) return chunks;
+    lru_.push_front(morton);
+    map_[morton] = {chunks, lru_.begin(), bytes};
+    used_ += bytes;
+    while (used_ > budget_ && lru_.size() > 1) {
+      auto last = map_.find(lru_.back());
+      used_ -= last->second.bytes;
+      map_.erase(last);
+      lru_.pop_back();
+    }
+    return chunks;
+  }
+  uint64_t bytesRead() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return bytes_read_;
+  }
+
+ private:
+  struct Entry {
+    TileChunks chunks;
+    std::list<uint64_t>::iterator pos;
+    size_t bytes = 0;
+  };
+  TileStore& store_;
+  size_t budget_, used_ = 0;
+  uint64_t bytes_read_ = 0;
+  std::mutex mutex_;
+  std::list<uint64_t> lru_;
+  std::unordered_map<uint64_t, Entry> map_;
+};
+
+constexpr size_t kCacheBytes = size_t{384} << 20;
+
+uint64_t folderBytes(const std::string& dir) {
+  namespace fs = std::filesystem;
+  uint64_t total = 0;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->is_regular_file(ec)) total += it->file_size(ec);
+  return total;
+}
+
+// Used vertices per scan as bits, with ranks: the output numbers vertices by (scan, vertex) as
+// the in-core writer does, without a table of every vertex.
+class UsedVertices {
+ public:
+  explicit UsedVertices(const std::vector<ScanInfo>& scans) {
+    for (const ScanInfo& s : scans) bits_.emplace_back((size_t{s.vertices} + 63) / 64, 0);
+  }
+  bool mark(uint64_t gid) {
+    const uint32_t s = scanOf(gid), v = vertexOf(gid);
+    if (s >= bits_.size() || v / 64 >= bits_[s].size()) return false;
+    bits_[s][v / 64] |= uint64_t{1} << (v % 64);
+    return true;
+  }
+  bool used(uint64_t gid) const {
+    const uint32_t s = scanOf(gid), v = vertexOf(gid);
+    return s < bits_.size() && v / 64 < bits_[s].size() && (bits_[s][v / 64] >> (v % 64)) & 1;
+  }
+  // After every mark: prefix counts.
+  uint64_t finish() {
+    uint64_t count = 0;
+    for (size_t s = 0; s < bits_.size(); ++s) {
+      auto& r = rank_.emplace_back(bits_[s].size());
+      for (size_t w = 0; w < bits_[s].size(); ++w) {
+        r[w] = count;
+        count += static_cast<uint64_t>(std::popcount(bits_[s][w]));
+      }
+    }
+    return count;
+  }
+  uint64_t index(uint64_t gid) const {
+    const uint32_t s = scanOf(gid), v = vertexOf(gid);
+    const uint64_t below = bits_[s][v / 64] & ((uint64_t{1} << (v % 64)) - 1);
+    return rank_[s][v / 64] + static_cast<uint64_t>(std::popcount(below));
+  }
+
+ private:
+  std::vector<std::vector<uint64_t>> bits_, rank_;
+};
+
+std::vector<ScanColumns> columnsOf(const std::vector<ScanInfo>& scans) {
+  std::vector<ScanColumns> out;
+  for (const ScanInfo& s : scans) out.push_back({s.file, s.position_type, s.attributes});
+  return out;
+}
+
+// One tile's faces as a PLY of their own: the vertices they use, numbered by id.
+Status writeTileFile(TileStore& store, const std::vector<ScanInfo>& scans, uint64_t morton,
+                     const TileResult& result, const StoredOutput& output) {
+  std::vector<uint64_t> gids;
+  for (const FusedFace& f : result.faces) gids.insert(gids.end(), f.v.begin(), f.v.end());
+  std::sort(gids.begin(), gids.end());
+  gids.erase(std::unique(gids.begin(), gids.end()), gids.end());
+  std::vector<std::string> buffer;
+  auto vertices = store.vertices(gids, buffer);
+  if (!vertices.isOk()) return vertices.status();
+  const TileCoord t = tileOfMorton(morton);
+  const std::string path = (std::filesystem::path(output.tiles_dir) /
+                            ("tile_" + std::to_string(t.x) + "_" + std::to_string(t.y) + "_" +
+                             std::to_string(t.z) + ".ply"))
+                               .string();
+  auto out = FusedPlyStream::create(path, columnsOf(scans), gids.size(), result.faces.size(),
+                                    output.ply);
+  if (!out.isOk()) return out.status();
+  for (const StoredVertex& v : *vertices)
+    MESHFUSE_RETURN_IF_ERROR((*out)->addVertex(
+        scanOf(v.gid), {v.x, v.y, v.z}, reinterpret_cast<const unsigned char*>(v.attributes.data()),
+        v.source));
+  for (const FusedFace& f : result.faces) {
+    std::array<uint32_t, 3> idx;
+    for (int k = 0; k < 3; ++k)
+      idx[k] = static_cast<uint32_t>(std::lower_bound(gids.begin(), gids.end(), f.v[k]) -
+                                     gids.begin());
+    MESHFUSE_RETURN_IF_ERROR((*out)->addFace(idx, f.scan));
+  }
+  return (*out)->finish();
+}
+
+}  // namespace
+
+std::string storedJobFingerprint(const std::string& inputs, const FusionOptions& o,
+                                 const TiledOptions& t) {
+  const QualityOptions& q = o.quality;
+  std::string s = "meshfuse stored job 1\n";
+  s += inputs;
+  s += "\nmin_gap " + hexDouble(o.min_gap) + " max_gap " + hexDouble(o.max_gap) + " normal " +
+       hexDouble(o.normal_angle_deg) + " opposite " + hexDouble(o.opposite_angle_deg) +
+       " crease " + hexDouble(o.max_crease_deg) + " rule " +
+       std::to_string(static_cast<int>(o.reduce_rule)) + " rings " +
+       std::to_string(o.quality_rings);
+  s += "\nweights " + hexDouble(q.weights.distance) + " " + hexDouble(q.weights.orientation) + " " +
+       hexDouble(q.weights.intensity) + " " + hexDouble(q.weights.area) + " " +
+       hexDouble(q.weights.pointedness) + " distance_max " + hexDouble(q.distance_max) +
+       " intensity_max " + hexDouble(q.intensity_max) + " area_edge " + hexDouble(q.area_edge);
+  s += "\ntile " + hexDouble(t.tile_size) + " target " + std::to_string(t.target_triangles) +
+       " halo " + hexDouble(t.halo) + "\n";
+  return s;
+}
+
+Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
+                  const TiledOptions& tiled, const std::string& store_dir,
+                  const StoredOutput& output, StoredReport& report, const TileProgress& progress) {
+  MESHFUSE_RETURN_IF_ERROR(checkTiledOptions(options, tiled));
+  if (inputs.files == 0) return Status::invalid("no inputs");
+  auto opened = TileStore::open(store_dir, storedJobFingerprint(inputs.fingerprint, options, tiled));
+  if (!opened.isOk()) return opened.status();
+  TileStore& store = **opened;
+  report.compression = store.compression();
+  bool cancelled = false;
+  auto tell = [&](const TiledProgress& p) {
+    if (progress && !progress(p)) cancelled = true;
+    return !cancelled;
+  };
+
+  // Ingest, one input file at a time.
+  const auto t_ingest = std::chrono::steady_clock::now();
+  engine::TileContext c;
+  c.options = options;
+  c.tiled = tiled;
+  bool have_tiling = false;
+  if (auto t = store.meta(kTilingKey); t.isOk()) {
+    auto d = parseDoubles(*t, 2, store_dir + ": meta/tiling");
+    if (!d.isOk()) return d.status();
+    c.lattice = TileLattice((*d)[0]);
+    c.halo = (*d)[1];
+    have_tiling = true;
+  } else if (t.status().code() != StatusCode::kNotFound) {
+    return t.status();
+  }
+  TiledProgress state;
+  state.phase = "ingest";
+  state.total = inputs.files;
+  for (size_t i = 0; i < inputs.files; ++i) {
+    if (auto done = store.meta(ingestedKey(i)); done.isOk()) {
+      // "<max reach>\n<scan table of this file>"
+      const size_t nl = done->find('\n');
+      auto reach = parseDoubles(done->substr(0, nl), 1, store_dir + ": meta/" + ingestedKey(i));
+      auto table = nl == std::string::npos ? Result<std::vector<ScanInfo>>(Status::invalid(
+                                                 store_dir + ": meta/" + ingestedKey(i)))
+                                           : engine::decodeScanTable(done->substr(nl + 1));
+      if (!reach.isOk()) return reach.status();
+      if (!table.isOk()) return table.status().withContext(store_dir + ": meta/" + ingestedKey(i));
+      c.max_reach = std::max(c.max_reach, (*reach)[0]);
+      c.scans.insert(c.scans.end(), table->begin(), table->end());
+      ++report.files_resumed;
+    } else {
+      if (done.status().code() != StatusCode::kNotFound) return done.status();
+      auto scans = inputs.load(i);
+      if (!scans.isOk()) return scans.status();
+      std::vector<ScanInfo> infos;
+      for (ScanMesh& s : *scans) {
+        const uint64_t dropped = engine::repairForFusion(s);
+        if (s.triangles.empty()) return Status::invalid(s.file + ": no triangles");
+        infos.push_back(engine::scanInfo(s, dropped));
+      }
+      if (!have_tiling) {
+        // From the first file: other files are taken to cover about the same ground.
+        const auto [size, halo] =
+            engine::chooseTiling(*scans, options, tiled, static_cast<double>(inputs.files - i));
+        MESHFUSE_RETURN_IF_ERROR(store.putMeta(kTilingKey, hexDouble(size) + " " + hexDouble(halo)));
+        c.lattice = TileLattice(size);
+        c.halo = halo;
+        have_tiling = true;
+      }
+      double reach = 0;
+      auto batch = store.ingest();
+      for (size_t k = 0; k < scans->size(); ++k) {
+        const auto scan_id = static_cast<uint32_t>(c.scans.size() + k);
+        MESHFUSE_RETURN_IF_ERROR(engine::bucketScan(
+            (*scans)[k], scan_id, c.lattice, [&](uint64_t m, TileInput&& in) {
+              reach = std::max(reach, in.reach);
+              state.bytes += in.faces.size() * tile_store::kFaceRecordBytes +
+                             in.vertices.size() * tile_store::kVertexRecordBytes +
+                             in.vertex_attributes.size();
+              return batch.add(m, in);
+            }));
+      }
+      MESHFUSE_RETURN_IF_ERROR(batch.flush());
+      MESHFUSE_RETURN_IF_ERROR(
+          store.putMeta(ingestedKey(i), hexDouble(reach) + "\n" + engine::encodeScanTable(infos)));
+      c.max_reach = std::max(c.max_reach, reach);
+      c.scans.insert(c.scans.end(), infos.begin(), infos.end());
+      ++report.files_ingested;
+    }
+    state.done = i + 1;
+    if (!tell(state)) return Status::cancelled("cancelled during ingest");
+  }
+  if (c.scans.size() < 2) return Status::invalid("need at least two scans");
+  if (auto tiles = store.meta(kTilesKey); tiles.isOk()) {
+    if (tiles->size() % 8) return Status::invalid(store_dir + ": meta/tiles: not a list of u64");
+    for (size_t k = 0; k < tiles->size(); k += 8) {
+      uint64_t m = 0;
+      for (int b = 7; b >= 0; --b) m = (m << 8) | static_cast<uint8_t>((*tiles)[k + b]);
+      c.tiles.push_back(m);
+    }
+  } else {
+    if (tiles.status().code() != StatusCode::kNotFound) return tiles.status();
+    auto listed = store.inputTiles();
+    if (!listed.isOk()) return listed.status();
+    c.tiles = std::move(*listed);
+    std::string value;
+    for (uint64_t m : c.tiles)
+      for (int b = 0; b < 8; ++b) value.push_back(static_cast<char>(static_cast<uint8_t>(m >> (8 * b))));
+    MESHFUSE_RETURN_IF_ERROR(store.putScanTable(engine::encodeScanTable(c.scans)));
+    MESHFUSE_RETURN_IF_ERROR(store.putMeta(kTilesKey, value));  // ingest complete
+  }
+  report.seconds_ingest = since(t_ingest);
+  report.tiles.tile_size = c.lattice.size();
+  report.tiles.halo = c.halo;
+  report.tiles.tiles = c.tiles.size();
+  for (const ScanInfo& s : c.scans) report.input_triangles += s.triangles;
+
+  // Tiles not done yet, in Morton order.
+  const auto t_tiles = std::chrono::steady_clock::now();
+  std::vector<uint64_t> todo;
+  for (uint64_t m : c.tiles) {
+    auto done = store.isDone(m);
+    if (!done.isOk()) return done.status();
+    if (!*done) todo.push_back(m);
+  }
+  report.tiles_resumed = c.tiles.size() - todo.size();
+  TileCache cache(store, kCacheBytes);
+  c.load = [&](uint64_t m) { return cache.get(m); };
+  state = {};
+  state.phase = "tiles";
+  state.total = c.tiles.size();
+  state.done = state.resumed = report.tiles_resumed;
+  Status write_failure;
+  MESHFUSE_RETURN_IF_ERROR(engine::runTiles(
+      c, todo, tiled.threads, true, [&](uint64_t m, engine::TileOutcome& o) {
+        TileResult r{std::move(o.faces), o.runs, o.halo};
+        write_failure = store.putResult(m, r, o.vertices);
+        if (!write_failure.isOk()) return false;
+        report.tiles.max_loaded = std::max(report.tiles.max_loaded, o.loaded);
+        report.tiles.loaded += o.loaded_sum;
+        ++report.tiles_fused;
+        ++state.done;
+        state.triangles_in += o.owned_inputs;
+        state.triangles_out += r.faces.size();
+        state.bytes = cache.bytesRead();
+        return tell(state);
+      }));
+  MESHFUSE_RETURN_IF_ERROR(write_failure);
+  if (cancelled) return Status::cancelled("cancelled; finished tiles are kept in " + store_dir);
+  report.seconds_tiles = since(t_tiles);
+
+  // Output, streamed from the store.
+  const auto t_write = std::chrono::steady_clock::now();
+  UsedVertices used(c.scans);
+  report.inputs.assign(c.scans.size(), {});
+  for (size_t s = 0; s < c.scans.size(); ++s) {
+    report.inputs[s].file = c.scans[s].file;
+    report.inputs[s].vertices = c.scans[s].vertices;
+    report.inputs[s].triangles = c.scans[s].triangles;
+    report.inputs[s].repaired_dropped = c.scans[s].repaired_dropped;
+  }
+  MESHFUSE_RETURN_IF_ERROR(store.forEachResult([&](uint64_t, const TileResult& r) {
+    report.tiles.tile_runs += r.runs;
+    report.tiles.widened += r.runs > 1;
+    for (const FusedFace& f : r.faces) {
+      for (uint64_t g : f.v)
+        if (!used.mark(g))
+          return Status::invalid(store_dir + ": a result uses vertex " + std::to_string(g) +
+                                 " of no input");
+      if (f.scan < 0)
+        ++report.tiles.created;
+      else if (static_cast<size_t>(f.scan) < c.scans.size())
+        ++report.inputs[f.scan].kept;
+      else
+        return Status::invalid(store_dir + ": a result names scan " + std::to_string(f.scan));
+    }
+    report.output_faces += r.faces.size();
+    return Status::ok();
+  }));
+  for (InputReport& in : report.inputs) in.deleted = in.triangles - in.kept;
+  report.output_vertices = used.finish();
+  state = {};
+  state.phase = "write";
+  state.total = c.tiles.size();
+  if (!output.path.empty()) {
+    auto out = FusedPlyStream::create(output.path, columnsOf(c.scans), report.output_vertices,
+                                      report.output_faces, output.ply);
+    if (!out.isOk()) return out.status();
+    uint64_t seen = 0;
+    MESHFUSE_RETURN_IF_ERROR(store.forEachVertex([&](const StoredVertex& v) {
+      if (!used.used(v.gid) || ++seen > report.output_vertices)
+        return Status::invalid(store_dir + ": stored vertex " + std::to_string(v.gid) +
+                               " is used by no result");
+      if (v.attributes.size() != c.scans[scanOf(v.gid)].attributeStride())
+        return Status::invalid(store_dir + ": stored vertex " + std::to_string(v.gid) +
+                               " has the wrong number of attribute bytes");
+      return (*out)->addVertex(scanOf(v.gid), {v.x, v.y, v.z},
+                               reinterpret_cast<const unsigned char*>(v.attributes.data()),
+                               v.source);
+    }));
+    const Status faces = store.forEachResult([&](uint64_t, const TileResult& r) {
+      for (const FusedFace& f : r.faces) {
+        std::array<uint32_t, 3> idx;
+        for (int k = 0; k < 3; ++k) idx[k] = static_cast<uint32_t>(used.index(f.v[k]));
+        MESHFUSE_RETURN_IF_ERROR((*out)->addFace(idx, f.scan));
+      }
+      ++state.done;
+      return tell(state) ? Status::ok() : Status::cancelled("cancelled while writing");
+    });
+    MESHFUSE_RETURN_IF_ERROR(faces);
+    MESHFUSE_RETURN_IF_ERROR((*out)->finish());
+  }
+  if (!output.tiles_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(output.tiles_dir, ec);
+    if (ec) return Status::ioError(output.tiles_dir + ": cannot create: " + ec.message());
+    MESHFUSE_RETURN_IF_ERROR(store.forEachResult([&](uint64_t m, const TileResult& r) {
+      if (r.faces.empty()) return Status::ok();
+      ++report.tile_files;
+      return writeTileFile(store, c.scans, m, r, output);
+    }));
+  }
+  report.seconds_write = since(t_write);
+  report.store_bytes = folderBytes(store_dir);
+  return Status::ok();
+}
+
+}  // namespace meshfuse

@@ -1,0 +1,63 @@
+// The out-of-core tiled engine (DESIGN "Data flow"): inputs are read one file at a time and
+// streamed into the RocksDB tile store (triangles bucketed by owner tile), tiles are fused by
+// workers that read their core + halo from the store and write back what they own (result,
+// done mark and the vertices used, one atomic batch per tile), and the fused PLY is streamed
+// out of the store. Memory is bounded by the largest input file plus the tiles in flight,
+// never the whole job.
+//
+// Resume: the same call on the same store skips inputs already ingested and tiles already
+// done, and writes byte for byte the output an uninterrupted run writes. A store made for other
+// inputs or options is refused (the fingerprint in its meta family).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "meshfuse/common/status.h"
+#include "meshfuse/engine/tiled_fusion.h"
+#include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/io/fused_ply_writer.h"
+#include "meshfuse/mesh/scan_mesh.h"
+
+namespace meshfuse {
+
+struct StoredInputs {
+  size_t files = 0;
+  // Loads input file i (every scan it holds, registered). Called once per file not yet ingested.
+  std::function<Result<std::vector<ScanMesh>>(size_t file)> load;
+  // Identifies the inputs (names, sizes, modification times, registration, load options); the
+  // engine adds the fusion and tiling options.
+  std::string fingerprint;
+};
+
+struct StoredOutput {
+  std::string path;       // the fused PLY; empty: none
+  std::string tiles_dir;  // one PLY per tile (tile_X_Y_Z.ply, own vertex numbering); empty: none
+  PlyWriteOptions ply;
+};
+
+struct StoredReport {
+  TiledReport tiles;                // tile_runs, widened, created: over every tile in the store
+  std::vector<InputReport> inputs;  // per scan: vertices, triangles, repaired_dropped, kept, deleted
+  uint64_t files_ingested = 0, files_resumed = 0;  // this call / found in the store
+  uint64_t tiles_fused = 0, tiles_resumed = 0;
+  uint64_t input_triangles = 0;
+  uint64_t output_vertices = 0, output_faces = 0, tile_files = 0;
+  double seconds_ingest = 0, seconds_tiles = 0, seconds_write = 0;
+  uint64_t store_bytes = 0;  // size of the store folder at the end
+  const char* compression = "";
+};
+
+// The fingerprint a store is made with: the inputs' and every option that changes the result
+// (not threads or halo doublings, which do not).
+std::string storedJobFingerprint(const std::string& inputs, const FusionOptions& options,
+                                 const TiledOptions& tiled);
+
+Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
+                  const TiledOptions& tiled, const std::string& store_dir,
+                  const StoredOutput& output, StoredReport& report,
+                  const TileProgress& progress = {});
+
+}  // namespace meshfuse

@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# Scale benchmark of the out-of-core engine (issue 4 section 7): simulated halls from about 1 M
+# to about 100 M triangles (meshfuse-scansim, one PTX per station), each fused with
+# `meshfuse fuse --store` on 1 and 2 threads with default tiling. Per run: seconds per phase
+# (ingest = read + triangulate + bucket into the store, tiles, write), input triangles/s per
+# core end to end, peak RSS (/usr/bin/time), store size. Writes out/scale/results.csv and a
+# log-log plot out/scale/scale.svg.
+#
+#   scripts/scale-bench.sh            # the sizes below: 1m 10m 100m
+#   scripts/scale-bench.sh 1m 10m     # some of them
+#   THREADS="2" scripts/scale-bench.sh 100m
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build="${BUILD_DIR:-build}"
+[ -f "$build/CMakeCache.txt" ] || cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$build" --target meshfuse meshfuse-scansim >/dev/null
+bin="$build"/client/meshfuse
+sim="$build"/tools/scansim/meshfuse-scansim
+out="${OUT_DIR:-out/scale}"
+mkdir -p "$out"
+sizes=("$@")
+[ ${#sizes[@]} -gt 0 ] || sizes=(1m 10m 100m)
+threads_list=(${THREADS:-1 2})
+
+# name -> "step_deg station station ...": stations spread over the 30 x 16 m hall.
+declare -A hall=(
+  [1m]="0.45 5,4,1.5 25,12,1.5"
+  [10m]="0.2 5,4,1.5 25,12,1.5 15,8,1.5 10,12,1.5"
+  [100m]="0.1 4,4,1.5 10,12,1.5 15,4,1.5 20,12,1.5 26,4,1.5 4,12,1.5 10,4,1.5 15,12,1.5 20,4,1.5 26,12,1.5"
+)
+
+csv="$out/results.csv"
+[ -f "$csv" ] || echo "name,threads,input_triangles,output_faces,tiles,tile_size,ingest_s,tiles_s,write_s,total_s,triangles_per_s_per_core,peak_rss_mib,store_mib,ptx_mib" >"$csv"
+for name in "${sizes[@]}"; do
+  spec="${hall[$name]:?unknown size $name (1m, 10m, 100m)}"
+  read -r step stations <<<"$spec"
+  dir="$out/$name"
+  mkdir -p "$dir"
+  inputs=()
+  k=0
+  for st in $stations; do
+    ptx="$dir/station$k.ptx"
+    if [ ! -f "$ptx" ]; then
+      "$sim" -q -o "$ptx" --station "$st" --h-step-deg "$step" --v-step-deg "$step" --k 1e-5 --seed $((k + 1))
+    fi
+    inputs+=("$ptx")
+    k=$((k + 1))
+  done
+  ptx_mib=$(du -sm "$dir"/station*.ptx | awk '{s += $1} END {print s}')
+  for threads in "${threads_list[@]}"; do
+    store="$dir/store$threads"
+    rm -rf "$store" "$dir/fused$threads.ply"
+    /usr/bin/time -f "%M" -o "$dir/rss$threads.txt" \
+      "$bin" fuse "${inputs[@]}" -o "$dir/fused$threads.ply" --preset tls --min-gap 0.02 \
+      --max-gap 0.08 --store "$store" --threads "$threads" --stats-json "$dir/stats$threads.json" -q
+    rss_kib=$(tail -1 "$dir/rss$threads.txt")
+    store_mib=$(du -sm "$store" | cut -f1)
+    python3 - "$dir/stats$threads.json" "$name" "$threads" "$rss_kib" "$store_mib" "$ptx_mib" >>"$csv" <<'EOF'
+import json, sys
+s = json.load(open(sys.argv[1]))
+name, threads, rss_kib, store_mib, ptx_mib = sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6]
+tri = sum(i["triangles"] for i in s["inputs"])
+sec = s["seconds"]
+print(f'{name},{threads},{tri},{s["output"]["faces"]},{s["tiles"]["tiles"]},{s["tiles"]["tile_size"]:.3g},'
+      f'{sec["ingest"]:.2f},{sec["tiles"]:.2f},{sec["write"]:.2f},{sec["total"]:.2f},'
+      f'{tri / sec["total"] / threads:.0f},{rss_kib / 1024:.0f},{store_mib},{ptx_mib}')
+EOF
+    tail -1 "$csv"
+    rm -rf "$store" "$dir/fused$threads.ply"
+  done
+done
+
+# The plot: total seconds against input triangles, one line per thread count (log-log SVG).
+python3 - "$csv" "$out/scale.svg" <<'EOF'
+import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+W, H, L, B = 560, 380, 70, 50
+xs = [int(r["input_triangles"]) for r in rows]; ys = [float(r["total_s"]) for r in rows]
+if not rows: sys.exit(0)
+x0, x1 = math.log10(min(xs)) - 0.1, math.log10(max(xs)) + 0.1
+y0, y1 = math.log10(min(ys)) - 0.1, math.log10(max(ys)) + 0.1
+X = lambda v: L + (math.log10(v) - x0) / (x1 - x0) * (W - L - 20)
+Y = lambda v: H - B - (math.log10(v) - y0) / (y1 - y0) * (H - B - 20)
+svg = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="12">',
+       f'<rect width="{W}" height="{H}" fill="white"/>',
+       f'<line x1="{L}" y1="{H-B}" x2="{W-20}" y2="{H-B}" stroke="black"/><line x1="{L}" y1="20" x2="{L}" y2="{H-B}" stroke="black"/>']
+for e in range(math.ceil(x0), math.floor(x1) + 1):
+    svg.append(f'<text x="{X(10**e):.0f}" y="{H-B+16}" text-anchor="middle">1e{e}</text>')
+for e in range(math.ceil(y0), math.floor(y1) + 1):
+    svg.append(f'<text x="{L-6}" y="{Y(10**e)+4:.0f}" text-anchor="end">{10**e:g} s</text>')
+svg.append(f'<text x="{(L+W)/2}" y="{H-12}" text-anchor="middle">input triangles</text>')
+colors = {"1": "#1f77b4", "2": "#d62728"}
+for t in sorted({r["threads"] for r in rows}):
+    pts = sorted((int(r["input_triangles"]), float(r["total_s"])) for r in rows if r["threads"] == t)
+    c = colors.get(t, "gray")
+    svg.append('<polyline fill="none" stroke="%s" stroke-width="2" points="%s"/>' % (c, " ".join(f"{X(x):.1f},{Y(y):.1f}" for x, y in pts)))
+    for x, y in pts: svg.append(f'<circle cx="{X(x):.1f}" cy="{Y(y):.1f}" r="3" fill="{c}"/>')
+    svg.append(f'<text x="{L+10}" y="{30 + 16 * int(t)}" fill="{c}">{t} thread{"s" if t != "1" else ""} (ingest + fuse + write)</text>')
+svg.append('</svg>')
+open(sys.argv[2], "w").write("\n".join(svg))
+EOF
+echo "meshfuse scale benchmark: wrote $csv and $out/scale.svg"

@@ -1,0 +1,160 @@
+// `meshfuse fuse --store` killed with SIGKILL at random points (issue 4 section 5): the same
+// command on the same store finishes without redoing the tiles finished before, and writes an
+// output byte-identical to an uninterrupted run's. Also: the out-of-core output is the in-core
+// mesh, per-tile files, and refusals of a store made with other options.
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "meshfuse/io/ply_reader.h"
+#include "support/test_paths.h"
+
+extern char** environ;
+
+namespace meshfuse {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CommandResult;
+using testing::runMeshfuse;
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Starts meshfuse with args (stdout and stderr to /dev/null); returns its pid.
+pid_t spawnMeshfuse(const std::vector<std::string>& args) {
+  std::vector<std::string> all = {MESHFUSE_CLI_PATH};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  EXPECT_EQ(rc, 0) << "cannot start " << argv[0];
+  return rc == 0 ? pid : -1;
+}
+
+// Two bunny scans, registered by the .conf: a run of about a second with many tiles.
+std::vector<std::string> fuseArgs(const std::string& bunny, const std::string& out,
+                                  const std::string& store, const std::string& stats) {
+  return {"fuse",          "-q",        bunny + "/data/bun000.ply", bunny + "/data/bun045.ply",
+          "--conf",        bunny + "/data/bun.conf",  "--preset", "bunny",
+          "--tile-size",   "0.015",     "--threads",  "2",
+          "--store",       store,       "-o",         out,
+          "--stats-json",  stats};
+}
+
+nlohmann::json readJson(const std::string& path) {
+  return nlohmann::json::parse(slurp(path), nullptr, /*allow_exceptions=*/false);
+}
+
+TEST(Resume, SigkilledRunsResumeWithoutRedoingTilesAndWriteTheSameBytes) {
+  const std::string bunny = testing::bunnyDir();
+  if (bunny.empty()) return;  // bunnyDir() has recorded the failure
+  const std::string dir = testing::scratchDir();
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto whole_args = fuseArgs(bunny, dir + "/whole.ply", dir + "/whole.store", dir + "/w.json");
+  const CommandResult whole = runMeshfuse(whole_args);
+  ASSERT_EQ(whole.exit_code, 0) << whole.err;
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const nlohmann::json w = readJson(dir + "/w.json");
+  const uint64_t tiles = w["tiles"]["tiles"].get<uint64_t>();
+  ASSERT_GT(tiles, 20u);
+
+  const std::string out = dir + "/resumed.ply", store = dir + "/resumed.store";
+  std::mt19937_64 rng(20261213);
+  // Each restart gets a fraction of an uninterrupted run's time, so the kills land in ingest,
+  // tiles or output writing, and together they leave part of the work for the last run.
+  std::uniform_real_distribution<double> when(0.1, 0.45);
+  int killed = 0;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const pid_t pid = spawnMeshfuse(fuseArgs(bunny, out, store, dir + "/r.json"));
+    ASSERT_GT(pid, 0);
+    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng) * seconds));
+    const bool sent = ::kill(pid, SIGKILL) == 0;
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    if (sent && WIFSIGNALED(status)) {
+      ++killed;
+      EXPECT_FALSE(fs::exists(out)) << "a killed run must not leave an output";
+    }
+  }
+  EXPECT_GE(killed, 2);
+  // The same command, to the end.
+  const CommandResult last = runMeshfuse(fuseArgs(bunny, out, store, dir + "/r.json"));
+  ASSERT_EQ(last.exit_code, 0) << last.err;
+  const nlohmann::json r = readJson(dir + "/r.json");
+  const uint64_t resumed = r["store"]["tiles_resumed"].get<uint64_t>();
+  const uint64_t fused = r["store"]["tiles_fused"].get<uint64_t>();
+  EXPECT_EQ(resumed + fused, tiles);
+  EXPECT_GT(resumed, 0u) << "the kills came late enough for tiles to be done";
+  EXPECT_EQ(r["store"]["files_resumed"].get<int>(), 2);
+  EXPECT_TRUE(slurp(out) == slurp(dir + "/whole.ply")) << "resumed output differs";
+  EXPECT_EQ(r["tiles"]["runs"], w["tiles"]["runs"]);
+}
+
+TEST(Resume, StoredRunWritesTheInCoreMeshAndRefusesAStoreOfOtherOptions) {
+  const std::string bunny = testing::bunnyDir();
+  if (bunny.empty()) return;
+  const std::string dir = testing::scratchDir();
+  const CommandResult in_core = runMeshfuse(
+      {"fuse", "-q", bunny + "/data/bun000.ply", bunny + "/data/bun045.ply", "--conf",
+       bunny + "/data/bun.conf", "--preset", "bunny", "-o", dir + "/in_core.ply"});
+  ASSERT_EQ(in_core.exit_code, 0) << in_core.err;
+  auto args = fuseArgs(bunny, dir + "/stored.ply", dir + "/s.store", dir + "/s.json");
+  args.insert(args.end(), {"--tiles-dir", dir + "/tiles"});
+  const CommandResult stored = runMeshfuse(args);
+  ASSERT_EQ(stored.exit_code, 0) << stored.err;
+  auto a = readPly(dir + "/in_core.ply");
+  auto b = readPly(dir + "/stored.ply");
+  ASSERT_TRUE(a.isOk() && b.isOk());
+  EXPECT_EQ(a->positions.size(), b->positions.size());
+  EXPECT_TRUE(a->positions == b->positions) << "vertices in the same order, same values";
+  EXPECT_EQ(a->triangles.size(), b->triangles.size());
+  EXPECT_TRUE(fs::is_directory(dir + "/tiles"));
+  const nlohmann::json s = readJson(dir + "/s.json");
+  EXPECT_EQ(s["output"]["tile_files"].get<size_t>(),
+            static_cast<size_t>(std::distance(fs::directory_iterator(dir + "/tiles"),
+                                              fs::directory_iterator())));
+  EXPECT_TRUE(s["store"]["kept"].get<bool>());
+
+  // Same store, other options: refused, one line, nothing written.
+  auto other = fuseArgs(bunny, dir + "/other.ply", dir + "/s.store", dir + "/o.json");
+  other.insert(other.end(), {"--min-gap", "0.002"});
+  const CommandResult refused = runMeshfuse(other);
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.err.find("store was made with other inputs or options"), std::string::npos)
+      << refused.err;
+  EXPECT_EQ(std::count(refused.err.begin(), refused.err.end(), '\n'), 1) << refused.err;
+  EXPECT_FALSE(fs::exists(dir + "/other.ply"));
+  // --tiles-dir without a store is refused.
+  const CommandResult no_store = runMeshfuse({"fuse", "-q", bunny + "/data/bun000.ply",
+                                              bunny + "/data/bun045.ply", "-o", dir + "/x.ply",
+                                              "--tiles-dir", dir + "/t2"});
+  EXPECT_EQ(no_store.exit_code, 2);
+  EXPECT_NE(no_store.err.find("--tiles-dir needs --store"), std::string::npos) << no_store.err;
+}
+
+}  // namespace
+}  // namespace meshfuse

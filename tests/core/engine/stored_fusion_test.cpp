@@ -1,0 +1,357 @@
+// The out-of-core engine (issue 4 sections 1, 4, 5): bucketing a scan into tile inputs against
+// a brute-force oracle; fusing out of the store writes the in-core mesh (the same vertices in
+// the same order, the same faces); a stopped run resumes without redoing finished inputs or
+// tiles and writes the same bytes as an uninterrupted one; a store of other options is
+// refused; per-tile files hold every triangle once.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "experiments/bunny_split.h"
+#include "meshfuse/engine/stored_fusion.h"
+#include "meshfuse/engine/tile_fuser.h"
+#include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/io/fused_ply_writer.h"
+#include "meshfuse/io/ply_reader.h"
+#include "support/test_paths.h"
+
+namespace meshfuse {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A w x h grid of unit squares (two triangles each) with an intensity column.
+ScanMesh grid(uint32_t w, uint32_t h, double step, const std::string& file) {
+  ScanMesh s;
+  s.file = file;
+  AttributeColumn intensity{"intensity", ScalarType::kFloat32, {}};
+  for (uint32_t y = 0; y <= h; ++y)
+    for (uint32_t x = 0; x <= w; ++x) {
+      s.positions.push_back({x * step, y * step, 0.001 * ((x * 7 + y * 3) % 5)});
+      const float v = static_cast<float>(x + y) / 100.0f;
+      const auto* b = reinterpret_cast<const unsigned char*>(&v);
+      intensity.bytes.insert(intensity.bytes.end(), b, b + 4);
+    }
+  s.attributes.push_back(std::move(intensity));
+  auto id = [&](uint32_t x, uint32_t y) { return y * (w + 1) + x; };
+  for (uint32_t y = 0; y < h; ++y)
+    for (uint32_t x = 0; x < w; ++x) {
+      s.triangles.push_back({id(x, y), id(x + 1, y), id(x + 1, y + 1)});
+      s.triangles.push_back({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
+    }
+  return s;
+}
+
+TEST(BucketScan, EveryFaceOnceInItsOwnersChunkWithItsVerticesDegreesAndFirstTiles) {
+  ScanMesh s = grid(13, 9, 0.1, "g.ply");
+  const TileLattice lattice(0.25);
+  std::vector<std::pair<uint64_t, TileInput>> got;
+  ASSERT_TRUE(engine::bucketScan(
+                  s, 3, lattice,
+                  [&](uint64_t m, TileInput&& in) {
+                    got.emplace_back(m, std::move(in));
+                    return Status::ok();
+                  },
+                  /*max_chunk_faces=*/5)
+                  .isOk());
+  // Oracle: owner tile of each face from its centroid summed in vertex order (ids ascending
+  // within one scan), degrees and first faces by brute force.
+  auto owner = [&](uint32_t f) {
+    std::array<uint32_t, 3> t = s.triangles[f];
+    std::sort(t.begin(), t.end());
+    return mortonCode(
+        lattice.tileOf((s.positions[t[0]] + s.positions[t[1]] + s.positions[t[2]]) / 3.0));
+  };
+  std::vector<int> seen(s.triangles.size(), 0);
+  uint64_t previous = 0;
+  std::map<uint64_t, uint32_t> chunks_of;
+  for (const auto& [m, in] : got) {
+    EXPECT_GE(m, previous) << "tiles in Morton order";
+    previous = m;
+    EXPECT_EQ(in.scan, 3u);
+    EXPECT_EQ(in.chunk, chunks_of[m]++);
+    EXPECT_LE(in.faces.size(), 5u);
+    EXPECT_EQ(in.attribute_stride, 4u);
+    ASSERT_EQ(in.vertex_attributes.size(), in.vertices.size() * 4);
+    EXPECT_TRUE(std::is_sorted(in.vertices.begin(), in.vertices.end(),
+                               [](const auto& a, const auto& b) { return a.gid < b.gid; }));
+    const Aabb box = lattice.box(tileOfMorton(m));
+    double reach = 0;
+    std::set<uint64_t> used;
+    for (const TileFaceRecord& f : in.faces) {
+      ASSERT_LT(f.face, s.triangles.size());
+      ++seen[f.face];
+      EXPECT_EQ(owner(f.face), m);
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(f.v[k], globalVertexId(3, s.triangles[f.face][k]));
+        used.insert(f.v[k]);
+        const Vec3& p = s.positions[s.triangles[f.face][k]];
+        for (int a = 0; a < 3; ++a) reach = std::max({reach, box.lo[a] - p[a], p[a] - box.hi[a]});
+      }
+    }
+    EXPECT_EQ(in.reach, reach);
+    ASSERT_EQ(used.size(), in.vertices.size()) << "exactly the vertices its faces use";
+    for (size_t i = 0; i < in.vertices.size(); ++i) {
+      const TileVertexRecord& v = in.vertices[i];
+      const uint32_t local = vertexOf(v.gid);
+      EXPECT_EQ(Vec3(v.x, v.y, v.z), s.positions[local]);
+      EXPECT_EQ(v.source, local);
+      uint32_t degree = 0, first = kNoIndex;
+      for (uint32_t f = 0; f < s.triangles.size(); ++f)
+        for (uint32_t c : s.triangles[f])
+          if (c == local) {
+            ++degree;
+            first = std::min(first, f);
+          }
+      EXPECT_EQ(v.degree, degree);
+      EXPECT_EQ(v.first_tile, owner(first));
+      EXPECT_TRUE(std::equal(in.vertex_attributes.begin() + static_cast<long>(i * 4),
+                             in.vertex_attributes.begin() + static_cast<long>(i * 4 + 4),
+                             s.attributes[0].at(local)));
+    }
+  }
+  EXPECT_TRUE(std::all_of(seen.begin(), seen.end(), [](int n) { return n == 1; }));
+  EXPECT_GT(chunks_of.size(), 4u);
+}
+
+// The bunny split's two scans, each its own input file.
+struct SplitBunny {
+  std::vector<ScanMesh> scans;
+  FusionOptions options;
+};
+SplitBunny splitBunny() {
+  SplitBunny b;
+  const std::string dir = testing::bunnyDir();
+  auto z = readPly(dir + "/reconstruction/bun_zipper.ply");
+  EXPECT_TRUE(z.isOk()) << z.status().message();
+  if (!z.isOk()) return b;
+  auto split = experiments::splitBunny(*z);
+  EXPECT_TRUE(split.isOk());
+  if (!split.isOk()) return b;
+  b.scans = {split->bottom, split->top};
+  b.options.quality.weights = *qualityPreset("bunny");
+  b.options.quality.area_edge = b.options.max_gap;
+  return b;
+}
+
+StoredInputs inputsOf(const std::vector<ScanMesh>& scans, const std::string& fingerprint) {
+  StoredInputs in;
+  in.files = scans.size();
+  in.fingerprint = fingerprint;
+  in.load = [&scans](size_t i) -> Result<std::vector<ScanMesh>> {
+    return std::vector<ScanMesh>{scans[i]};
+  };
+  return in;
+}
+
+using FaceRow = std::pair<std::array<uint64_t, 3>, int32_t>;
+// Faces by provenance (scan_id, source_vertex of each corner), as a sorted list.
+std::vector<FaceRow> provenanceFaces(const ScanMesh& m) {
+  const AttributeColumn* scan = m.attribute("scan_id");
+  const AttributeColumn* source = m.attribute("source_vertex");
+  const AttributeColumn* face_scan = m.faceAttribute("scan_id");
+  std::vector<FaceRow> out;
+  if (!scan || !source || !face_scan) {
+    ADD_FAILURE() << "provenance columns missing";
+    return out;
+  }
+  for (size_t f = 0; f < m.triangles.size(); ++f) {
+    std::array<uint64_t, 3> k;
+    for (int i = 0; i < 3; ++i) {
+      const uint32_t v = m.triangles[f][i];
+      k[i] = static_cast<uint64_t>(scan->value(v)) << 32 | static_cast<uint64_t>(source->value(v));
+    }
+    out.push_back({k, static_cast<int32_t>(face_scan->value(f))});
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Everything up to the face rows: header and vertex rows.
+std::string headerAndVertices(const std::string& bytes, const ScanMesh& m) {
+  const size_t header = bytes.find("end_header\n") + 11;
+  size_t row = 0;
+  for (int a = 0; a < 3; ++a) row += scalarSize(m.position_type[a]);
+  for (const AttributeColumn& c : m.attributes) row += scalarSize(c.type);
+  return bytes.substr(0, header + row * m.vertexCount());
+}
+
+TEST(StoredFusion, WritesTheInCoreMeshFromTheStore) {
+  SplitBunny b = splitBunny();
+  ASSERT_EQ(b.scans.size(), 2u);
+  const std::string dir = testing::scratchDir();
+  std::vector<ScanMesh> copy = b.scans;
+  FuseReport rep;
+  auto in_core = fuseScans(copy, b.options, rep);
+  ASSERT_TRUE(in_core.isOk()) << in_core.status().message();
+  ASSERT_TRUE(writeFusedPly(dir + "/in_core.ply", copy, *in_core, {}).isOk());
+
+  for (int threads : {1, 2}) {
+    TiledOptions t;
+    t.tile_size = 0.02;  // cuts the overlap
+    t.threads = threads;
+    StoredOutput out;
+    out.path = dir + "/stored" + std::to_string(threads) + ".ply";
+    StoredReport report;
+    const Status st = fuseStored(inputsOf(b.scans, "split"), b.options, t,
+                                 dir + "/store" + std::to_string(threads), out, report);
+    ASSERT_TRUE(st.isOk()) << st.message();
+    EXPECT_EQ(report.files_ingested, 2u);
+    EXPECT_EQ(report.tiles_resumed, 0u);
+    EXPECT_EQ(report.tiles_fused, report.tiles.tiles);
+    EXPECT_GT(report.tiles.tiles, 10u);
+    EXPECT_GT(report.store_bytes, 0u);
+    auto a = readPly(dir + "/in_core.ply");
+    auto s = readPly(out.path);
+    ASSERT_TRUE(a.isOk() && s.isOk());
+    ASSERT_EQ(s->vertexCount(), a->vertexCount());
+    // Same header and vertex rows byte for byte (vertices by (scan, vertex) in both), and the
+    // same faces (order: by tile here, by scan in core).
+    EXPECT_TRUE(headerAndVertices(slurp(out.path), *s) ==
+                headerAndVertices(slurp(dir + "/in_core.ply"), *a));
+    EXPECT_EQ(provenanceFaces(*s), provenanceFaces(*a));
+    EXPECT_EQ(report.output_faces, in_core->size());
+    uint64_t kept = 0;
+    for (const InputReport& r : report.inputs) kept += r.kept;
+    EXPECT_EQ(kept + report.tiles.created, in_core->size());
+  }
+}
+
+TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
+  SplitBunny b = splitBunny();
+  ASSERT_EQ(b.scans.size(), 2u);
+  const std::string dir = testing::scratchDir();
+  TiledOptions t;
+  t.tile_size = 0.02;
+  t.threads = 2;
+  StoredOutput whole;
+  whole.path = dir + "/whole.ply";
+  StoredReport wr;
+  ASSERT_TRUE(fuseStored(inputsOf(b.scans, "split"), b.options, t, dir + "/whole", whole, wr)
+                  .isOk());
+
+  // Stop after the first input, then after 5 tiles, then finish.
+  const std::string store = dir + "/resumed";
+  StoredOutput out;
+  out.path = dir + "/resumed.ply";
+  StoredReport r1, r2, r3;
+  Status st = fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r1,
+                         [](const TiledProgress& p) { return std::string(p.phase) != "ingest"; });
+  EXPECT_EQ(st.code(), StatusCode::kCancelled) << st.message();
+  EXPECT_EQ(r1.files_ingested, 1u);
+  st = fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r2,
+                  [](const TiledProgress& p) {
+                    return std::string(p.phase) != "tiles" || p.done < 5;
+                  });
+  EXPECT_EQ(st.code(), StatusCode::kCancelled) << st.message();
+  EXPECT_EQ(r2.files_resumed, 1u);
+  EXPECT_EQ(r2.files_ingested, 1u);
+  EXPECT_EQ(r2.tiles_fused, 5u);
+  EXPECT_FALSE(fs::exists(out.path));
+  // The third run is told about 5 tiles found done and fuses only the rest.
+  uint64_t first_done = 0;
+  st = fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r3,
+                  [&](const TiledProgress& p) {
+                    if (std::string(p.phase) == "tiles" && !first_done) first_done = p.done;
+                    return true;
+                  });
+  ASSERT_TRUE(st.isOk()) << st.message();
+  EXPECT_EQ(r3.files_resumed, 2u);
+  EXPECT_EQ(r3.files_ingested, 0u);
+  EXPECT_EQ(r3.tiles_resumed, 5u);
+  EXPECT_EQ(r3.tiles_fused, wr.tiles.tiles - 5);
+  EXPECT_EQ(first_done, 6u);
+  EXPECT_TRUE(slurp(out.path) == slurp(whole.path)) << "resumed output differs";
+  EXPECT_EQ(r3.tiles.tile_runs, wr.tiles.tile_runs);
+  EXPECT_EQ(r3.tiles.created, wr.tiles.created);
+
+  // A finished store writes the output again without fusing anything.
+  StoredReport r4;
+  ASSERT_TRUE(fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r4).isOk());
+  EXPECT_EQ(r4.tiles_fused, 0u);
+  EXPECT_TRUE(slurp(out.path) == slurp(whole.path));
+}
+
+TEST(StoredFusion, AStoreOfOtherInputsOrOptionsIsRefused) {
+  std::vector<ScanMesh> scans = {grid(10, 10, 0.01, "a.ply"), grid(10, 10, 0.01, "b.ply")};
+  for (auto& p : scans[1].positions) p.z += 0.0004;
+  const std::string dir = testing::scratchDir();
+  FusionOptions o;
+  TiledOptions t;
+  t.tile_size = 0.03;
+  StoredOutput out;
+  out.path = dir + "/out.ply";
+  StoredReport r;
+  ASSERT_TRUE(fuseStored(inputsOf(scans, "a b"), o, t, dir + "/store", out, r).isOk());
+  const std::string first = slurp(out.path);
+  FusionOptions other = o;
+  other.min_gap *= 2;
+  TiledOptions other_tiles = t;
+  other_tiles.tile_size = 0.05;
+  for (const auto& [opt, til, fp] :
+       {std::tuple{other, t, std::string("a b")}, std::tuple{o, other_tiles, std::string("a b")},
+        std::tuple{o, t, std::string("a c")}}) {
+    StoredReport rr;
+    const Status st = fuseStored(inputsOf(scans, fp), opt, til, dir + "/store", out, rr);
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(st.message().find("store was made with other inputs or options"), std::string::npos)
+        << st.message();
+    EXPECT_TRUE(slurp(out.path) == first) << "a refused run must not touch the output";
+  }
+  // More threads is the same job.
+  TiledOptions more = t;
+  more.threads = 2;
+  StoredReport rr;
+  ASSERT_TRUE(fuseStored(inputsOf(scans, "a b"), o, more, dir + "/store", out, rr).isOk());
+  EXPECT_EQ(rr.tiles_fused, 0u);
+}
+
+TEST(StoredFusion, PerTileFilesHoldEveryTriangleOnce) {
+  SplitBunny b = splitBunny();
+  ASSERT_EQ(b.scans.size(), 2u);
+  const std::string dir = testing::scratchDir();
+  TiledOptions t;
+  t.tile_size = 0.03;
+  t.threads = 2;
+  StoredOutput out;
+  out.path = dir + "/all.ply";
+  out.tiles_dir = dir + "/tiles";
+  StoredReport r;
+  const Status st = fuseStored(inputsOf(b.scans, "split"), b.options, t, dir + "/store", out, r);
+  ASSERT_TRUE(st.isOk()) << st.message();
+  auto all = readPly(out.path);
+  ASSERT_TRUE(all.isOk());
+  std::vector<FaceRow> pieces;
+  size_t files = 0;
+  for (const auto& e : fs::directory_iterator(out.tiles_dir)) {
+    ++files;
+    auto m = readPly(e.path().string());
+    ASSERT_TRUE(m.isOk()) << m.status().message();
+    // Only the vertices its faces use.
+    std::vector<uint8_t> used(m->vertexCount(), 0);
+    for (const Triangle& f : m->triangles)
+      for (uint32_t v : f) used[v] = 1;
+    EXPECT_TRUE(std::all_of(used.begin(), used.end(), [](uint8_t u) { return u; }));
+    const auto f = provenanceFaces(*m);
+    pieces.insert(pieces.end(), f.begin(), f.end());
+  }
+  EXPECT_EQ(files, r.tile_files);
+  EXPECT_GT(files, 5u);
+  std::sort(pieces.begin(), pieces.end());
+  EXPECT_EQ(pieces, provenanceFaces(*all));
+}
+
+}  // namespace
+}  // namespace meshfuse
