@@ -37,7 +37,7 @@ struct FuseArgs {
   double tile_size = 0, halo = 0;
   int threads = 1;
   std::string store, tiles_dir;
-  double store_above_gb = 2;
+  double store_above_gb = 0.5;
 };
 
 double since(std::chrono::steady_clock::time_point t0) {

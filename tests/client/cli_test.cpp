@@ -23,6 +23,7 @@ using testing::CommandResult;
 using testing::describe;
 using testing::expectOneLineFailure;
 using testing::fixture;
+using testing::provenanceFaces;
 using testing::folderListing;
 using testing::runMeshfuse;
 using testing::scratchDir;
@@ -40,7 +41,8 @@ TEST(Cli, HelpListsEveryOption) {
   EXPECT_EQ(fuse.exit_code, 0) << fuse.err;
   for (const char* option :
        {"--output", "--conf", "--min-gap", "--max-gap", "--preset", "--weights", "--reduce-rule",
-        "--stats-json", "--ascii", "--quiet", "--tile-size", "--halo", "--threads"})
+        "--stats-json", "--ascii", "--quiet", "--tile-size", "--halo", "--threads", "--store",
+        "--store-above", "--tiles-dir"})
     EXPECT_NE(fuse.out.find(option), std::string::npos) << option << " missing from\n" << fuse.out;
   EXPECT_TRUE(fuse.err.empty()) << fuse.err;
 
@@ -305,27 +307,6 @@ TEST(Cli, FusesTwoGridsIntoAPlyWithProvenance) {
 
 // The output's faces as provenance triples (scan_id, source_vertex per corner), rotated to
 // start at the smallest, with the face's scan_id.
-std::set<std::pair<std::array<uint64_t, 3>, int32_t>> provenanceFaces(const ScanMesh& m) {
-  const AttributeColumn* scan = m.attribute("scan_id");
-  const AttributeColumn* source = m.attribute("source_vertex");
-  const AttributeColumn* face_scan = m.faceAttribute("scan_id");
-  std::set<std::pair<std::array<uint64_t, 3>, int32_t>> out;
-  if (!scan || !source || !face_scan) {
-    ADD_FAILURE() << "provenance columns missing";
-    return out;
-  }
-  for (size_t f = 0; f < m.triangles.size(); ++f) {
-    std::array<uint64_t, 3> k;
-    for (int i = 0; i < 3; ++i) {
-      const uint32_t v = m.triangles[f][i];
-      k[i] = static_cast<uint64_t>(scan->value(v)) << 32 | static_cast<uint64_t>(source->value(v));
-    }
-    std::rotate(k.begin(), std::min_element(k.begin(), k.end()), k.end());
-    out.insert({k, static_cast<int32_t>(face_scan->value(f))});
-  }
-  return out;
-}
-
 TEST(Cli, TiledFusionWritesTheSameMesh) {
   const std::string dir = scratchDir();
   const RunOutput whole = runOnGrids(dir, "whole", false);

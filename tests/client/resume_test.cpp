@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "meshfuse/io/ply_reader.h"
+#include "support/cli_expectations.h"
 #include "support/test_paths.h"
 
 extern char** environ;
@@ -29,12 +30,7 @@ namespace fs = std::filesystem;
 using testing::CommandResult;
 using testing::runMeshfuse;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
 // Starts meshfuse with args (stdout and stderr to /dev/null); returns its pid.
 pid_t spawnMeshfuse(const std::vector<std::string>& args) {
@@ -154,6 +150,32 @@ TEST(Resume, StoredRunWritesTheInCoreMeshAndRefusesAStoreOfOtherOptions) {
                                               "--tiles-dir", dir + "/t2"});
   EXPECT_EQ(no_store.exit_code, 2);
   EXPECT_NE(no_store.err.find("--tiles-dir needs --store"), std::string::npos) << no_store.err;
+}
+
+TEST(Resume, LargeInputsGoOutOfCoreThroughATemporaryStore) {
+  const std::string dir = testing::scratchDir();
+  const std::string a = testing::fixture("good/grid_a.ply"), b = testing::fixture("good/grid_b.ply");
+  const CommandResult in_core = runMeshfuse({"fuse", "-q", a, b, "-o", dir + "/in_core.ply"});
+  ASSERT_EQ(in_core.exit_code, 0) << in_core.err;
+  // Any input is "large" above 1 kB: the run uses OUT.store and removes it when done.
+  const CommandResult auto_store =
+      runMeshfuse({"fuse", "-q", a, b, "-o", dir + "/auto.ply", "--store-above", "0.000001",
+                   "--stats-json", dir + "/auto.json"});
+  ASSERT_EQ(auto_store.exit_code, 0) << auto_store.err;
+  const nlohmann::json s = readJson(dir + "/auto.json");
+  ASSERT_TRUE(s.contains("store")) << s.dump();
+  EXPECT_FALSE(s["store"]["kept"].get<bool>());
+  EXPECT_FALSE(fs::exists(dir + "/auto.ply.store"));
+  auto x = readPly(dir + "/in_core.ply");
+  auto y = readPly(dir + "/auto.ply");
+  ASSERT_TRUE(x.isOk() && y.isOk());
+  EXPECT_TRUE(x->positions == y->positions);
+  EXPECT_EQ(x->triangles.size(), y->triangles.size());
+  // Below the threshold (the default): in memory, no store.
+  const CommandResult small =
+      runMeshfuse({"fuse", "-q", a, b, "-o", dir + "/small.ply", "--stats-json", dir + "/small.json"});
+  ASSERT_EQ(small.exit_code, 0) << small.err;
+  EXPECT_FALSE(readJson(dir + "/small.json").contains("store"));
 }
 
 }  // namespace

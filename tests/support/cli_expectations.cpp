@@ -47,4 +47,26 @@ void expectOneLineFailure(const std::vector<std::string>& args, int code,
   EXPECT_EQ(folderListing(out_dir), keep) << "left behind by: " << what;
 }
 
+std::vector<ProvenanceFace> provenanceFaces(const ScanMesh& m) {
+  const AttributeColumn* scan = m.attribute("scan_id");
+  const AttributeColumn* source = m.attribute("source_vertex");
+  const AttributeColumn* face_scan = m.faceAttribute("scan_id");
+  std::vector<ProvenanceFace> out;
+  if (!scan || !source || !face_scan) {
+    ADD_FAILURE() << m.file << ": provenance columns missing";
+    return out;
+  }
+  for (size_t f = 0; f < m.triangles.size(); ++f) {
+    std::array<uint64_t, 3> k;
+    for (int i = 0; i < 3; ++i) {
+      const uint32_t v = m.triangles[f][i];
+      k[i] = static_cast<uint64_t>(scan->value(v)) << 32 | static_cast<uint64_t>(source->value(v));
+    }
+    std::rotate(k.begin(), std::min_element(k.begin(), k.end()), k.end());
+    out.push_back({k, static_cast<int32_t>(face_scan->value(f))});
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 }  // namespace meshfuse::testing

@@ -1,8 +1,13 @@
 // What every end-to-end CLI test checks: a failing command prints one line and leaves nothing.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "meshfuse/mesh/scan_mesh.h"
 
 #include "support/test_paths.h"
 
@@ -20,5 +25,11 @@ std::string describe(const std::vector<std::string>& args, const CommandResult& 
 void expectOneLineFailure(const std::vector<std::string>& args, int code,
                           const std::vector<std::string>& mention, const std::string& out_dir,
                           const std::vector<std::string>& keep = {});
+
+// The faces of a fused PLY by provenance, sorted (a multiset): each corner as
+// scan_id << 32 | source_vertex, rotated to start at the smallest, with the face's scan_id.
+// Records a failure and returns nothing if the provenance columns are missing.
+using ProvenanceFace = std::pair<std::array<uint64_t, 3>, int32_t>;
+std::vector<ProvenanceFace> provenanceFaces(const ScanMesh& fused);
 
 }  // namespace meshfuse::testing

@@ -135,7 +135,8 @@ std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
       if (lattice.inRange(c)) codes.push_back(mortonCode(lattice.tileOf(c)));
     std::sort(codes.begin(), codes.end());
     double sum = 0, sum_sq = 0;
-    for (size_t i = 0; i < codes.size();) {
+    size_t tiles = 0;
+    for (size_t i = 0; i < codes.size(); ++tiles) {
       size_t j = i;
       while (j < codes.size() && codes[j] == codes[i]) ++j;
       const double n = static_cast<double>(j - i) * per_sample;
@@ -145,6 +146,7 @@ std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
     }
     if (sum == 0 || sum_sq / sum > static_cast<double>(tiled.target_triangles)) break;
     size = next;
+    if (tiles == 1) break;  // no larger tile holds more
   }
   return {size, halo};
 }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -18,6 +19,7 @@
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/io/ply_reader.h"
+#include "support/cli_expectations.h"
 #include "support/test_paths.h"
 
 namespace meshfuse {
@@ -25,12 +27,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
 // A w x h grid of unit squares (two triangles each) with an intensity column.
 ScanMesh grid(uint32_t w, uint32_t h, double step, const std::string& file) {
@@ -126,6 +123,48 @@ TEST(BucketScan, EveryFaceOnceInItsOwnersChunkWithItsVerticesDegreesAndFirstTile
   EXPECT_GT(chunks_of.size(), 4u);
 }
 
+// sum of squared tile counts over the sum of counts: the tile size a typical triangle sees.
+double typicalTileCount(const ScanMesh& s, double size, double weight) {
+  std::map<uint64_t, double> count;
+  const TileLattice lattice(size);
+  for (const Triangle& t : s.triangles)
+    count[mortonCode(lattice.tileOf((s.positions[t[0]] + s.positions[t[1]] + s.positions[t[2]]) /
+                                    3.0))] += weight;
+  double sum = 0, sq = 0;
+  for (const auto& [m, n] : count) {
+    sum += n;
+    sq += n * n;
+  }
+  return sq / sum;
+}
+
+TEST(ChooseTiling, TheLargestPowerOfTwoTimesTheHaloWithinTheTarget) {
+  const ScanMesh s = grid(100, 100, 0.01, "g.ply");  // 20,000 triangles over 1 m x 1 m
+  FusionOptions o;
+  TiledOptions t;
+  t.halo = 0.01;
+  for (uint64_t target : {500u, 2000u, 9000u}) {
+    for (double weight : {1.0, 3.0}) {
+      t.target_triangles = target;
+      const auto [size, halo] = engine::chooseTiling({s}, o, t, weight);
+      EXPECT_EQ(halo, 0.01);
+      const double k = std::log2(size / halo);
+      EXPECT_EQ(k, std::round(k)) << size;
+      EXPECT_LE(typicalTileCount(s, size, weight), static_cast<double>(target));
+      EXPECT_GT(typicalTileCount(s, 2 * size, weight), static_cast<double>(target))
+          << "target " << target << " weight " << weight << ": " << size << " m is not the largest";
+    }
+  }
+  // Everything fits one tile: no larger than needed for that.
+  t.target_triangles = 1000000;
+  const double size = engine::chooseTiling({s}, o, t).first;
+  EXPECT_LE(size, 2.56);
+  EXPECT_EQ(typicalTileCount(s, size, 1), 20000);
+  // Given sizes are kept.
+  t.tile_size = 0.3;
+  EXPECT_EQ(engine::chooseTiling({s}, o, t).first, 0.3);
+}
+
 // The bunny split's two scans, each its own input file.
 struct SplitBunny {
   std::vector<ScanMesh> scans;
@@ -156,28 +195,8 @@ StoredInputs inputsOf(const std::vector<ScanMesh>& scans, const std::string& fin
   return in;
 }
 
-using FaceRow = std::pair<std::array<uint64_t, 3>, int32_t>;
-// Faces by provenance (scan_id, source_vertex of each corner), as a sorted list.
-std::vector<FaceRow> provenanceFaces(const ScanMesh& m) {
-  const AttributeColumn* scan = m.attribute("scan_id");
-  const AttributeColumn* source = m.attribute("source_vertex");
-  const AttributeColumn* face_scan = m.faceAttribute("scan_id");
-  std::vector<FaceRow> out;
-  if (!scan || !source || !face_scan) {
-    ADD_FAILURE() << "provenance columns missing";
-    return out;
-  }
-  for (size_t f = 0; f < m.triangles.size(); ++f) {
-    std::array<uint64_t, 3> k;
-    for (int i = 0; i < 3; ++i) {
-      const uint32_t v = m.triangles[f][i];
-      k[i] = static_cast<uint64_t>(scan->value(v)) << 32 | static_cast<uint64_t>(source->value(v));
-    }
-    out.push_back({k, static_cast<int32_t>(face_scan->value(f))});
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
+using testing::provenanceFaces;
+using FaceRow = testing::ProvenanceFace;
 
 // Everything up to the face rows: header and vertex rows.
 std::string headerAndVertices(const std::string& bytes, const ScanMesh& m) {
