@@ -126,6 +126,7 @@ std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
   // from the sample (each sample face standing for stride x weight faces).
   const double per_sample = static_cast<double>(stride) * weight;
   double size = std::max(halo, 1e-9);
+  size_t tiles_now = 0;  // tiles of `size` (0: not counted yet)
   for (int k = 0; k < 40 && !centroids.empty(); ++k) {
     const double next = size * 2;
     const TileLattice lattice(next);
@@ -145,8 +146,11 @@ std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
       i = j;
     }
     if (sum == 0 || sum_sq / sum > static_cast<double>(tiled.target_triangles)) break;
+    // Larger tiles no longer gather more (one tile, or the few around the origin the data
+    // straddles): stay at the smaller size.
+    if (tiles == tiles_now) break;
     size = next;
-    if (tiles == 1) break;  // no larger tile holds more
+    tiles_now = tiles;
   }
   return {size, halo};
 }

@@ -155,11 +155,16 @@ TEST(ChooseTiling, TheLargestPowerOfTwoTimesTheHaloWithinTheTarget) {
           << "target " << target << " weight " << weight << ": " << size << " m is not the largest";
     }
   }
-  // Everything fits one tile: no larger than needed for that.
+  // Everything fits one tile: no larger than needed for that, also when the data straddles
+  // the origin (some tiles stay apart whatever their size).
   t.target_triangles = 1000000;
   const double size = engine::chooseTiling({s}, o, t).first;
   EXPECT_LE(size, 2.56);
   EXPECT_EQ(typicalTileCount(s, size, 1), 20000);
+  ScanMesh centred = s;
+  for (Vec3& p : centred.positions) p = p - Vec3{0.5, 0.5, 0.0005};
+  const double straddling = engine::chooseTiling({centred}, o, t).first;
+  EXPECT_LE(straddling, 2.56);
   // Given sizes are kept.
   t.tile_size = 0.3;
   EXPECT_EQ(engine::chooseTiling({s}, o, t).first, 0.3);
