@@ -468,8 +468,9 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 90.0));
   cmd->add_option("--tile-size", args->tile_size,
-                  "metres; fuse tile by tile (core + halo, in memory), same result as in one "
-                  "piece (0: one piece, or automatic tiles with --threads > 1)")
+                  "metres; fuse tile by tile (core + halo; in memory, or out of core with "
+                  "--store), same result as in one piece (0: one piece in memory, or automatic "
+                  "tiles with --threads > 1 or --store)")
       ->capture_default_str()
       ->check(kNonNegative);
   cmd->add_option("--halo", args->halo,
