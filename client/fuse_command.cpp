@@ -64,8 +64,11 @@ std::string inputFingerprint(const InputFiles& files, const FuseArgs& a) {
   return s + buf;
 }
 
-double seconds(std::chrono::steady_clock::duration d) {
-  return std::chrono::duration<double>(d).count();
+// The "tiles" section of --stats-json, in memory or out of core.
+nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
+  return {{"tile_size", t.tile_size}, {"halo", t.halo},       {"tiles", t.tiles},
+          {"runs", t.tile_runs},      {"widened", t.widened}, {"max_loaded", t.max_loaded},
+          {"loaded", t.loaded},       {"created", t.created}, {"threads", threads}};
 }
 
 // Out of core: ingest into the store, fuse tile by tile, stream the output from the store.
@@ -106,7 +109,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& fil
     }
     if (phase == "tiles" && p.done > p.resumed) {
       // Rate of this run's tiles; time left from the tiles still to do.
-      const double secs = seconds(std::chrono::steady_clock::now() - phase_start);
+      const double secs = since(phase_start);
       const double per_tile = secs / static_cast<double>(p.done - p.resumed);
       char detail[160];
       std::snprintf(detail, sizeof detail, "%llu/%llu tiles, %.2f M triangles/s, ETA %.0f s",
@@ -152,10 +155,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& fil
                   {"tiles", report.seconds_tiles},
                   {"write", report.seconds_write},
                   {"total", since(t_start)}};
-  j["tiles"] = {{"tile_size", t.tile_size}, {"halo", t.halo},         {"tiles", t.tiles},
-                {"runs", t.tile_runs},      {"widened", t.widened},   {"max_loaded", t.max_loaded},
-                {"loaded", t.loaded},
-                {"created", t.created},     {"threads", a.threads}};
+  j["tiles"] = tilesJson(t, a.threads);
   j["store"] = {{"dir", store},
                 {"kept", !own_store},
                 {"bytes", report.store_bytes},
@@ -368,11 +368,7 @@ int runFuse(const FuseArgs& a) {
                   {"opposite_angle", a.opposite_angle},
                   {"max_crease", a.max_crease}};
   if (tiled)
-    j["tiles"] = {{"tile_size", tiled_report.tile_size}, {"halo", tiled_report.halo},
-                  {"tiles", tiled_report.tiles},         {"runs", tiled_report.tile_runs},
-                  {"widened", tiled_report.widened},     {"max_loaded", tiled_report.max_loaded},
-                  {"loaded", tiled_report.loaded},
-                  {"created", tiled_report.created},     {"threads", a.threads}};
+    j["tiles"] = tilesJson(tiled_report, a.threads);
   j["diagnostics"] = {{"candidate_faces", report.candidate_faces},
                       {"redundant_pairs_tested", report.redundant_pairs_tested},
                       {"border_vertices", report.border_vertices},

@@ -158,9 +158,7 @@ class UsedVertices {
 };
 
 std::vector<ScanColumns> columnsOf(const std::vector<ScanInfo>& scans) {
-  std::vector<ScanColumns> out;
-  for (const ScanInfo& s : scans) out.push_back({s.file, s.position_type, s.attributes});
-  return out;
+  return {scans.begin(), scans.end()};
 }
 
 // One tile's faces as a PLY of their own: the vertices they use, numbered by id.
@@ -405,7 +403,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       if (!used.used(v.gid) || ++seen > report.output_vertices)
         return Status::invalid(store_dir + ": stored vertex " + std::to_string(v.gid) +
                                " is used by no result");
-      if (v.attributes.size() != c.scans[scanOf(v.gid)].attributeStride())
+      if (v.attributes.size() != attributeStride(c.scans[scanOf(v.gid)]))
         return Status::invalid(store_dir + ": stored vertex " + std::to_string(v.gid) +
                                " has the wrong number of attribute bytes");
       return (*out)->addVertex(scanOf(v.gid), {v.x, v.y, v.z},

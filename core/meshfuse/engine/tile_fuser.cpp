@@ -15,21 +15,13 @@
 
 namespace meshfuse::engine {
 
-uint32_t ScanInfo::attributeStride() const {
-  uint32_t stride = 0;
-  for (const auto& a : attributes) stride += static_cast<uint32_t>(scalarSize(a.second));
-  return stride;
-}
-
 ScanInfo scanInfo(const ScanMesh& s, uint64_t repaired_dropped) {
   ScanInfo info;
-  info.file = s.file;
+  static_cast<ScanColumns&>(info) = scanColumns(s);
   info.vertices = s.vertexCount();
   info.triangles = s.triangles.size();
   info.repaired_dropped = repaired_dropped;
-  info.position_type = s.position_type;
   info.sensor = s.sensor;
-  for (const AttributeColumn& a : s.attributes) info.attributes.emplace_back(a.name, a.type);
   return info;
 }
 
@@ -201,7 +193,7 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     if (first[v] != kNoIndex) first_tile[v] = order[first[v]].first;
   std::sort(order.begin(), order.end());
 
-  const uint32_t stride = scanInfo(s, 0).attributeStride();
+  const auto stride = static_cast<uint32_t>(attributeStride(scanColumns(s)));
   std::vector<uint32_t> used;
   for (size_t i = 0; i < order.size();) {
     const uint64_t morton = order[i].first;
@@ -314,10 +306,6 @@ class Neighbourhood {
           }
           if (any) hold.push_back(std::move(*loaded));
         }
-    // By scan, then chunk, so a scan's chunks are together.
-    std::sort(chunks_.begin(), chunks_.end(), [](const LoadedChunk* a, const LoadedChunk* b) {
-      return a->input.scan != b->input.scan ? a->input.scan < b->input.scan : a < b;
-    });
     return Status::ok();
   }
   const std::vector<const LoadedChunk*>& chunks() const { return chunks_; }
@@ -427,7 +415,7 @@ class TileFuser {
                    corners_.end());
     out.vertices.reserve(corners_.size());
     for (const VertexRef& ref : corners_) {
-      const uint32_t stride = c_.scans[scanOf(ref.rec->gid)].attributeStride();
+      const size_t stride = attributeStride(c_.scans[scanOf(ref.rec->gid)]);
       out.vertices.push_back({ref.rec->gid, ref.rec->x, ref.rec->y, ref.rec->z, ref.rec->source,
                               std::string_view(reinterpret_cast<const char*>(ref.attributes),
                                                stride)});
@@ -477,12 +465,17 @@ class TileFuser {
           std::pair{gidOf(f.v[1]), position(*f.v[1].rec)},
           std::pair{gidOf(f.v[2]), position(*f.v[2].rec)}};
     };
-    for (const LoadedFace& f : faces) out.owned_inputs += ownedBy(corners(f)) == morton;
+    std::vector<uint8_t> owned_input(faces.size());
+    for (size_t f = 0; f < faces.size(); ++f) {
+      owned_input[f] = ownedBy(corners(faces[f])) == morton;
+      out.owned_inputs += owned_input[f];
+    }
     SubScans sub = restrict(c_, faces);
     if (sub.scans.size() < 2) {
       // One scan only: nothing to reduce or merge; every owned face stays.
-      for (const LoadedFace& f : faces)
-        if (ownedBy(corners(f)) == morton) {
+      for (size_t i = 0; i < faces.size(); ++i)
+        if (owned_input[i]) {
+          const LoadedFace& f = faces[i];
           out.faces.push_back({{gidOf(f.v[0]), gidOf(f.v[1]), gidOf(f.v[2])},
                                static_cast<int32_t>(f.scan)});
           corners_.insert(corners_.end(), f.v.begin(), f.v.end());

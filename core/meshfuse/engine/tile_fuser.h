@@ -16,6 +16,7 @@
 #include "meshfuse/common/status.h"
 #include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/mesh/scan_mesh.h"
 #include "meshfuse/store/tile_store.h"
 #include "meshfuse/tiling/tiling.h"
@@ -23,17 +24,12 @@
 namespace meshfuse::engine {
 
 // One (repaired) input scan without its data: what a tile needs to rebuild a piece of it, and
-// what the output header and the report need.
-struct ScanInfo {
-  std::string file;
+// what the output header (the ScanColumns part) and the report need.
+struct ScanInfo : ScanColumns {
   uint32_t vertices = 0;
   uint64_t triangles = 0;         // after input repair
   uint64_t repaired_dropped = 0;  // faces input repair dropped
-  std::array<ScalarType, 3> position_type{ScalarType::kFloat32, ScalarType::kFloat32,
-                                          ScalarType::kFloat32};
   Sensor sensor;
-  std::vector<std::pair<std::string, ScalarType>> attributes;  // in the scan's order
-  uint32_t attributeStride() const;
 };
 ScanInfo scanInfo(const ScanMesh& repaired, uint64_t repaired_dropped);
 
