@@ -139,28 +139,32 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   // The grid's entries carry ranks, so a face of higher priority than the query (one no later
   // query needs either) is recognised and pruned without a memory access; deleted faces are
   // pruned when met too.
+  // `alive`: by rank, the face while it is kept, kNoIndex once deleted (one array, so a
+  // partner's fate and id are one cache miss, not two).
   grid.relabel(rank);
-  std::vector<FaceFate> fate_by_rank(order.size(), FaceFate::kKept);
+  std::vector<uint32_t> alive(order);
   const bool hole_free = options.reduce_rule == ReduceRule::kHoleFree;
   for (uint32_t rf = 0; rf < order.size(); ++rf) {
-    if (hole_free && fate_by_rank[rf] != FaceFate::kKept) continue;
+    if (hole_free && alive[rf] == kNoIndex) continue;
     const uint32_t f = order[rf];
     grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), p.face_scan[f],
                           [&](BoxGrid::Hit it) {
                             const uint32_t rg = it.id;
                             // (kNoIndex: a face with no other scan near; never met here.)
                             if (rg <= rf || rg == kNoIndex) return false;
-                            if (fate_by_rank[rg] != FaceFate::kKept) return false;
+                            const uint32_t g = alive[rg];
+                            if (g == kNoIndex) return false;
                             ++r.redundant_pairs_tested;
-                            if (test.redundant(f, order[rg])) {
-                              fate_by_rank[rg] = FaceFate::kRedundant;
+                            if (test.redundant(f, g)) {
+                              alive[rg] = kNoIndex;
                               ++r.deleted_redundant;
                               return false;
                             }
                             return true;
                           });
   }
-  for (uint32_t i = 0; i < order.size(); ++i) r.fate[order[i]] = fate_by_rank[i];
+  for (uint32_t i = 0; i < order.size(); ++i)
+    if (alive[i] == kNoIndex) r.fate[order[i]] = FaceFate::kRedundant;
   r.seconds_decide = lap(clock);
 
   // Deleted faces leave the mesh; then vertices left with several fans keep the largest (ties:

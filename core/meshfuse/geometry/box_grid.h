@@ -24,6 +24,9 @@
 #include <limits>
 #include <span>
 #include <vector>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "meshfuse/geometry/vec3.h"
 
@@ -52,24 +55,22 @@ class BoxGrid {
     Aabb all;
     for (uint32_t i = 0; i < count; ++i) all.extend(box_of(i));
     startBuild(all, count, cell_size);
+    items_.resize(count);
+    for (uint32_t i = 0; i < count; ++i) items_[i] = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
     // Two passes over the cells each box touches: count per cell, then fill (CSR by cell).
-    for (uint32_t i = 0; i < count; ++i) {
-      const Item it = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
+    for (const Item& it : items_)
       forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
         Cell& c = cells_[findOrAddSlot(pack(x, y, z))];
         ++c.end;
         c.addTag(it.tag);
       });
-    }
     layOutCells();
-    for (uint32_t i = 0; i < count; ++i) {
-      const Item it = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
+    for (const Item& it : items_)
       forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
         const uint32_t k = cells_[findSlot(pack(x, y, z))].end++;
         entries_[k] = makeEntry(it, {x, y, z});
         entry_tags_[k] = it.tag;
       });
-    }
     groupRuns();
   }
   // An empty grid over `bounds` (its origin: bounds.lo), for items added by insert() only.
@@ -98,8 +99,9 @@ class BoxGrid {
           const Cell& c = cells_[slot];
           const Entry* e = entries_.data();
           for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r)
-            for (uint32_t k = runs_[r].begin, end = runs_[r].end; k < end; ++k)
-              if (in.reports(e[k])) f(Hit{e[k].id, runs_[r].tag});
+            for (uint32_t k = in.next(e, runs_[r].begin, runs_[r].end), end = runs_[r].end; k < end;
+                 k = in.next(e, k + 1, end))
+              f(Hit{e[k].id, runs_[r].tag});
           // Inserted items keep their float boxes: reported from the first cell, per axis,
           // that they and the query share.
           const int64_t cell[3] = {x, y, z};
@@ -137,7 +139,7 @@ class BoxGrid {
             // The scan for the next reported entry has no call in it (registers stay put).
             uint32_t k = run.begin, end = run.end;
             while (true) {
-              while (k < end && !in.reports(e[k])) ++k;
+              k = in.next(e, k, end);
               if (k == end) break;
               if (f(Hit{e[k].id, run.tag})) {
                 ++k;
@@ -210,6 +212,24 @@ class BoxGrid {
       uint64_t w[2];
       std::memcpy(w, &out, sizeof w);
       return (w[0] | w[1]) == 0;
+    }
+    // The first of e[k, end) reported, or end: the loop every query spends its time in (most
+    // entries of a cell miss the query), four entries at a time where SSE2 is there.
+    uint32_t next(const Entry* e, uint32_t k, uint32_t end) const {
+#if defined(__SSE2__)
+      const __m128i lo = reinterpret_cast<__m128i>(min), hi = reinterpret_cast<__m128i>(max);
+      auto outside = [&](uint32_t i) {
+        const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(e + i));
+        return _mm_movemask_epi8(_mm_or_si128(_mm_cmpgt_epi16(lo, v), _mm_cmpgt_epi16(v, hi)));
+      };
+      for (; k + 4 <= end; k += 4) {
+        const int m0 = outside(k), m1 = outside(k + 1), m2 = outside(k + 2), m3 = outside(k + 3);
+        if ((m0 == 0) | (m1 == 0) | (m2 == 0) | (m3 == 0))
+          return k + (m0 == 0 ? 0 : m1 == 0 ? 1 : m2 == 0 ? 2 : 3);
+      }
+#endif
+      while (k < end && !reports(e[k])) ++k;
+      return k;
     }
   };
   struct Query {
@@ -363,6 +383,7 @@ class BoxGrid {
   std::vector<uint32_t> entry_tags_;  // during build only
   std::vector<Run> runs_;
   std::vector<Item> extra_;
+  std::vector<Item> items_;  // during build only (kept for the next build's memory)
   std::vector<uint32_t> extra_next_;
 };
 

@@ -274,10 +274,15 @@ bool beyondAnEdge(const TriangleRef& s, const TriangleRef& t, double r) {
 
 bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r) {
   if (beyondPlane(s, t, r) || beyondPlane(t, s, r)) return false;
-  if (beyondAnEdge(s, t, r) || beyondAnEdge(t, s, r)) return false;
   const double r2 = r * r;
   const Vec3 sv[3] = {s.a, s.b, s.c};
   const Vec3 tv[3] = {t.a, t.b, t.c};
+  // Two corners within r settle it (scans of one surface: most pairs that are within r), before
+  // the separating axes' square roots.
+  for (const Vec3& p : sv)
+    for (const Vec3& q : tv)
+      if (squaredDistance(p, q) <= r2) return true;
+  if (beyondAnEdge(s, t, r) || beyondAnEdge(t, s, r)) return false;
   for (int i = 0; i < 3; ++i) {
     if (pointTriangleSquaredDistance(sv[i], t.a, t.b, t.c) <= r2) return true;
     if (pointTriangleSquaredDistance(tv[i], s.a, s.b, s.c) <= r2) return true;
