@@ -31,10 +31,21 @@ Incidence buildIncidence(uint32_t vertex_count, std::span<const Triangle> faces,
 VertexFans fansAround(uint32_t v, std::span<const Triangle> faces,
                       std::span<const uint32_t> incident) {
   VertexFans out;
+  std::vector<uint32_t> scratch;
+  fansAround(v, faces, incident, out, scratch);
+  return out;
+}
+
+void fansAround(uint32_t v, std::span<const Triangle> faces, std::span<const uint32_t> incident,
+                VertexFans& out, std::vector<uint32_t>& scratch) {
   out.faces.assign(incident.begin(), incident.end());
+  out.fan_count = 0;
   const size_t n = out.faces.size();
-  std::vector<uint32_t> parent(n);
-  std::iota(parent.begin(), parent.end(), 0u);
+  // scratch: the union-find parents, then each root's fan label.
+  scratch.assign(2 * n, kNoIndex);
+  uint32_t* parent = scratch.data();
+  uint32_t* label = parent + n;
+  std::iota(parent, parent + n, 0u);
   auto find = [&](uint32_t i) {
     while (parent[i] != i) i = parent[i] = parent[parent[i]];
     return i;
@@ -57,13 +68,11 @@ VertexFans fansAround(uint32_t v, std::span<const Triangle> faces,
     }
   }
   out.fan.assign(n, 0);
-  std::vector<uint32_t> label(n, kNoIndex);
   for (size_t i = 0; i < n; ++i) {
     const uint32_t r = find(static_cast<uint32_t>(i));
     if (label[r] == kNoIndex) label[r] = out.fan_count++;
     out.fan[i] = label[r];
   }
-  return out;
 }
 
 uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
@@ -71,6 +80,8 @@ uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
                         std::span<const uint8_t> only_at) {
   uint64_t dropped = 0;
   std::vector<uint8_t> examine(vertex_count, 1);
+  VertexFans fans;
+  std::vector<uint32_t> scratch;
   if (!only_at.empty()) std::copy(only_at.begin(), only_at.end(), examine.begin());
   while (true) {
     const Incidence inc = buildIncidence(vertex_count, faces, alive);
@@ -79,8 +90,7 @@ uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
       if (!examine[v]) continue;
       const uint32_t b = inc.offset[v], e = inc.offset[v + 1];
       if (e - b < 2) continue;
-      const VertexFans fans =
-          fansAround(v, faces, std::span<const uint32_t>(inc.faces.data() + b, e - b));
+      fansAround(v, faces, std::span<const uint32_t>(inc.faces.data() + b, e - b), fans, scratch);
       if (fans.fan_count < 2) continue;
       std::vector<uint32_t> size(fans.fan_count, 0), best_rank(fans.fan_count, kNoIndex);
       for (size_t i = 0; i < fans.faces.size(); ++i) {

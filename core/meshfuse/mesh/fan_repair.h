@@ -32,6 +32,10 @@ struct VertexFans {
 };
 VertexFans fansAround(uint32_t v, std::span<const Triangle> faces,
                       std::span<const uint32_t> incident);
+// The same into `out`, reusing its memory and `scratch`'s (a loop over every vertex allocates
+// nothing).
+void fansAround(uint32_t v, std::span<const Triangle> faces, std::span<const uint32_t> incident,
+                VertexFans& out, std::vector<uint32_t>& scratch);
 
 // The fans around v in a half-edge mesh: runs of faces between border gaps, in circulation
 // order (a vertex with one or no gap has one fan).

@@ -74,10 +74,12 @@ MeshStats computeMeshStats(const std::vector<Vec3>& P, const std::vector<Triangl
   std::vector<uint32_t> fill(offset.begin(), offset.end() - 1);
   for (uint32_t f = 0; f < faces.size(); ++f)
     for (uint32_t v : faces[f]) incident[fill[v]++] = f;
+  VertexFans fans;
+  std::vector<uint32_t> scratch;
   for (uint32_t v = 0; v < nv; ++v) {
     const uint32_t b = offset[v], e = offset[v + 1];
     if (e - b < 2) continue;
-    const VertexFans fans = fansAround(v, faces, std::span<const uint32_t>(incident.data() + b, e - b));
+    fansAround(v, faces, std::span<const uint32_t>(incident.data() + b, e - b), fans, scratch);
     if (fans.fan_count > 1) ++st.nonmanifold_vertices;
   }
   if (!pointed.empty()) {
