@@ -349,23 +349,15 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     if (!tell(state)) return Status::cancelled("cancelled during ingest");
   }
   if (c.scans.size() < 2) return Status::invalid("need at least two scans");
-  if (auto tiles = store.meta(kTilesKey); tiles.isOk()) {
-    if (tiles->size() % 8) return Status::invalid(store_dir + ": meta/tiles: not a list of u64");
-    for (size_t k = 0; k < tiles->size(); k += 8) {
-      uint64_t m = 0;
-      for (int b = 7; b >= 0; --b) m = (m << 8) | static_cast<uint8_t>((*tiles)[k + b]);
-      c.tiles.push_back(m);
-    }
+  if (auto tiles = store.tileList(kTilesKey); tiles.isOk()) {
+    c.tiles = std::move(*tiles);
   } else {
     if (tiles.status().code() != StatusCode::kNotFound) return tiles.status();
     auto listed = store.inputTiles();
     if (!listed.isOk()) return listed.status();
     c.tiles = std::move(*listed);
-    std::string value;
-    for (uint64_t m : c.tiles)
-      for (int b = 0; b < 8; ++b) value.push_back(static_cast<char>(static_cast<uint8_t>(m >> (8 * b))));
     MESHFUSE_RETURN_IF_ERROR(store.putScanTable(engine::encodeScanTable(c.scans)));
-    MESHFUSE_RETURN_IF_ERROR(store.putMeta(kTilesKey, value));  // ingest complete
+    MESHFUSE_RETURN_IF_ERROR(store.putTileList(kTilesKey, c.tiles));  // ingest complete
   }
   report.seconds_ingest = since(t_ingest);
   report.tiles.tile_size = c.lattice.size();

@@ -421,6 +421,23 @@ Result<std::string> TileStore::meta(const std::string& key) {
   return value;
 }
 
+Status TileStore::putTileList(const std::string& key, const std::vector<uint64_t>& tiles) {
+  std::string value;
+  value.reserve(8 * tiles.size());
+  for (uint64_t m : tiles) ts::putLe64(m, value);
+  return putMeta(key, value);
+}
+
+Result<std::vector<uint64_t>> TileStore::tileList(const std::string& key) {
+  auto value = meta(key);
+  if (!value.isOk()) return value.status();
+  if (value->size() % 8)
+    return Status::invalid(dir_ + ": " + ts::keyName(ts::kMeta, key) + ": not a list of u64");
+  std::vector<uint64_t> tiles(value->size() / 8);
+  for (size_t k = 0; k < tiles.size(); ++k) tiles[k] = ts::getLe64(value->data() + 8 * k);
+  return tiles;
+}
+
 // IngestBatch
 
 TileStore::IngestBatch::IngestBatch(TileStore* store, size_t flush_bytes)

@@ -163,6 +163,9 @@ class TileStore {
   // Other meta keys (not the schema version or fingerprint). put is synced.
   Status putMeta(const std::string& key, const std::string& value);
   Result<std::string> meta(const std::string& key);  // kNotFound if none was put
+  // A list of tiles under another meta key, u64 little-endian each (the engine's tile list).
+  Status putTileList(const std::string& key, const std::vector<uint64_t>& tiles);  // synced
+  Result<std::vector<uint64_t>> tileList(const std::string& key);  // kNotFound if none was put
 
   // Collects input chunks into one RocksDB write batch, written when its size passes
   // flush_bytes and on flush(). Chunks not flushed when the batch is destroyed are dropped.

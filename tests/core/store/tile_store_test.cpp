@@ -481,6 +481,28 @@ TEST(TileStore, ResultAndDoneMarkAreWrittenTogether) {
   EXPECT_TRUE(raw.keys(rocksdb::kDefaultColumnFamilyName).empty());
 }
 
+TEST(TileStore, TileListsRoundTripLittleEndianAndABadLengthIsRefused) {
+  const auto dir = testing::scratchDir() + "/store";
+  const std::vector<uint64_t> tiles = {0, 1, 0x0102030405060708ull, ~uint64_t{0}};
+  {
+    auto store = openStore(dir, "job");
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->putTileList("tiles", tiles).isOk());
+    ASSERT_TRUE(store->putMeta("odd", std::string(12, '\0')).isOk());
+  }
+  auto store = openStore(dir, "job");
+  ASSERT_TRUE(store);
+  EXPECT_EQ(store->tileList("tiles").value(), tiles);
+  // The bytes: 8 per tile, least significant first.
+  const std::string raw = store->meta("tiles").value();
+  ASSERT_EQ(raw.size(), 32u);
+  EXPECT_EQ(raw.substr(16, 8), std::string("\x08\x07\x06\x05\x04\x03\x02\x01", 8));
+  EXPECT_EQ(store->tileList("none").status().code(), StatusCode::kNotFound);
+  const auto odd = store->tileList("odd");
+  EXPECT_EQ(odd.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(odd.status().message().find("not a list of u64"), std::string::npos);
+}
+
 TEST(TileStore, VerticesLandWithTheirResultAndReadBackInGidOrder) {
   const auto dir = testing::scratchDir() + "/store";
   std::mt19937_64 rng(17);
