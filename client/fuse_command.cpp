@@ -162,7 +162,6 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& fil
                 {"compression", report.compression},
                 {"files_ingested", report.files_ingested},
                 {"files_resumed", report.files_resumed},
-                {"files_read_ahead", report.files_read_ahead},
                 {"tiles_fused", report.tiles_fused},
                 {"tiles_resumed", report.tiles_resumed}};
   if (!a.stats_json.empty()) {

@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <future>
 #include <list>
 #include <mutex>
 #include <unordered_map>
@@ -47,29 +46,6 @@ Result<std::vector<double>> parseDoubles(const std::string& text, size_t n, cons
 }
 
 std::string ingestedKey(size_t file) { return "ingested/" + std::to_string(file); }
-
-// An input file read and repaired for fusion, with its scans' table rows.
-struct LoadedFile {
-  std::vector<ScanMesh> scans;
-  std::vector<ScanInfo> infos;
-};
-
-Result<LoadedFile> loadFile(const StoredInputs& inputs, size_t i) {
-  auto scans = inputs.load(i);
-  if (!scans.isOk()) return scans.status();
-  LoadedFile out;
-  out.scans = std::move(*scans);
-  for (ScanMesh& s : out.scans) {
-    const uint64_t dropped = engine::repairForFusion(s);
-    if (s.triangles.empty()) return Status::invalid(s.file + ": no triangles");
-    out.infos.push_back(engine::scanInfo(s, dropped));
-  }
-  return out;
-}
-
-// Peak memory of ingesting one file, per input triangle (measured: 2.5 M triangles of a PTX
-// station, 518 MB peak, 1 thread), for the read-ahead budget.
-constexpr uint64_t kIngestBytesPerTriangle = 200;
 constexpr const char* kTilingKey = "tiling";
 constexpr const char* kTilesKey = "tiles";
 
@@ -271,20 +247,6 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   TiledProgress state;
   state.phase = "ingest";
   state.total = inputs.files;
-  // With two or more threads the next file not yet ingested is read (and repaired) in the
-  // background while this one is bucketed and written - when both fit the read-ahead budget,
-  // judged from this file's triangles - so memory holds at most two files.
-  std::future<Result<LoadedFile>> ahead;
-  size_t ahead_file = inputs.files;
-  auto nextToLoad = [&](size_t after) -> Result<size_t> {
-    for (size_t j = after + 1; j < inputs.files; ++j) {
-      auto done = store.meta(ingestedKey(j));
-      if (done.isOk()) continue;
-      if (done.status().code() != StatusCode::kNotFound) return done.status();
-      return j;
-    }
-    return inputs.files;
-  };
   for (size_t i = 0; i < inputs.files; ++i) {
     if (auto done = store.meta(ingestedKey(i)); done.isOk()) {
       // "<max reach>\n<scan table of this file>"
@@ -300,21 +262,13 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       ++report.files_resumed;
     } else {
       if (done.status().code() != StatusCode::kNotFound) return done.status();
-      auto loaded = ahead_file == i ? ahead.get() : loadFile(inputs, i);
-      ahead_file = inputs.files;
-      if (!loaded.isOk()) return loaded.status();
-      std::vector<ScanMesh>* scans = &loaded->scans;
-      const std::vector<ScanInfo>& infos = loaded->infos;
-      if (tiled.threads >= 2) {
-        uint64_t triangles = 0;
-        for (const ScanInfo& s : infos) triangles += s.triangles;
-        auto next = nextToLoad(i);
-        if (!next.isOk()) return next.status();
-        if (*next < inputs.files && 2 * triangles * kIngestBytesPerTriangle <= tiled.read_ahead_bytes) {
-          ahead_file = *next;
-          ++report.files_read_ahead;
-          ahead = std::async(std::launch::async, [&inputs, j = *next] { return loadFile(inputs, j); });
-        }
+      auto scans = inputs.load(i);
+      if (!scans.isOk()) return scans.status();
+      std::vector<ScanInfo> infos;
+      for (ScanMesh& s : *scans) {
+        const uint64_t dropped = engine::repairForFusion(s);
+        if (s.triangles.empty()) return Status::invalid(s.file + ": no triangles");
+        infos.push_back(engine::scanInfo(s, dropped));
       }
       if (!have_tiling) {
         // From the first file: other files are taken to cover about the same ground.

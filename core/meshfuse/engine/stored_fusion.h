@@ -25,9 +25,7 @@ namespace meshfuse {
 
 struct StoredInputs {
   size_t files = 0;
-  // Loads input file i (every scan it holds, registered). Called once per file not yet
-  // ingested, in file order, never twice at once, but with two or more threads on another
-  // thread than fuseStored's (reading ahead).
+  // Loads input file i (every scan it holds, registered). Called once per file not yet ingested.
   std::function<Result<std::vector<ScanMesh>>(size_t file)> load;
   // Identifies the inputs (names, sizes, modification times, registration, load options); the
   // engine adds the fusion and tiling options.
@@ -44,7 +42,6 @@ struct StoredReport {
   TiledReport tiles;                // tile_runs, widened, created: over every tile in the store
   std::vector<InputReport> inputs;  // per scan: vertices, triangles, repaired_dropped, kept, deleted
   uint64_t files_ingested = 0, files_resumed = 0;  // this call / found in the store
-  uint64_t files_read_ahead = 0;  // of files_ingested: read while the one before was bucketed
   uint64_t tiles_fused = 0, tiles_resumed = 0;
   uint64_t input_triangles = 0;
   uint64_t output_vertices = 0, output_faces = 0, tile_files = 0;

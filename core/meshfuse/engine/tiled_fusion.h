@@ -30,9 +30,6 @@ struct TiledOptions {
   double halo = 0;  // metres; 0: haloWidth()
   int threads = 1;
   int max_halo_doublings = 6;
-  // Out of core, threads >= 2: the next input file is read while one is bucketed if both fit
-  // in this (estimated from the current file's triangles).
-  uint64_t read_ahead_bytes = uint64_t{1} << 30;
 };
 
 struct TiledReport {

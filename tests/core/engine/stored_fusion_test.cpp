@@ -6,16 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <mutex>
 #include <set>
 #include <sstream>
-#include <thread>
 
 #include "experiments/bunny_split.h"
 #include "meshfuse/engine/stored_fusion.h"
@@ -254,60 +250,6 @@ TEST(StoredFusion, WritesTheInCoreMeshFromTheStore) {
     uint64_t kept = 0;
     for (const InputReport& r : report.inputs) kept += r.kept;
     EXPECT_EQ(kept + report.tiles.created, in_core->size());
-  }
-}
-
-TEST(StoredFusion, ReadsTheNextFileAheadOnAnotherThreadWithinTheBudgetOnly) {
-  SplitBunny b = splitBunny();
-  ASSERT_EQ(b.scans.size(), 2u);
-  // Three files (the top twice: a second scan of the same surface).
-  const std::vector<ScanMesh> scans = {b.scans[0], b.scans[1], b.scans[1]};
-  const std::string dir = testing::scratchDir();
-  std::string expected;
-  for (uint64_t budget : {uint64_t{0}, uint64_t{1} << 30}) {
-    TiledOptions t;
-    t.tile_size = 0.04;
-    t.threads = 2;
-    t.read_ahead_bytes = budget;
-    StoredInputs in = inputsOf(scans, "three");
-    // Each load: which file, on the fusing thread or not, and how many loads ran at once.
-    std::mutex mutex;
-    std::vector<size_t> order;
-    std::vector<bool> on_caller;
-    std::atomic<int> running{0}, most{0};
-    const auto caller = std::this_thread::get_id();
-    in.load = [&](size_t i) -> Result<std::vector<ScanMesh>> {
-      const int now = ++running;
-      int seen = most.load();
-      while (now > seen && !most.compare_exchange_weak(seen, now)) {
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      {
-        std::lock_guard<std::mutex> lock(mutex);
-        order.push_back(i);
-        on_caller.push_back(std::this_thread::get_id() == caller);
-      }
-      --running;
-      return std::vector<ScanMesh>{scans[i]};
-    };
-    StoredOutput out;
-    out.path = dir + "/budget" + std::to_string(budget) + ".ply";
-    StoredReport report;
-    const Status st = fuseStored(in, b.options, t, dir + "/store" + std::to_string(budget), out,
-                                 report);
-    ASSERT_TRUE(st.isOk()) << st.message();
-    EXPECT_EQ(order, (std::vector<size_t>{0, 1, 2}));
-    EXPECT_EQ(most.load(), 1);
-    EXPECT_EQ(report.files_ingested, 3u);
-    if (budget == 0) {
-      EXPECT_EQ(report.files_read_ahead, 0u);
-      EXPECT_EQ(on_caller, (std::vector<bool>{true, true, true}));
-      expected = slurp(out.path);
-    } else {
-      EXPECT_EQ(report.files_read_ahead, 2u);
-      EXPECT_EQ(on_caller, (std::vector<bool>{true, false, false}));
-      EXPECT_TRUE(slurp(out.path) == expected) << "reading ahead changed the output";
-    }
   }
 }
 
