@@ -590,17 +590,30 @@ class TileFuser {
     const double cell = faceGridCell(options.min_gap, frames);
     Aabb bounds;
     for (uint32_t f : order) bounds.extend(frames.box(p, f));
+    // The faces tainted from the start (near the region's edge, or of uncertain quality) are
+    // built into the grid in one go (its scans are fast); those tainted on the way are
+    // inserted (linked per cell, slow to scan if there were many).
     BoxGrid taint_grid;
-    taint_grid.reset(bounds.inflated(options.min_gap), cell);
+    std::vector<uint32_t> initial, initial_tags;
+    for (uint32_t f : order) {
+      uncertain_rank[f] = !quality_ok[f];
+      if (!quality_ok[f] || !contains(region, frames.box(p, f).inflated(options.min_gap))) {
+        tainted[f] = 1;
+        initial.push_back(f);
+        initial_tags.push_back(p.face_scan[f]);
+      }
+    }
+    if (initial.empty()) {
+      taint_grid.reset(bounds.inflated(options.min_gap), cell);
+    } else {
+      taint_grid.buildWith(
+          static_cast<uint32_t>(initial.size()), [&](uint32_t i) { return frames.box(p, initial[i]); },
+          initial_tags, cell, initial);
+    }
     auto taint = [&](uint32_t f) {
       tainted[f] = 1;
       taint_grid.insert(f, frames.box(p, f), p.face_scan[f]);
     };
-    for (uint32_t f : order) {
-      uncertain_rank[f] = !quality_ok[f];
-      if (!quality_ok[f] || !contains(region, frames.box(p, f).inflated(options.min_gap)))
-        taint(f);
-    }
     const RedundancyTest test(p, frames, options);
     // Redundant, with the pair in priority order as reduce tests it.
     auto redundant = [&](uint32_t a, uint32_t b) {
