@@ -49,7 +49,7 @@ void BoxGrid::startBuild(const Aabb& all, uint32_t count, double cell_size) {
   used_cells_ = 0;
   entries_.clear();
   extra_.clear();
-  extra_next_.clear();
+  extra_items_ = 0;
   const size_t capacity = std::max<size_t>(16, std::bit_ceil(size_t{count} / 2 + 1));
   reserveHuge(cells_, capacity);
   cells_.assign(capacity, Cell{});  // reuses the memory of a previous build where it fits
@@ -103,9 +103,15 @@ void BoxGrid::insert(uint32_t id, const Aabb& box, uint32_t tag) {
   const Item it = makeItem(id, box, tag);
   forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
     const uint32_t slot = findOrAddSlot(pack(x, y, z));
-    extra_.push_back(it);
-    extra_next_.push_back(cells_[slot].extra);
-    cells_[slot].extra = static_cast<uint32_t>(extra_.size() - 1);
+    uint32_t& head = cells_[slot].extra;
+    if (head == kEmpty || extra_[head].count == kBlockItems) {
+      extra_.emplace_back();
+      extra_.back().next = head;
+      head = static_cast<uint32_t>(extra_.size() - 1);
+    }
+    ExtraBlock& block = extra_[head];
+    block.items[block.count++] = it;
+    ++extra_items_;
     cells_[slot].addTag(tag);
   });
 }

@@ -105,13 +105,16 @@ class BoxGrid {
           // Inserted items keep their float boxes: reported from the first cell, per axis,
           // that they and the query share.
           const int64_t cell[3] = {x, y, z};
-          for (uint32_t k = c.extra; k != kEmpty; k = extra_next_[k]) {
-            const Item& it = extra_[k];
-            bool report = true;
-            for (int a = 0; a < 3 && report; ++a)
-              report = it.lo[a] <= q.hi[a] && it.hi[a] >= q.lo[a] &&
-                       (cell[a] == q.c0[a] || floatCellCoord(it.lo[a]) == cell[a]);
-            if (report) f(Hit{it.id, it.tag});
+          for (uint32_t b = c.extra; b != kEmpty; b = extra_[b].next) {
+            const ExtraBlock& block = extra_[b];
+            for (uint32_t j = 0; j < block.count; ++j) {
+              const Item& it = block.items[j];
+              bool report = true;
+              for (int a = 0; a < 3 && report; ++a)
+                report = it.lo[a] <= q.hi[a] && it.hi[a] >= q.lo[a] &&
+                         (cell[a] == q.c0[a] || floatCellCoord(it.lo[a]) == cell[a]);
+              if (report) f(Hit{it.id, it.tag});
+            }
           }
         }
   }
@@ -175,12 +178,13 @@ class BoxGrid {
   // Gives every item the id new_id[id] (items added by insert() too).
   void relabel(std::span<const uint32_t> new_id) {
     for (Entry& e : entries_) e.id = new_id[e.id];
-    for (Item& it : extra_) it.id = new_id[it.id];
+    for (ExtraBlock& block : extra_)
+      for (uint32_t j = 0; j < block.count; ++j) block.items[j].id = new_id[block.items[j].id];
   }
 
   double cellSize() const { return cell_; }
   size_t cellCount() const { return used_cells_; }
-  size_t entryCount() const { return entries_.size() + extra_.size(); }
+  size_t entryCount() const { return entries_.size() + extra_items_; }
 
  private:
   static constexpr uint32_t kEmpty = 0xffffffffu;
@@ -382,9 +386,17 @@ class BoxGrid {
   std::vector<Entry> entries_;
   std::vector<uint32_t> entry_tags_;  // during build only
   std::vector<Run> runs_;
-  std::vector<Item> extra_;
+  // Items added by insert(): per cell a list of blocks (newest first), so a query walks
+  // contiguous items, not one link per item.
+  static constexpr uint32_t kBlockItems = 7;
+  struct ExtraBlock {
+    Item items[kBlockItems];
+    uint32_t count = 0;
+    uint32_t next = kEmpty;
+  };
+  std::vector<ExtraBlock> extra_;
+  size_t extra_items_ = 0;
   std::vector<Item> items_;  // during build only (kept for the next build's memory)
-  std::vector<uint32_t> extra_next_;
 };
 
 }  // namespace meshfuse
