@@ -607,8 +607,8 @@ class TileFuser {
       taint_grid.reset(bounds.inflated(options.min_gap), cell);
     } else {
       taint_grid.buildWith(
-          static_cast<uint32_t>(initial.size()), [&](uint32_t i) { return frames.box(p, initial[i]); },
-          initial_tags, cell, initial);
+          static_cast<uint32_t>(initial.size()),
+          [&](uint32_t i) { return frames.box(p, initial[i]); }, initial_tags, cell, initial);
     }
     auto taint = [&](uint32_t f) {
       tainted[f] = 1;

@@ -56,7 +56,8 @@ class BoxGrid {
     for (uint32_t i = 0; i < count; ++i) all.extend(box_of(i));
     startBuild(all, count, cell_size);
     items_.resize(count);
-    for (uint32_t i = 0; i < count; ++i) items_[i] = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
+    for (uint32_t i = 0; i < count; ++i)
+      items_[i] = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
     // Two passes over the cells each box touches: count per cell, then fill (CSR by cell).
     for (const Item& it : items_)
       forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
