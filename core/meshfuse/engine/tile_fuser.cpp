@@ -591,8 +591,8 @@ class TileFuser {
     Aabb bounds;
     for (uint32_t f : order) bounds.extend(frames.box(p, f));
     // The faces tainted from the start (near the region's edge, or of uncertain quality) are
-    // built into the grid in one go (its scans are fast); those tainted on the way are
-    // inserted (linked per cell, slow to scan if there were many).
+    // built into the grid in one go (quantised entries, scanned four at a time); those tainted
+    // on the way are inserted (float boxes in per-cell blocks, slower to scan).
     BoxGrid taint_grid;
     std::vector<uint32_t> initial, initial_tags;
     for (uint32_t f : order) {

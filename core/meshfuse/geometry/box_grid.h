@@ -99,10 +99,11 @@ class BoxGrid {
           const QueryInCell in = q.in(x, y, z);
           const Cell& c = cells_[slot];
           const Entry* e = entries_.data();
-          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r)
-            for (uint32_t k = in.next(e, runs_[r].begin, runs_[r].end), end = runs_[r].end; k < end;
-                 k = in.next(e, k + 1, end))
+          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
+            const uint32_t end = runs_[r].end;
+            for (uint32_t k = in.next(e, runs_[r].begin, end); k < end; k = in.next(e, k + 1, end))
               f(Hit{e[k].id, runs_[r].tag});
+          }
           // Inserted items keep their float boxes: reported from the first cell, per axis,
           // that they and the query share.
           const int64_t cell[3] = {x, y, z};
