@@ -130,41 +130,37 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   };
   r.seconds_quality = lap(clock);
   sortByPriority(order, p, frames, r.quality);
-  std::vector<uint32_t> rank(n, kNoIndex);
-  for (uint32_t i = 0; i < order.size(); ++i) rank[order[i]] = i;
   r.seconds_sort = lap(clock);
 
   // Decided in priority order: a kept face deletes its lower-priority redundant partners that
   // are still kept (hole-free; the paper's rule deletes them whatever the face's own fate).
-  // The grid's entries carry ranks, so a face of higher priority than the query (one no later
-  // query needs either) is recognised and pruned without a memory access; deleted faces are
-  // pruned when met too.
-  // `alive`: by rank, the face while it is kept, kNoIndex once deleted (one array, so a
-  // partner's fate and id are one cache miss, not two).
-  grid.relabel(rank);
-  std::vector<uint32_t> alive(order);
+  // `settled`, one bit per face: set once the face has had its turn, is deleted, or is no
+  // candidate, i.e. once no later query needs to test it. A query prunes such a face from the
+  // grid cell it was met in. A bit per face (not a rank) keeps the set in the second-level
+  // cache: the faces a query meets are read at random.
+  std::vector<uint64_t> settled((n + 63) / 64, ~uint64_t{0});
+  auto isSettled = [&](uint32_t f) { return (settled[f >> 6] >> (f & 63)) & 1; };
+  auto settle = [&](uint32_t f) { settled[f >> 6] |= uint64_t{1} << (f & 63); };
+  for (uint32_t f : order) settled[f >> 6] &= ~(uint64_t{1} << (f & 63));
   const bool hole_free = options.reduce_rule == ReduceRule::kHoleFree;
-  for (uint32_t rf = 0; rf < order.size(); ++rf) {
-    if (hole_free && alive[rf] == kNoIndex) continue;
-    const uint32_t f = order[rf];
+  for (const uint32_t f : order) {
+    // (At its turn a face is settled only if deleted.)
+    if (hole_free && isSettled(f)) continue;
+    settle(f);
     grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), p.face_scan[f],
                           [&](BoxGrid::Hit it) {
-                            const uint32_t rg = it.id;
-                            // (kNoIndex: a face with no other scan near; never met here.)
-                            if (rg <= rf || rg == kNoIndex) return false;
-                            const uint32_t g = alive[rg];
-                            if (g == kNoIndex) return false;
+                            const uint32_t g = it.id;
+                            if (isSettled(g)) return false;
                             ++r.redundant_pairs_tested;
                             if (test.redundant(f, g)) {
-                              alive[rg] = kNoIndex;
+                              settle(g);
+                              r.fate[g] = FaceFate::kRedundant;
                               ++r.deleted_redundant;
                               return false;
                             }
                             return true;
                           });
   }
-  for (uint32_t i = 0; i < order.size(); ++i)
-    if (alive[i] == kNoIndex) r.fate[order[i]] = FaceFate::kRedundant;
   r.seconds_decide = lap(clock);
 
   // Deleted faces leave the mesh; then vertices left with several fans keep the largest (ties:

@@ -130,31 +130,49 @@ class BoxGrid {
   void pruneOverlapping(const Aabb& query, uint32_t skip_tag, F&& f) {
     if (cells_.empty()) return;
     const Query q = makeQuery(query);
+    // The query's cells in batches: first every cell's slot (independent hash probes, so their
+    // cache misses overlap), then a prefetch of each cell's runs, then the scans.
+    constexpr int kBatch = 16;
+    uint32_t slots[kBatch];
+    int64_t at[kBatch][3];
+    int batched = 0;
+    auto scan = [&] {
+      for (int i = 0; i < batched; ++i) __builtin_prefetch(&runs_[cells_[slots[i]].run_begin]);
+      for (int i = 0; i < batched; ++i) {
+        const QueryInCell in = q.in(at[i][0], at[i][1], at[i][2]);
+        const Cell& c = cells_[slots[i]];
+        Entry* e = entries_.data();
+        for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
+          Run& run = runs_[r];
+          if (run.tag == skip_tag) continue;
+          // The scan for the next reported entry has no call in it (registers stay put).
+          uint32_t k = run.begin, end = run.end;
+          while (true) {
+            k = in.next(e, k, end);
+            if (k == end) break;
+            if (f(Hit{e[k].id, run.tag})) {
+              ++k;
+            } else {
+              e[k] = e[--end];
+              run.end = end;
+            }
+          }
+        }
+      }
+      batched = 0;
+    };
     for (int64_t x = q.c0[0]; x <= q.c1[0]; ++x)
       for (int64_t y = q.c0[1]; y <= q.c1[1]; ++y)
         for (int64_t z = q.c0[2]; z <= q.c1[2]; ++z) {
           const uint32_t slot = findSlot(pack(x, y, z));
           if (slot == kEmpty) continue;
-          const QueryInCell in = q.in(x, y, z);
-          const Cell& c = cells_[slot];
-          Entry* e = entries_.data();
-          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
-            Run& run = runs_[r];
-            if (run.tag == skip_tag) continue;
-            // The scan for the next reported entry has no call in it (registers stay put).
-            uint32_t k = run.begin, end = run.end;
-            while (true) {
-              k = in.next(e, k, end);
-              if (k == end) break;
-              if (f(Hit{e[k].id, run.tag})) {
-                ++k;
-              } else {
-                e[k] = e[--end];
-                run.end = end;
-              }
-            }
-          }
+          slots[batched] = slot;
+          at[batched][0] = x;
+          at[batched][1] = y;
+          at[batched][2] = z;
+          if (++batched == kBatch) scan();
         }
+    scan();
   }
 
   // True if some cell touching `query` holds an item whose tag differs from `tag` (items pruned
@@ -175,13 +193,6 @@ class BoxGrid {
           if (c.mixed || (c.tagged && c.tag != tag)) return true;
         }
     return false;
-  }
-
-  // Gives every item the id new_id[id] (items added by insert() too).
-  void relabel(std::span<const uint32_t> new_id) {
-    for (Entry& e : entries_) e.id = new_id[e.id];
-    for (ExtraBlock& block : extra_)
-      for (uint32_t j = 0; j < block.count; ++j) block.items[j].id = new_id[block.items[j].id];
   }
 
   double cellSize() const { return cell_; }

@@ -117,17 +117,6 @@ TEST(BoxGrid, ReportedItemsCarryIdAndTag) {
     });
     EXPECT_EQ(seen, 1) << "item " << i;
   }
-  // relabel() renames every item, inserted ones too.
-  g.insert(2, s.boxes[0], 6);
-  std::vector<uint32_t> renamed(1000 + 3 * 500, 0xffffffffu);
-  for (uint32_t i = 0; i < 500; ++i) renamed[ids[i]] = i;
-  renamed[2] = 777;
-  g.relabel(renamed);
-  std::vector<uint32_t> got;
-  g.forEachOverlapping(s.boxes[0], [&](BoxGrid::Hit it) { got.push_back(it.id); });
-  EXPECT_NE(std::find(got.begin(), got.end(), 0u), got.end());
-  EXPECT_NE(std::find(got.begin(), got.end(), 777u), got.end());
-  for (uint32_t id : got) EXPECT_TRUE(id < 500 || id == 777) << id;
 }
 
 // Arbitrary doubles: a superset of brute force, each item once, and anything extra misses
