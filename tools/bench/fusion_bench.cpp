@@ -48,9 +48,11 @@ struct Workload {
 };
 
 struct CentroidCloud {
-  const std::vector<Vec3>* pts;
-  size_t kdtree_get_point_count() const { return pts->size(); }
-  double kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
+  const FaceFrames* frames;
+  size_t kdtree_get_point_count() const { return frames->face.size(); }
+  double kdtree_get_pt(size_t i, size_t d) const {
+    return frames->centroid(static_cast<uint32_t>(i))[static_cast<int>(d)];
+  }
   template <class B>
   bool kdtree_get_bbox(B&) const {
     return false;
@@ -131,9 +133,9 @@ void run(const Workload& w, int repeat) {
       });
     }
   });
-  CentroidCloud cloud{&frames.centroid};
+  CentroidCloud cloud{&frames};
   double max_radius = 0;
-  for (double r : frames.radius) max_radius = std::max(max_radius, r);
+  for (const FaceFrame& fr : frames.face) max_radius = std::max<double>(max_radius, fr.radius);
   KdTree* tree = nullptr;
   const double t_kd_build =
       seconds([&] { tree = new KdTree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)); });
@@ -142,8 +144,8 @@ void run(const Workload& w, int repeat) {
     for (uint32_t f : queries) {
       const Aabb q = all_boxes[f].inflated(g);
       // A triangle's box lies within sqrt(3) x its radius of its centroid.
-      const double radius = std::sqrt(3.0) * (g + frames.radius[f] + max_radius);
-      double c[3] = {frames.centroid[f].x, frames.centroid[f].y, frames.centroid[f].z};
+      const double radius = std::sqrt(3.0) * (g + frames.radius(f) + max_radius);
+      double c[3] = {frames.centroid(f).x, frames.centroid(f).y, frames.centroid(f).z};
       hits.clear();
       tree->radiusSearch(c, radius * radius, hits, nanoflann::SearchParams(0, 0.0, false));
       for (const auto& h : hits)

@@ -2,6 +2,8 @@
 #include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 namespace meshfuse {
 
@@ -14,29 +16,27 @@ Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions
 
 void FaceFrames::build(const FusionProblem& p) {
   const uint32_t n = p.faceCount();
-  reserveHuge(canonical, n);
-  reserveHuge(centroid, n);
-  reserveHuge(normal, n);
-  reserveHuge(radius, n);
-  canonical.resize(n);
-  centroid.resize(n);
-  normal.resize(n);
-  radius.resize(n);
+  reserveHuge(face, n);
+  face.resize(n);
   double longest2 = 0;
   std::vector<double> sample;
   sample.reserve(std::min<uint32_t>(n, 4096));
   const uint32_t stride = std::max<uint32_t>(1, n / 4096);
   for (uint32_t f = 0; f < n; ++f) {
     const Triangle t = canonicalRotation(p.faces[f], p.positions);
-    canonical[f] = t;
+    FaceFrame& fr = face[f];
+    fr.canonical = t;
     const Vec3& a = p.positions[t[0]];
     const Vec3& b = p.positions[t[1]];
     const Vec3& c = p.positions[t[2]];
-    centroid[f] = (a + b + c) / 3.0;
-    radius[f] =
-        std::sqrt(std::max({squaredDistance(centroid[f], a), squaredDistance(centroid[f], b),
-                            squaredDistance(centroid[f], c)}));
-    normal[f] = triangleNormal(a, b, c);
+    fr.centroid = (a + b + c) / 3.0;
+    const double r =
+        std::sqrt(std::max({squaredDistance(fr.centroid, a), squaredDistance(fr.centroid, b),
+                            squaredDistance(fr.centroid, c)}));
+    fr.radius = static_cast<float>(r);
+    if (static_cast<double>(fr.radius) < r)
+      fr.radius = std::nextafter(fr.radius, std::numeric_limits<float>::infinity());
+    fr.normal = triangleNormal(a, b, c);
     const double e =
         std::max({squaredDistance(a, b), squaredDistance(b, c), squaredDistance(c, a)});
     longest2 = std::max(longest2, e);
@@ -71,7 +71,7 @@ PriorityKey priorityKey(const FusionProblem& p, const FaceFrames& frames, double
                         uint32_t f) {
   PriorityKey k;
   k.quality = quality;
-  for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[frames.canonical[f][v]];
+  for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[frames.canonical(f)[v]];
   std::sort(k.sorted.begin(), k.sorted.end(), lexLess);
   k.scan = p.face_scan[f];
   k.face = f;

@@ -14,20 +14,31 @@
 
 namespace meshfuse {
 
+// One face's frame, in one cache line: all a redundancy test reads of a face but its vertices.
+struct alignas(64) FaceFrame {
+  Vec3 centroid, normal;
+  Triangle canonical;  // the face rotated to canonical order
+  float radius;        // largest distance from the centroid to a vertex, rounded up to a float
+};
+static_assert(sizeof(FaceFrame) == 64);
+
 struct FaceFrames {
-  std::vector<Triangle> canonical;  // faces rotated to canonical order
-  std::vector<Vec3> centroid, normal;
-  std::vector<double> radius;  // largest distance from the centroid to a vertex
+  std::vector<FaceFrame> face;
   double longest_edge = 0;
   double median_edge = 0;  // of a sample; sizes the grid cells only, never a decision
 
   void build(const FusionProblem& problem);
+  const Vec3& centroid(uint32_t f) const { return face[f].centroid; }
+  const Vec3& normal(uint32_t f) const { return face[f].normal; }
+  // Rounded up: a bound for filters that only skip what is certainly too far, never a decision.
+  double radius(uint32_t f) const { return face[f].radius; }
+  const Triangle& canonical(uint32_t f) const { return face[f].canonical; }
   Aabb box(const FusionProblem& p, uint32_t f) const {
-    const Triangle& t = canonical[f];
+    const Triangle& t = face[f].canonical;
     return triangleBox(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]);
   }
   TriangleRef triangle(const FusionProblem& p, uint32_t f) const {
-    const Triangle& t = canonical[f];
+    const Triangle& t = face[f].canonical;
     return {p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]};
   }
 };

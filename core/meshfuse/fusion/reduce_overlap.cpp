@@ -29,22 +29,26 @@ RedundancyTest::RedundancyTest(const FusionProblem& p, const FaceFrames& f, cons
       normal_cos(cosDeg(o.normal_angle_deg)),
       opposite_cos(cosDeg(o.opposite_angle_deg)) {}
 
-bool RedundancyTest::sameSide(uint32_t f, uint32_t g) const {
-  if (dot(frames->normal[f], frames->normal[g]) < normal_cos) return false;
-  const Sensor& sf = problem->sensors[problem->face_scan[f]];
-  const Sensor& sg = problem->sensors[problem->face_scan[g]];
+bool RedundancyTest::sameSide(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const {
+  if (dot(frames->normal(f), frames->normal(g)) < normal_cos) return false;
+  const Sensor& sf = problem->sensors[scan_f];
+  const Sensor& sg = problem->sensors[scan_g];
   if (sf.known() && sg.known() &&
-      dot(sf.beam(frames->centroid[f]), sg.beam(frames->centroid[g])) < opposite_cos)
+      dot(sf.beam(frames->centroid(f)), sg.beam(frames->centroid(g))) < opposite_cos)
     return false;
   return true;
 }
 
-bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
-  if (problem->face_scan[f] == problem->face_scan[g]) return false;
-  const double reach = min_gap + frames->radius[f] + frames->radius[g];
-  if (squaredDistance(frames->centroid[f], frames->centroid[g]) > reach * reach) return false;
-  if (!sameSide(f, g)) return false;
+bool RedundancyTest::redundant(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const {
+  if (scan_f == scan_g) return false;
+  const double reach = min_gap + frames->radius(f) + frames->radius(g);
+  if (squaredDistance(frames->centroid(f), frames->centroid(g)) > reach * reach) return false;
+  if (!sameSide(f, scan_f, g, scan_g)) return false;
   return trianglesWithin(frames->triangle(*problem, f), frames->triangle(*problem, g), min_gap);
+}
+
+bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
+  return redundant(f, problem->face_scan[f], g, problem->face_scan[g]);
 }
 
 std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Triangle>& faces,
@@ -108,7 +112,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   r.candidate_faces = order.size();
   r.seconds_candidates = lap(clock);
   auto rawQuality = [&](uint32_t f) {
-    const Triangle& t = frames.canonical[f];
+    const Triangle& t = frames.canonical(f);
     return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
                            p.sensing(t[1]), p.sensing(t[2]), options.quality);
   };
@@ -147,19 +151,19 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     // (At its turn a face is settled only if deleted.)
     if (hole_free && isSettled(f)) continue;
     settle(f);
-    grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), p.face_scan[f],
-                          [&](BoxGrid::Hit it) {
-                            const uint32_t g = it.id;
-                            if (isSettled(g)) return false;
-                            ++r.redundant_pairs_tested;
-                            if (test.redundant(f, g)) {
-                              settle(g);
-                              r.fate[g] = FaceFate::kRedundant;
-                              ++r.deleted_redundant;
-                              return false;
-                            }
-                            return true;
-                          });
+    const uint32_t scan_f = p.face_scan[f];
+    grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), scan_f, [&](BoxGrid::Hit it) {
+      const uint32_t g = it.id;
+      if (isSettled(g)) return false;
+      ++r.redundant_pairs_tested;
+      if (test.redundant(f, scan_f, g, it.tag)) {
+        settle(g);
+        r.fate[g] = FaceFate::kRedundant;
+        ++r.deleted_redundant;
+        return false;
+      }
+      return true;
+    });
   }
   r.seconds_decide = lap(clock);
 

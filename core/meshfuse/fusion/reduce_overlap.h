@@ -51,7 +51,10 @@ struct RedundancyTest {
   RedundancyTest(const FusionProblem& p, const FaceFrames& f, const FusionOptions& o);
   // Same surface seen by two scans: close, facing the same way, not measured from opposite sides.
   bool redundant(uint32_t f, uint32_t g) const;
-  bool sameSide(uint32_t f, uint32_t g) const;
+  // The same for faces f and g of scans scan_f and scan_g (known to the caller: one memory
+  // access fewer per test).
+  bool redundant(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const;
+  bool sameSide(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const;
 };
 
 // Fixed-point qualities (units of kQualityScale^-1) averaged `rings` times over closed vertex
