@@ -147,23 +147,30 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   auto settle = [&](uint32_t f) { settled[f >> 6] |= uint64_t{1} << (f & 63); };
   for (uint32_t f : order) settled[f >> 6] &= ~(uint64_t{1} << (f & 63));
   const bool hole_free = options.reduce_rule == ReduceRule::kHoleFree;
+  // A query first collects the unsettled faces it meets, asking for their frames as it goes,
+  // then tests them: the frames' cache misses overlap instead of coming one test at a time.
+  // (A face deleted here keeps its entries in this query's cells until a query meets them.)
+  std::vector<BoxGrid::Hit> met;
   for (const uint32_t f : order) {
     // (At its turn a face is settled only if deleted.)
     if (hole_free && isSettled(f)) continue;
     settle(f);
     const uint32_t scan_f = p.face_scan[f];
+    met.clear();
     grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), scan_f, [&](BoxGrid::Hit it) {
-      const uint32_t g = it.id;
-      if (isSettled(g)) return false;
-      ++r.redundant_pairs_tested;
-      if (test.redundant(f, scan_f, g, it.tag)) {
-        settle(g);
-        r.fate[g] = FaceFate::kRedundant;
-        ++r.deleted_redundant;
-        return false;
-      }
+      if (isSettled(it.id)) return false;
+      __builtin_prefetch(&frames.face[it.id]);
+      met.push_back(it);
       return true;
     });
+    for (const BoxGrid::Hit& it : met) {
+      ++r.redundant_pairs_tested;
+      if (test.redundant(f, scan_f, it.id, it.tag)) {
+        settle(it.id);
+        r.fate[it.id] = FaceFate::kRedundant;
+        ++r.deleted_redundant;
+      }
+    }
   }
   r.seconds_decide = lap(clock);
 
