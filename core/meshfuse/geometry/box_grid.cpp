@@ -51,8 +51,8 @@ void BoxGrid::startBuild(const Aabb& all, uint32_t count, double cell_size) {
   extra_.clear();
   extra_items_ = 0;
   // The table starts small and doubles as cells are added (at most half full): it holds the
-  // cells in use, not one slot per item, so its probes stay in cache (the 10 bunny scans: 4.7 k
-  // cells for 0.7 M faces).
+  // cells in use, not one slot per item (a surface's faces share cells by the hundred), so its
+  // probes stay in cache.
   const size_t capacity = std::clamp<size_t>(std::bit_ceil(size_t{count} / 2 + 1), 16, 1024);
   cells_.assign(capacity, Cell{});  // reuses the memory of a previous build where it fits
   mask_ = capacity - 1;
