@@ -76,6 +76,7 @@ void run(const Workload& w, int repeat) {
   for (uint32_t f = 0; f < p.faceCount(); ++f) all_boxes[f] = frames.box(p, f);
 
   std::vector<double> t_index, t_reduce, t_merge, t_total, t_mesh;
+  std::vector<double> t_candidates, t_quality, t_sort, t_decide, t_repair;  // reduce's parts
   ReduceResult red;
   MergeResult mer;
   for (int r = 0; r < repeat; ++r) {
@@ -84,6 +85,11 @@ void run(const Workload& w, int repeat) {
     t_mesh.push_back(seconds([&] { mesh = buildProblemMesh(p, nullptr); }));
     t_index.push_back(seconds([&] { grid.build(all_boxes, p.face_scan, cell); }));
     t_reduce.push_back(seconds([&] { red = reduceOverlap(p, frames, grid, mesh, w.options); }));
+    t_candidates.push_back(red.seconds_candidates);
+    t_quality.push_back(red.seconds_quality);
+    t_sort.push_back(red.seconds_sort);
+    t_decide.push_back(red.seconds_decide);
+    t_repair.push_back(red.seconds_repair);
     std::vector<Aabb> boxes;
     std::vector<uint32_t> ids, tags;
     for (uint32_t f = 0; f < p.faceCount(); ++f)
@@ -111,6 +117,12 @@ void run(const Workload& w, int repeat) {
       median(t_mesh) * 1e3, median(t_total) * 1e3,
       static_cast<double>(triangles) / median(t_total) / 1e6);
 
+  std::printf(
+      "%-22s reduce detail (medians): candidates %.1f ms, quality %.1f ms, sort %.1f ms, decide "
+      "%.1f ms, repair %.1f ms; %llu candidate faces, %llu pairs tested\n",
+      "", median(t_candidates) * 1e3, median(t_quality) * 1e3, median(t_sort) * 1e3,
+      median(t_decide) * 1e3, median(t_repair) * 1e3, (unsigned long long)red.candidate_faces,
+      (unsigned long long)red.redundant_pairs_tested);
   std::printf(
       "%-22s merge detail (last run): setup %.1f ms, seeds %.1f ms, stitch %.1f ms, repair %.1f "
       "ms\n",

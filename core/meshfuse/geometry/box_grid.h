@@ -55,23 +55,27 @@ class BoxGrid {
     Aabb all;
     for (uint32_t i = 0; i < count; ++i) all.extend(box_of(i));
     startBuild(all, count, cell_size);
-    items_.resize(count);
-    for (uint32_t i = 0; i < count; ++i)
-      items_[i] = makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]);
-    // Two passes over the cells each box touches: count per cell, then fill (CSR by cell).
-    for (const Item& it : items_)
+    // Two passes over the cells each box touches: count per cell, then fill (CSR by cell). The
+    // box is made again in each pass rather than kept: an array of items would be fresh memory,
+    // and first touching it costs more (page faults) than computing the boxes anew.
+    auto item = [&](uint32_t i) { return makeItem(ids.empty() ? i : ids[i], box_of(i), tags[i]); };
+    for (uint32_t i = 0; i < count; ++i) {
+      const Item it = item(i);
       forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
         Cell& c = cells_[findOrAddSlot(pack(x, y, z))];
         ++c.end;
         c.addTag(it.tag);
       });
+    }
     layOutCells();
-    for (const Item& it : items_)
+    for (uint32_t i = 0; i < count; ++i) {
+      const Item it = item(i);
       forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
         const uint32_t k = cells_[findSlot(pack(x, y, z))].end++;
         entries_[k] = makeEntry(it, {x, y, z});
         entry_tags_[k] = it.tag;
       });
+    }
     groupRuns();
   }
   // An empty grid over `bounds` (its origin: bounds.lo), for items added by insert() only.
@@ -409,7 +413,6 @@ class BoxGrid {
   };
   std::vector<ExtraBlock> extra_;
   size_t extra_items_ = 0;
-  std::vector<Item> items_;  // during build only (kept for the next build's memory)
 };
 
 }  // namespace meshfuse
