@@ -588,14 +588,18 @@ class TileFuser {
         return false;
     std::vector<uint8_t> tainted(n, 0), uncertain_rank(n, 0);
     const double cell = faceGridCell(options.min_gap, frames);
+    // (Loops that need no particular order go by face index: in priority order every face's
+    // frame and corners would be a cache miss.)
     Aabb bounds;
-    for (uint32_t f : order) bounds.extend(frames.box(p, f));
+    for (uint32_t f = 0; f < n; ++f)
+      if (rank[f] != kNoIndex) bounds.extend(frames.box(p, f));
     // The faces tainted from the start (near the region's edge, or of uncertain quality) are
     // built into the grid in one go (quantised entries, scanned four at a time); those tainted
     // on the way are inserted (float boxes in per-cell blocks, slower to scan).
     BoxGrid taint_grid;
     std::vector<uint32_t> initial, initial_tags;
-    for (uint32_t f : order) {
+    for (uint32_t f = 0; f < n; ++f) {
+      if (rank[f] == kNoIndex) continue;
       uncertain_rank[f] = !quality_ok[f];
       if (!quality_ok[f] || !contains(region, frames.box(p, f).inflated(options.min_gap))) {
         tainted[f] = 1;
@@ -621,7 +625,14 @@ class TileFuser {
     };
     BoxGrid all;  // every candidate face, built when first needed
     bool all_built = false;
-    for (uint32_t rf = 0; rf < order.size(); ++rf) {
+    // In priority order, so a face's frame and corners are asked for ahead (as in reduce).
+    constexpr uint32_t kAhead = 16;
+    const auto m = static_cast<uint32_t>(order.size());
+    for (uint32_t rf = 0; rf < m; ++rf) {
+      if (rf + kAhead < m) __builtin_prefetch(&frames.face[order[rf + kAhead]]);
+      if (rf + kAhead / 2 < m)
+        for (const uint32_t v : frames.canonical(order[rf + kAhead / 2]))
+          __builtin_prefetch(&p.positions[v]);
       const uint32_t f = order[rf];
       if (tainted[f]) continue;
       const bool kept = fate[f] != FaceFate::kRedundant;
@@ -639,11 +650,15 @@ class TileFuser {
       if (t && !kept) {
         // A tainted kept partner above f: f is still certain if a certain one is too.
         if (!all_built) {
-          std::vector<uint32_t> tags(order.size());
-          for (uint32_t i = 0; i < order.size(); ++i) tags[i] = p.face_scan[order[i]];
+          std::vector<uint32_t> ids, tags;
+          for (uint32_t g = 0; g < n; ++g)
+            if (rank[g] != kNoIndex) {
+              ids.push_back(g);
+              tags.push_back(p.face_scan[g]);
+            }
           all.buildWith(
-              static_cast<uint32_t>(order.size()),
-              [&](uint32_t i) { return frames.box(p, order[i]); }, tags, cell, order);
+              static_cast<uint32_t>(ids.size()), [&](uint32_t i) { return frames.box(p, ids[i]); },
+              tags, cell, ids);
           all_built = true;
         }
         all.forEachOverlapping(query, [&](BoxGrid::Hit h) {
