@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace meshfuse {
@@ -86,28 +87,60 @@ bool priorityBefore(const FusionProblem& p, const FaceFrames& frames, double qua
 
 void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const FaceFrames& frames,
                     const std::vector<double>& quality) {
-  // By quality first (cheap, 16-byte pairs); runs of exactly equal quality, rare except for
-  // duplicated surfaces, are then ordered by the full key.
-  std::vector<std::pair<double, uint32_t>> by_quality(faces.size());
-  for (size_t i = 0; i < faces.size(); ++i) by_quality[i] = {-quality[faces[i]], faces[i]};
-  std::sort(by_quality.begin(), by_quality.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
+  // By quality first; runs of exactly equal quality, rare except for duplicated surfaces, are
+  // then ordered by the full key, so the first sort needs no order among equal qualities: an
+  // LSD radix sort on the quality's bits, 11 at a time, skipping the digits all keys share
+  // (qualities in [0, 1] share the top ones).
+  struct Keyed {
+    uint64_t key;  // ascending key = descending quality
+    uint32_t face;
+  };
+  const size_t m = faces.size();
+  std::vector<Keyed> sorted(m);
+  {
+    constexpr int kBits = 11, kPasses = 6;  // 6 x 11 >= 64
+    constexpr uint32_t kBuckets = 1u << kBits;
+    std::vector<uint32_t> count(size_t{kPasses} * kBuckets, 0);
+    for (size_t i = 0; i < m; ++i) {
+      uint64_t u;
+      const double q = quality[faces[i]];
+      std::memcpy(&u, &q, sizeof u);
+      // Order-preserving bits of q (negatives flipped whole, positives' sign bit set), then
+      // inverted for descending order. -0.0 and 0.0 get adjacent keys: no double between.
+      constexpr uint64_t kSign = uint64_t{1} << 63;
+      const uint64_t ascending = (u & kSign) ? ~u : (u | kSign);
+      sorted[i] = {~ascending, faces[i]};
+      for (int d = 0; d < kPasses; ++d)
+        ++count[d * kBuckets + ((sorted[i].key >> (d * kBits)) & (kBuckets - 1))];
+    }
+    std::vector<Keyed> other(m);
+    for (int d = 0; d < kPasses; ++d) {
+      uint32_t* c = &count[d * kBuckets];
+      if (m == 0 || *std::max_element(c, c + kBuckets) == m) continue;  // one digit value: no-op
+      uint32_t sum = 0;
+      for (uint32_t k = 0; k < kBuckets; ++k) {
+        const uint32_t n = c[k];
+        c[k] = sum;
+        sum += n;
+      }
+      for (const Keyed& x : sorted) other[c[(x.key >> (d * kBits)) & (kBuckets - 1)]++] = x;
+      sorted.swap(other);
+    }
+  }
   std::vector<PriorityKey> keys;
-  for (size_t i = 0; i < by_quality.size();) {
+  for (size_t i = 0; i < m;) {
+    const double q = quality[sorted[i].face];
     size_t j = i + 1;
-    while (j < by_quality.size() && by_quality[j].first == by_quality[i].first) ++j;
+    while (j < m && quality[sorted[j].face] == q) ++j;
     if (j - i > 1) {
       keys.resize(j - i);
-      for (size_t m = i; m < j; ++m) {
-        const uint32_t f = by_quality[m].second;
-        keys[m - i] = priorityKey(p, frames, quality[f], f);
-      }
+      for (size_t k = i; k < j; ++k) keys[k - i] = priorityKey(p, frames, q, sorted[k].face);
       std::sort(keys.begin(), keys.end());
-      for (size_t m = i; m < j; ++m) by_quality[m].second = keys[m - i].face;
+      for (size_t k = i; k < j; ++k) sorted[k].face = keys[k - i].face;
     }
     i = j;
   }
-  for (size_t i = 0; i < faces.size(); ++i) faces[i] = by_quality[i].second;
+  for (size_t i = 0; i < m; ++i) faces[i] = sorted[i].face;
 }
 
 }  // namespace meshfuse
