@@ -625,14 +625,8 @@ class TileFuser {
     };
     BoxGrid all;  // every candidate face, built when first needed
     bool all_built = false;
-    // In priority order, so a face's frame and corners are asked for ahead (as in reduce).
-    constexpr uint32_t kAhead = 16;
-    const auto m = static_cast<uint32_t>(order.size());
-    for (uint32_t rf = 0; rf < m; ++rf) {
-      if (rf + kAhead < m) __builtin_prefetch(&frames.face[order[rf + kAhead]]);
-      if (rf + kAhead / 2 < m)
-        for (const uint32_t v : frames.canonical(order[rf + kAhead / 2]))
-          __builtin_prefetch(&p.positions[v]);
+    for (uint32_t rf = 0; rf < order.size(); ++rf) {
+      frames.prefetchAhead(p, order, rf);  // priority order: as in reduce
       const uint32_t f = order[rf];
       if (tainted[f]) continue;
       const bool kept = fate[f] != FaceFate::kRedundant;

@@ -41,6 +41,16 @@ struct FaceFrames {
     const Triangle& t = face[f].canonical;
     return {p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]};
   }
+  // For a loop over faces in priority order (so every face's frame and corners are cache
+  // misses, the corners waiting on the frame that names them), at its step i: asks for the
+  // frame of order[i + 16] and the corners of order[i + 8], whose frame is in by then.
+  void prefetchAhead(const FusionProblem& p, const std::vector<uint32_t>& order, size_t i) const {
+    constexpr size_t kAhead = 16;
+    if (i + kAhead < order.size()) __builtin_prefetch(&face[order[i + kAhead]]);
+    if (i + kAhead / 2 < order.size())
+      for (const uint32_t v : face[order[i + kAhead / 2]].canonical)
+        __builtin_prefetch(&p.positions[v]);
+  }
 };
 
 // Cell size of the face grid reduce and merge query: 2.5 x (min gap + the median edge), the

@@ -151,16 +151,8 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   // then tests them: the frames' cache misses overlap instead of coming one test at a time.
   // (A face deleted here keeps its entries in this query's cells until a query meets them.)
   std::vector<BoxGrid::Hit> met;
-  // The queries come in priority order, so each face's own frame and corners are cache misses,
-  // and the corners wait on the frame (it names them): both are asked for ahead, the frame
-  // kAhead faces ahead and the corners kAhead / 2 ahead, once their frame is in.
-  constexpr size_t kAhead = 16;
-  const size_t queries = order.size();
-  for (size_t i = 0; i < queries; ++i) {
-    if (i + kAhead < queries) __builtin_prefetch(&frames.face[order[i + kAhead]]);
-    if (i + kAhead / 2 < queries)
-      for (const uint32_t v : frames.canonical(order[i + kAhead / 2]))
-        __builtin_prefetch(&p.positions[v]);
+  for (size_t i = 0; i < order.size(); ++i) {
+    frames.prefetchAhead(p, order, i);  // the query faces' own data (priority order: misses)
     const uint32_t f = order[i];
     // (At its turn a face is settled only if deleted.)
     if (hole_free && isSettled(f)) continue;
