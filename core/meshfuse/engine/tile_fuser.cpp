@@ -588,20 +588,20 @@ class TileFuser {
         return false;
     std::vector<uint8_t> tainted(n, 0), uncertain_rank(n, 0);
     const double cell = faceGridCell(options.min_gap, frames);
-    // (Loops that need no particular order go by face index: in priority order every face's
-    // frame and corners would be a cache miss.)
-    Aabb bounds;
-    for (uint32_t f = 0; f < n; ++f)
-      if (rank[f] != kNoIndex) bounds.extend(frames.box(p, f));
     // The faces tainted from the start (near the region's edge, or of uncertain quality) are
     // built into the grid in one go (quantised entries, scanned four at a time); those tainted
-    // on the way are inserted (float boxes in per-cell blocks, slower to scan).
+    // on the way are inserted (float boxes in per-cell blocks, slower to scan). (Loops that
+    // need no particular order go by face index: in priority order every face's frame and
+    // corners would be a cache miss.)
     BoxGrid taint_grid;
     std::vector<uint32_t> initial, initial_tags;
+    Aabb bounds;  // of the candidates
     for (uint32_t f = 0; f < n; ++f) {
       if (rank[f] == kNoIndex) continue;
+      const Aabb box = frames.box(p, f);
+      bounds.extend(box);
       uncertain_rank[f] = !quality_ok[f];
-      if (!quality_ok[f] || !contains(region, frames.box(p, f).inflated(options.min_gap))) {
+      if (!quality_ok[f] || !contains(region, box.inflated(options.min_gap))) {
         tainted[f] = 1;
         initial.push_back(f);
         initial_tags.push_back(p.face_scan[f]);

@@ -116,7 +116,7 @@ void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const 
     std::vector<Keyed> other(m);
     for (int d = 0; d < kPasses; ++d) {
       uint32_t* c = &count[d * kBuckets];
-      if (m == 0 || *std::max_element(c, c + kBuckets) == m) continue;  // one digit value: no-op
+      if (*std::max_element(c, c + kBuckets) == m) continue;  // one digit value (or none): no-op
       uint32_t sum = 0;
       for (uint32_t k = 0; k < kBuckets; ++k) {
         const uint32_t n = c[k];

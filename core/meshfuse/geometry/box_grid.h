@@ -335,7 +335,7 @@ class BoxGrid {
     // floor() without a libm call (the baseline x86-64 target has no rounding instruction).
     const double v = static_cast<double>(rel) * inv_cell_;
     const int64_t i = static_cast<int64_t>(v);
-    if (v >= 0) return i;  // truncation is floor (nearly every coordinate: the origin is the low corner)
+    if (v >= 0) return i;  // truncation is floor: nearly every coordinate (the origin is low)
     return i - (static_cast<double>(i) > v);
   }
   // v rounded to a float toward -inf / +inf (boxes are stored rounded outward). One ulp step by
