@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
+#include <limits>
 
 namespace meshfuse {
 
@@ -46,6 +48,11 @@ void BoxGrid::startBuild(const Aabb& all, uint32_t count, double cell_size) {
   cell_ = cell_size;
   inv_cell_ = 1.0 / cell_size;
   origin_ = all.empty() ? Vec3{} : all.lo;
+  inserted_ = false;
+  double extent = 0;
+  if (!all.empty())
+    for (int a = 0; a < 3; ++a) extent = std::max(extent, all.hi[a] - all.lo[a]);
+  float_slack_ = 4 * extent * std::numeric_limits<float>::epsilon();
   used_cells_ = 0;
   entries_.clear();
   extra_.clear();
@@ -101,7 +108,25 @@ void BoxGrid::groupRuns() {
   entry_tags_.clear();
 }
 
+BoxGrid::Near BoxGrid::neighbourhood(const int64_t* c, uint32_t& tag) const {
+  bool any = false;
+  for (int64_t x = c[0] - 1; x <= c[0] + 1; ++x)
+    for (int64_t y = c[1] - 1; y <= c[1] + 1; ++y)
+      for (int64_t z = c[2] - 1; z <= c[2] + 1; ++z) {
+        const uint32_t slot = findSlot(pack(x, y, z));
+        if (slot == kEmpty) continue;
+        const Cell& n = cells_[slot];
+        if (n.mixed || (n.tagged && any && n.tag != tag)) return Near::kSeveral;
+        if (n.tagged && !any) {
+          tag = n.tag;
+          any = true;
+        }
+      }
+  return any ? Near::kOneTag : Near::kSeveral;
+}
+
 void BoxGrid::insert(uint32_t id, const Aabb& box, uint32_t tag) {
+  inserted_ = true;  // tags change: the neighbourhood memo is off
   const Item it = makeItem(id, box, tag);
   forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
     const uint32_t slot = findOrAddSlot(pack(x, y, z));

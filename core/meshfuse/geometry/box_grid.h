@@ -199,6 +199,24 @@ class BoxGrid {
     return false;
   }
 
+  // True if every box within `reach` of `centre` on every axis certainly has no other tag
+  // than `tag` near (anyOtherTagNear would say false); false if unsure. Where reach is under a
+  // cell, such a box's cells lie among the 27 around the centre's cell: once that cell has found
+  // (and memoised) that those 27 hold one tag, the answer there costs one probe. For reduce's
+  // per-face test (centroid, radius + min gap). The memo is off once items are inserted.
+  bool onlyTagAround(const Vec3& centre, double reach, uint32_t tag) {
+    if (cells_.empty()) return true;
+    if (inserted_ || !(reach + float_slack_ < 0.99 * cell_)) return false;
+    int64_t c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = static_cast<int64_t>(std::floor((centre[a] - origin_[a]) * inv_cell_));
+    const uint32_t slot = findSlot(pack(c[0], c[1], c[2]));
+    if (slot == kEmpty) return false;
+    Cell& home = cells_[slot];
+    if (home.near == Near::kUnknown) home.near = neighbourhood(c, home.near_tag);
+    return home.near == Near::kOneTag && home.near_tag == tag;
+  }
+
   double cellSize() const { return cell_; }
   size_t cellCount() const { return used_cells_; }
   size_t entryCount() const { return entries_.size() + extra_items_; }
@@ -308,15 +326,19 @@ class BoxGrid {
     e.id = it.id;
     return e;
   }
+  // What the 27 cells around a cell hold (memoised by the centred anyOtherTagNear).
+  enum class Near : uint8_t { kUnknown, kOneTag, kSeveral };
   struct Cell {
     uint64_t key = ~0ull;
     // The tag of the cell's entries if they all share one (a mask of tag bits would confuse
     // tags equal mod 64, i.e. scans 0 and 64).
     uint32_t tag = 0;
     bool tagged = false, mixed = false;
+    Near near = Near::kUnknown;
     uint32_t begin = 0, end = 0;  // entries in entries_ (during build: the count in `end`)
     uint32_t run_begin = 0, run_count = 0;  // runs in runs_
     uint32_t extra = kEmpty;
+    uint32_t near_tag = 0;  // kOneTag: the tag
 
     void addTag(uint32_t t) {
       if (!tagged) {
@@ -378,6 +400,8 @@ class BoxGrid {
     }
   }
   uint32_t findOrAddSlot(uint64_t key);
+  // kOneTag (and the tag) if every item in the 27 cells around cell c has one tag.
+  Near neighbourhood(const int64_t* c, uint32_t& tag) const;
   void rehash(size_t capacity);
   Item makeItem(uint32_t id, const Aabb& box, uint32_t tag) const;
   void startBuild(const Aabb& all, uint32_t count, double cell_size);
@@ -397,6 +421,9 @@ class BoxGrid {
   }
 
   double cell_ = 1, inv_cell_ = 1;
+  // Bounds a float rounding of a position relative to the origin (4 ulps of the largest).
+  double float_slack_ = 0;
+  bool inserted_ = false;
   Vec3 origin_;
   std::vector<Cell> cells_;
   uint64_t mask_ = 0;

@@ -286,6 +286,61 @@ TEST(BoxGrid, AnyOtherTagNearNeverMissesAnOverlappingOtherTag) {
   EXPECT_FALSE(g.anyOtherTagNear({{10.1, 10.1, 10.1}, {10.1, 10.1, 10.1}}, 3));
 }
 
+// onlyTagAround(centre, reach, tag) may say "no other tag near" only where it is so for every
+// box within reach of the centre: checked against brute force and anyOtherTagNear, on a scene
+// whose tags hold separate regions (so the one-probe answer is often taken) and meet in a band.
+TEST(BoxGrid, OnlyTagAroundIsNeverWrong) {
+  std::mt19937_64 rng(27);
+  for (double cell : {0.25, 0.5}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    Scene s;
+    for (int i = 0; i < 3000; ++i) {
+      const Aabb b = randomBox(rng, {0, 0, 0}, 4, 0.15);
+      s.boxes.push_back(b);
+      s.tags.push_back(b.lo.x < 1.8 ? 0 : b.lo.x > 2.2 ? 65 : static_cast<uint32_t>(rng() % 2) * 65);
+    }
+    BoxGrid g;
+    g.build(s.boxes, s.tags, cell);
+    int sure = 0, unsure = 0;
+    std::uniform_real_distribution<double> pos(-0.3, 4.3), unit(0, 1);
+    for (int q = 0; q < 4000; ++q) {
+      const Vec3 centre{pos(rng), pos(rng), pos(rng)};
+      const double reach = unit(rng) * 1.1 * cell;
+      const uint32_t tag = std::array<uint32_t, 3>{0, 65, 1}[rng() % 3];
+      if (!g.onlyTagAround(centre, reach, tag)) {
+        ++unsure;
+        continue;
+      }
+      ++sure;
+      EXPECT_LT(reach, cell);
+      for (int k = 0; k < 4; ++k) {  // boxes within reach: the full one, then random ones
+        Aabb box;
+        for (int a = 0; a < 3; ++a) {
+          const double lo = k == 0 ? -reach : -reach * unit(rng);
+          box.lo[a] = centre[a] + lo;
+          box.hi[a] = centre[a] + (k == 0 ? reach : lo + (reach - lo) * unit(rng));
+        }
+        for (uint32_t i : bruteOverlapping(s.boxes, box))
+          ASSERT_EQ(s.tags[i], tag) << "query " << q << ": item " << i << " of another tag";
+        ASSERT_FALSE(g.anyOtherTagNear(box, tag)) << "query " << q;
+      }
+    }
+    EXPECT_GT(sure, 400);
+    EXPECT_GT(unsure, 400);
+  }
+  // Inserting items turns the memo off: a sure answer before, unsure after.
+  std::vector<Aabb> boxes = {{{0, 0, 0}, {1, 1, 1}}};
+  std::vector<uint32_t> tags = {4};
+  BoxGrid g;
+  g.build(boxes, tags, 2.0);
+  EXPECT_TRUE(g.onlyTagAround({0.5, 0.5, 0.5}, 0.5, 4));
+  EXPECT_FALSE(g.onlyTagAround({0.5, 0.5, 0.5}, 0.5, 5));
+  EXPECT_FALSE(g.onlyTagAround({0.5, 0.5, 0.5}, 2.5, 4));  // reach over a cell
+  g.insert(9, {{0.6, 0.6, 0.6}, {0.7, 0.7, 0.7}}, 5);
+  EXPECT_FALSE(g.onlyTagAround({0.5, 0.5, 0.5}, 0.5, 4));
+  EXPECT_TRUE(g.anyOtherTagNear({{0.5, 0.5, 0.5}, {0.8, 0.8, 0.8}}, 4));
+}
+
 // pruneOverlapping(query, skip_tag, f): reports the overlapping items built into the grid
 // whose tag is not skip_tag. An item f declines (returns false for) loses the entry it was met
 // in; its entries in other cells stay until a query meets them, so a later query may report it
