@@ -260,22 +260,21 @@ class Merger {
       q.lo[axis] -= pad;
       q.hi[axis] += pad;
     }
-    bool clash = false;
+    // The faces met, then their corners, are asked for before the first test, so the cache
+    // misses of all the faces met overlap rather than come two (face, then corners) per test.
+    met_.clear();
     grid_.forEachOverlapping(q, [&](BoxGrid::Hit it) {
-      if (clash) return;
       const uint32_t item = it.id;
-      const Triangle* t;
-      if (item < n_input_) {
-        if (fate_[item] != FaceFate::kKept) return;
-        t = &p_.faces[item];
-      } else {
-        if (!alive(item - n_input_)) return;
-        t = &created_[item - n_input_];
-      }
-      const TriangleRef other{p_.positions[(*t)[0]], p_.positions[(*t)[1]], p_.positions[(*t)[2]]};
-      if (tester.overlaps(other)) clash = true;
+      if (item < n_input_ ? fate_[item] != FaceFate::kKept : !alive(item - n_input_)) return;
+      met_.push_back(item < n_input_ ? &p_.faces[item] : &created_[item - n_input_]);
+      __builtin_prefetch(met_.back());
     });
-    if (clash) return false;
+    for (const Triangle* t : met_)
+      for (uint32_t corner : *t) __builtin_prefetch(&p_.positions[corner]);
+    for (const Triangle* t : met_) {
+      const TriangleRef other{p_.positions[(*t)[0]], p_.positions[(*t)[1]], p_.positions[(*t)[2]]};
+      if (tester.overlaps(other)) return false;
+    }
     quality = triangleQuality(pa, pb, pc, p_.sensing(a.index), p_.sensing(b.index),
                               p_.sensing(c.index), o_.quality);
     return true;
@@ -403,6 +402,7 @@ class Merger {
   std::vector<uint32_t> border_;   // the ones with exactly one gap, ascending
   std::vector<Triangle> created_;  // created_[i] is mesh face n_input + i
   std::vector<CreatedKind> created_kind_;
+  std::vector<const Triangle*> met_;  // evaluate's faces met (kept: a buffer)
   MergeResult r_;
 };
 
