@@ -28,8 +28,7 @@ std::vector<uint8_t> acceptManifold(const ScanMesh& scan, const std::vector<uint
     const Triangle& t = scan.triangles[f];
     ok[f] = mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid();
   }
-  border_edges = 0;
-  for (uint32_t h = 0; h < mesh.halfedgeCount(); ++h) border_edges += mesh.isBorder(HalfedgeId(h));
+  border_edges = mesh.borderHalfedgeCount();
   return ok;
 }
 
@@ -168,8 +167,7 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
     report.inputs[s].triangles = scans[s].triangles.size();
     if (scans[s].triangles.empty()) return Status::invalid(scans[s].file + ": no triangles");
   }
-  for (uint32_t h = 0; h < mesh.halfedgeCount(); ++h)
-    report.border_edges_input += mesh.isBorder(HalfedgeId(h));
+  report.border_edges_input = mesh.borderHalfedgeCount();
   report.seconds_mesh = secondsSince(t0);
   auto t1 = std::chrono::steady_clock::now();
   FaceFrames& frames = run.frames;

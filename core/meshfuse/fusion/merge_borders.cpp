@@ -155,12 +155,7 @@ class Merger {
   }
   const Vec3& vertexNormal(uint32_t v) const { return slot_normal_[border_slot_[v]]; }
 
-  uint64_t countBorderEdges() const {
-    uint64_t n = 0;
-    for (uint32_t h = 0; h < mesh_.halfedgeCount(); ++h)
-      if (!mesh_.isDeleted(HalfedgeId(h)) && mesh_.isBorder(HalfedgeId(h))) ++n;
-    return n;
-  }
+  uint64_t countBorderEdges() const { return mesh_.borderHalfedgeCount(); }
 
   // Could x and y show the same surface? Normals within normal_angle, beams not opposite.
   bool compatible(uint32_t x, uint32_t y) const {

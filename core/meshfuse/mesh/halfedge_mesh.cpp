@@ -189,6 +189,13 @@ HalfedgeMesh::AddResult HalfedgeMesh::addFace(VertexId a, VertexId b, VertexId c
     he_face_[he[i].index] = f.index;
   }
   for (int i = 0; i < cached; ++i) setNext(next_cache[i].first, next_cache[i].second);
+  // A new edge adds a border halfedge (its twin); an old one, border until now, gets the face.
+  for (int i = 0; i < 3; ++i) {
+    if (is_new[i])
+      ++border_halfedges_;
+    else
+      --border_halfedges_;
+  }
   for (int i = 0; i < 3; ++i)
     if (needs_adjust[i]) adjustOutgoing(v[i]);
   return {f, AddFaceError::kNone};
@@ -207,6 +214,8 @@ void HalfedgeMesh::removeFace(FaceId f) {
     vs[i] = head(hs[i]);
   }
   face_he_[f.index] = kNoIndex;
+  // A halfedge whose twin has a face becomes border; an unlinked edge takes its border twin.
+  border_halfedges_ = border_halfedges_ + 3 - 2 * static_cast<uint64_t>(n_unlinked);
   for (int i = 0; i < n_unlinked; ++i) {
     const HalfedgeId a = unlinked[i], b = twin(a);
     const VertexId va = head(a), vb = head(b);
@@ -286,6 +295,11 @@ Status HalfedgeMesh::validate() const {
     if (findHalfedge(tail(h), head(h)) != h)
       return fail("duplicate edge at halfedge " + std::to_string(i));
   }
+  uint64_t border = 0;
+  for (uint32_t i = 0; i < nh; ++i) border += !isDeleted(HalfedgeId(i)) && isBorder(HalfedgeId(i));
+  if (border != border_halfedges_)
+    return fail("border halfedge count " + std::to_string(border_halfedges_) + ", counted " +
+                std::to_string(border));
   return Status::ok();
 }
 

@@ -108,6 +108,8 @@ class HalfedgeMesh {
     return {tail(h), head(h), head(next(h))};
   }
 
+  // Border halfedges not deleted (kept up to date by addFace and removeFace).
+  uint64_t borderHalfedgeCount() const { return border_halfedges_; }
   // Checks every connectivity invariant; the message names the first broken one.
   Status validate() const;
 
@@ -128,6 +130,7 @@ class HalfedgeMesh {
   std::vector<uint32_t> he_head_, he_next_, he_prev_, he_face_;
   std::vector<uint32_t> vertex_out_;
   std::vector<uint32_t> face_he_;
+  uint64_t border_halfedges_ = 0;
 };
 
 }  // namespace meshfuse
