@@ -172,7 +172,7 @@ class Merger {
     std::vector<Vec3> pts(border_.size());
     for (size_t i = 0; i < border_.size(); ++i) pts[i] = p_.positions[border_[i]];
     UniformGrid vgrid;
-    vgrid.build(pts, {}, o_.max_gap);
+    vgrid.build(pts, {}, 2 * o_.max_gap);  // a query (radius max_gap) meets 8 cells, not 27
     // nearest[i]: index into border_ of i's nearest compatible border vertex of another scan.
     std::vector<uint32_t> nearest(border_.size(), kNoIndex);
     std::vector<double> nearest_d2(border_.size(), 0);
