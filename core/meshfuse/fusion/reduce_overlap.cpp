@@ -106,11 +106,14 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   // untouched (invariant 2) without computing anything more for them. The set is a superset
   // and only saves work: every decision below follows the priority order (sortByPriority).
   std::vector<uint32_t> order;
+  // First from the cells around a corner (one probe for most faces; the other corners lie
+  // within twice the radius of it).
   for (uint32_t f = 0; f < n; ++f) {
     const uint32_t scan = p.face_scan[f];
-    if (grid.onlyTagAround(frames.centroid(f), frames.radius(f) + options.min_gap, scan))
-      continue;  // one probe, most faces outside any overlap
-    if (grid.anyOtherTagNear(frames.box(p, f).inflated(options.min_gap), scan)) order.push_back(f);
+    const auto quick = grid.otherTagNearPoint(p.positions[frames.canonical(f)[0]],
+                                              2 * frames.radius(f) + options.min_gap, scan);
+    if (quick ? *quick : grid.anyOtherTagNear(frames.box(p, f).inflated(options.min_gap), scan))
+      order.push_back(f);
   }
   r.candidate_faces = order.size();
   r.seconds_candidates = lap(clock);

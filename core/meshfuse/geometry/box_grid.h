@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <span>
 #include <vector>
 #if defined(__SSE2__)
@@ -199,22 +200,26 @@ class BoxGrid {
     return false;
   }
 
-  // True if every box within `reach` of `centre` on every axis certainly has no other tag
-  // than `tag` near (anyOtherTagNear would say false); false if unsure. Where reach is under a
-  // cell, such a box's cells lie among the 27 around the centre's cell: once that cell has found
-  // (and memoised) that those 27 hold one tag, the answer there costs one probe. For reduce's
-  // per-face test (centroid, radius + min gap). The memo is off once items are inserted.
-  bool onlyTagAround(const Vec3& centre, double reach, uint32_t tag) {
-    if (cells_.empty()) return true;
-    if (inserted_ || !(reach + float_slack_ < 0.99 * cell_)) return false;
+  // For any box that holds `point` and lies within `reach` of it on every axis: what
+  // anyOtherTagNear(box, tag) answers, where the cells around the point tell it alone (nullopt:
+  // ask anyOtherTagNear). True if the point's own cell holds another tag (every such box touches
+  // that cell). False if every item in the 27 cells around it has `tag`, for a reach under a
+  // cell (such a box's cells lie among those 27); that finding is memoised per cell, so a
+  // query there costs one probe. For reduce's per-face test (a corner; twice the radius plus
+  // the min gap). The memo is off once items are inserted.
+  std::optional<bool> otherTagNearPoint(const Vec3& point, double reach, uint32_t tag) {
+    if (cells_.empty()) return false;
     int64_t c[3];
     for (int a = 0; a < 3; ++a)
-      c[a] = static_cast<int64_t>(std::floor((centre[a] - origin_[a]) * inv_cell_));
+      c[a] = static_cast<int64_t>(std::floor((point[a] - origin_[a]) * inv_cell_));
     const uint32_t slot = findSlot(pack(c[0], c[1], c[2]));
-    if (slot == kEmpty) return false;
+    if (slot == kEmpty) return std::nullopt;
     Cell& home = cells_[slot];
+    if (home.mixed || (home.tagged && home.tag != tag)) return true;
+    if (inserted_ || !(reach + float_slack_ < 0.99 * cell_)) return std::nullopt;
     if (home.near == Near::kUnknown) home.near = neighbourhood(c, home.near_tag);
-    return home.near == Near::kOneTag && home.near_tag == tag;
+    if (home.near == Near::kOneTag && home.near_tag == tag) return false;
+    return std::nullopt;
   }
 
   double cellSize() const { return cell_; }

@@ -12,6 +12,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <vector>
@@ -286,10 +287,11 @@ TEST(BoxGrid, AnyOtherTagNearNeverMissesAnOverlappingOtherTag) {
   EXPECT_FALSE(g.anyOtherTagNear({{10.1, 10.1, 10.1}, {10.1, 10.1, 10.1}}, 3));
 }
 
-// onlyTagAround(centre, reach, tag) may say "no other tag near" only where it is so for every
-// box within reach of the centre: checked against brute force and anyOtherTagNear, on a scene
-// whose tags hold separate regions (so the one-probe answer is often taken) and meet in a band.
-TEST(BoxGrid, OnlyTagAroundIsNeverWrong) {
+// otherTagNearPoint(point, reach, tag), where it answers, must answer as anyOtherTagNear does
+// for every box holding the point within reach of it (and "false" must be true to brute force):
+// on a scene whose tags hold separate regions (so both quick answers are often taken) and meet
+// in a band.
+TEST(BoxGrid, OtherTagNearPointAnswersAsAnyOtherTagNear) {
   std::mt19937_64 rng(27);
   for (double cell : {0.25, 0.5}) {
     SCOPED_TRACE("cell " + std::to_string(cell));
@@ -301,44 +303,52 @@ TEST(BoxGrid, OnlyTagAroundIsNeverWrong) {
     }
     BoxGrid g;
     g.build(s.boxes, s.tags, cell);
-    int sure = 0, unsure = 0;
+    int yes = 0, no = 0, unsure = 0;
     std::uniform_real_distribution<double> pos(-0.3, 4.3), unit(0, 1);
     for (int q = 0; q < 4000; ++q) {
-      const Vec3 centre{pos(rng), pos(rng), pos(rng)};
+      const Vec3 point{pos(rng), pos(rng), pos(rng)};
       const double reach = unit(rng) * 1.1 * cell;
       const uint32_t tag = std::array<uint32_t, 3>{0, 65, 1}[rng() % 3];
-      if (!g.onlyTagAround(centre, reach, tag)) {
+      const std::optional<bool> quick = g.otherTagNearPoint(point, reach, tag);
+      if (!quick) {
         ++unsure;
         continue;
       }
-      ++sure;
-      EXPECT_LT(reach, cell);
-      for (int k = 0; k < 4; ++k) {  // boxes within reach: the full one, then random ones
+      (*quick ? yes : no)++;
+      if (!*quick) {
+        EXPECT_LT(reach, cell);
+      }
+      for (int k = 0; k < 4; ++k) {  // boxes holding the point within reach: the full one, random
         Aabb box;
         for (int a = 0; a < 3; ++a) {
-          const double lo = k == 0 ? -reach : -reach * unit(rng);
-          box.lo[a] = centre[a] + lo;
-          box.hi[a] = centre[a] + (k == 0 ? reach : lo + (reach - lo) * unit(rng));
+          box.lo[a] = point[a] - reach * (k == 0 ? 1 : unit(rng));
+          box.hi[a] = point[a] + reach * (k == 0 ? 1 : unit(rng));
         }
-        for (uint32_t i : bruteOverlapping(s.boxes, box))
-          ASSERT_EQ(s.tags[i], tag) << "query " << q << ": item " << i << " of another tag";
-        ASSERT_FALSE(g.anyOtherTagNear(box, tag)) << "query " << q;
+        ASSERT_EQ(g.anyOtherTagNear(box, tag), *quick) << "query " << q;
+        if (!*quick) {
+          for (uint32_t i : bruteOverlapping(s.boxes, box)) {
+            ASSERT_EQ(s.tags[i], tag) << "query " << q << ": item " << i << " of another tag";
+          }
+        }
       }
     }
-    EXPECT_GT(sure, 400);
+    EXPECT_GT(yes, 400);
+    EXPECT_GT(no, 400);
     EXPECT_GT(unsure, 400);
   }
-  // Inserting items turns the memo off: a sure answer before, unsure after.
+  // Inserting items turns the memo off: a sure "no" before, unsure after; "yes" still holds.
   std::vector<Aabb> boxes = {{{0, 0, 0}, {1, 1, 1}}};
   std::vector<uint32_t> tags = {4};
   BoxGrid g;
   g.build(boxes, tags, 2.0);
-  EXPECT_TRUE(g.onlyTagAround({0.5, 0.5, 0.5}, 0.5, 4));
-  EXPECT_FALSE(g.onlyTagAround({0.5, 0.5, 0.5}, 0.5, 5));
-  EXPECT_FALSE(g.onlyTagAround({0.5, 0.5, 0.5}, 2.5, 4));  // reach over a cell
+  EXPECT_EQ(g.otherTagNearPoint({0.5, 0.5, 0.5}, 0.5, 4), std::optional<bool>(false));
+  EXPECT_EQ(g.otherTagNearPoint({0.5, 0.5, 0.5}, 0.5, 5), std::optional<bool>(true));
+  EXPECT_EQ(g.otherTagNearPoint({0.5, 0.5, 0.5}, 2.5, 4), std::nullopt);  // reach over a cell
+  EXPECT_EQ(g.otherTagNearPoint({9, 9, 9}, 0.5, 4), std::nullopt);        // no cell there
   g.insert(9, {{0.6, 0.6, 0.6}, {0.7, 0.7, 0.7}}, 5);
-  EXPECT_FALSE(g.onlyTagAround({0.5, 0.5, 0.5}, 0.5, 4));
-  EXPECT_TRUE(g.anyOtherTagNear({{0.5, 0.5, 0.5}, {0.8, 0.8, 0.8}}, 4));
+  EXPECT_EQ(g.otherTagNearPoint({0.5, 0.5, 0.5}, 0.5, 4), std::optional<bool>(true));
+  g.insert(10, {{3.0, 3.0, 3.0}, {3.1, 3.1, 3.1}}, 4);  // a cell of tag 4 only, memo off
+  EXPECT_EQ(g.otherTagNearPoint({3.05, 3.05, 3.05}, 0.5, 4), std::nullopt);
 }
 
 // pruneOverlapping(query, skip_tag, f): reports the overlapping items built into the grid
