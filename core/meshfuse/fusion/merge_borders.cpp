@@ -397,7 +397,7 @@ class Merger {
   std::vector<uint32_t> border_;   // the ones with exactly one gap, ascending
   std::vector<Triangle> created_;  // created_[i] is mesh face n_input + i
   std::vector<CreatedKind> created_kind_;
-  std::vector<const Triangle*> met_;  // evaluate's faces met (kept: a buffer)
+  std::vector<const Triangle*> met_;  // the faces evaluate() meets (a member: its buffer is reused)
   MergeResult r_;
 };
 

@@ -331,7 +331,7 @@ class BoxGrid {
     e.id = it.id;
     return e;
   }
-  // What the 27 cells around a cell hold (memoised by the centred anyOtherTagNear).
+  // What the 27 cells around a cell hold (memoised by otherTagNearPoint).
   enum class Near : uint8_t { kUnknown, kOneTag, kSeveral };
   struct Cell {
     uint64_t key = ~0ull;

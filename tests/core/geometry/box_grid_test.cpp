@@ -299,7 +299,9 @@ TEST(BoxGrid, OtherTagNearPointAnswersAsAnyOtherTagNear) {
     for (int i = 0; i < 3000; ++i) {
       const Aabb b = randomBox(rng, {0, 0, 0}, 4, 0.15);
       s.boxes.push_back(b);
-      s.tags.push_back(b.lo.x < 1.8 ? 0 : b.lo.x > 2.2 ? 65 : static_cast<uint32_t>(rng() % 2) * 65);
+      s.tags.push_back(b.lo.x < 1.8   ? 0
+                       : b.lo.x > 2.2 ? 65
+                                      : static_cast<uint32_t>(rng() % 2) * 65);
     }
     BoxGrid g;
     g.build(s.boxes, s.tags, cell);
