@@ -103,10 +103,10 @@ void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const 
     std::vector<uint32_t> count(size_t{kPasses} * kBuckets, 0);
     for (size_t i = 0; i < m; ++i) {
       uint64_t u;
-      const double q = quality[faces[i]];
+      const double q = quality[faces[i]] + 0.0;  // -0.0 becomes 0.0: equal keys, equal qualities
       std::memcpy(&u, &q, sizeof u);
       // Order-preserving bits of q (negatives flipped whole, positives' sign bit set), then
-      // inverted for descending order. -0.0 and 0.0 get adjacent keys: no double between.
+      // inverted for descending order.
       constexpr uint64_t kSign = uint64_t{1} << 63;
       const uint64_t ascending = (u & kSign) ? ~u : (u | kSign);
       sorted[i] = {~ascending, faces[i]};
@@ -129,10 +129,10 @@ void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const 
   }
   std::vector<PriorityKey> keys;
   for (size_t i = 0; i < m;) {
-    const double q = quality[sorted[i].face];
     size_t j = i + 1;
-    while (j < m && quality[sorted[j].face] == q) ++j;
+    while (j < m && sorted[j].key == sorted[i].key) ++j;  // (not the qualities: read at random)
     if (j - i > 1) {
+      const double q = quality[sorted[i].face];
       keys.resize(j - i);
       for (size_t k = i; k < j; ++k) keys[k - i] = priorityKey(p, frames, q, sorted[k].face);
       std::sort(keys.begin(), keys.end());
