@@ -631,15 +631,11 @@ class TileFuser {
       if (tainted[f]) continue;
       const bool kept = fate[f] != FaceFate::kRedundant;
       const Aabb query = frames.box(p, f).inflated(options.min_gap);
-      bool t = false;
-      taint_grid.forEachOverlapping(query, [&](BoxGrid::Hit h) {
+      const uint32_t scan = p.face_scan[f];
+      bool t = taint_grid.anyOverlapping(query, scan, [&](BoxGrid::Hit h) {
         const uint32_t g = h.id;
-        if (t || h.tag == p.face_scan[f]) return;
-        if (kept) {
-          t = (rank[g] < rf || uncertain_rank[g]) && redundant(f, g);
-        } else {
-          t = rank[g] < rf && fate[g] != FaceFate::kRedundant && redundant(f, g);
-        }
+        if (kept) return (rank[g] < rf || uncertain_rank[g]) && redundant(f, g);
+        return rank[g] < rf && fate[g] != FaceFate::kRedundant && redundant(f, g);
       });
       if (t && !kept) {
         // A tainted kept partner above f: f is still certain if a certain one is too.
@@ -655,11 +651,9 @@ class TileFuser {
               tags, cell, ids);
           all_built = true;
         }
-        all.forEachOverlapping(query, [&](BoxGrid::Hit h) {
+        t = !all.anyOverlapping(query, scan, [&](BoxGrid::Hit h) {
           const uint32_t g = h.id;
-          if (!t || h.tag == p.face_scan[f]) return;
-          if (rank[g] < rf && !tainted[g] && fate[g] != FaceFate::kRedundant && redundant(f, g))
-            t = false;
+          return rank[g] < rf && !tainted[g] && fate[g] != FaceFate::kRedundant && redundant(f, g);
         });
       }
       if (t) taint(f);

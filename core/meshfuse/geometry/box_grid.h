@@ -126,6 +126,42 @@ class BoxGrid {
         }
   }
 
+  // True if pred(Hit) holds for some item overlapping `query` (as forEachOverlapping reports
+  // them) whose tag is not skip_tag; stops at the first. pred may be asked about an item more
+  // than once (once per cell it shares with the query), so it must not count.
+  template <typename Pred>
+  bool anyOverlapping(const Aabb& query, uint32_t skip_tag, Pred&& pred) const {
+    if (cells_.empty()) return false;
+    const Query q = makeQuery(query);
+    for (int64_t x = q.c0[0]; x <= q.c1[0]; ++x)
+      for (int64_t y = q.c0[1]; y <= q.c1[1]; ++y)
+        for (int64_t z = q.c0[2]; z <= q.c1[2]; ++z) {
+          const uint32_t slot = findSlot(pack(x, y, z));
+          if (slot == kEmpty) continue;
+          const QueryInCell in = q.in(x, y, z);
+          const Cell& c = cells_[slot];
+          const Entry* e = entries_.data();
+          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
+            if (runs_[r].tag == skip_tag) continue;
+            const uint32_t end = runs_[r].end;
+            for (uint32_t k = in.next(e, runs_[r].begin, end); k < end; k = in.next(e, k + 1, end))
+              if (pred(Hit{e[k].id, runs_[r].tag})) return true;
+          }
+          for (uint32_t b = c.extra; b != kEmpty; b = extra_[b].next) {
+            const ExtraBlock& block = extra_[b];
+            for (uint32_t j = 0; j < block.count; ++j) {
+              const Item& it = block.items[j];
+              if (it.tag == skip_tag) continue;
+              if (it.lo[0] <= q.hi[0] && it.hi[0] >= q.lo[0] && it.lo[1] <= q.hi[1] &&
+                  it.hi[1] >= q.lo[1] && it.lo[2] <= q.hi[2] && it.hi[2] >= q.lo[2] &&
+                  pred(Hit{it.id, it.tag}))
+                return true;
+            }
+          }
+        }
+    return false;
+  }
+
   // Like forEachOverlapping, but skips items tagged `skip_tag`, and f returns false for an item
   // that no later query needs: its entry in the cell it was met in is then removed. Its entries
   // in other cells stay until a query meets them, so f may be asked about the same item again

@@ -229,6 +229,44 @@ TEST(BoxGrid, InsertedItemsAreFoundToo) {
   }
 }
 
+// anyOverlapping(query, skip_tag, pred) against brute force on exact lattice scenes, built and
+// inserted items alike: true exactly when some overlapping item of another tag passes pred.
+TEST(BoxGrid, AnyOverlappingIsExactOnLatticeCoordinates) {
+  std::mt19937_64 rng(28);
+  for (double cell : {0.05, 0.5, 10.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    std::vector<Aabb> all;
+    std::vector<uint32_t> tags;
+    for (int i = 0; i < 1500; ++i) {
+      all.push_back(latticeBox(rng, {0, 0, 0}, 4.0, 0.3, 8));
+      tags.push_back(static_cast<uint32_t>(i % 4));
+    }
+    BoxGrid g;
+    g.build(std::span<const Aabb>(all.data(), 1000), std::span<const uint32_t>(tags.data(), 1000),
+            cell);
+    for (uint32_t i = 1000; i < 1500; ++i) g.insert(i, all[i], tags[i]);
+    int yes = 0, no = 0;
+    for (int q = 0; q < 600; ++q) {
+      const Aabb query =
+          q % 4 == 0 ? all[rng() % all.size()] : latticeBox(rng, {-0.5, -0.5, -0.5}, 4.5, 0.6, 8);
+      const uint32_t skip = static_cast<uint32_t>(rng() % 5);
+      const uint32_t modulus = 1 + static_cast<uint32_t>(rng() % 6);  // pred: id % modulus == 0
+      bool expected = false;
+      for (uint32_t i : bruteOverlapping(all, query))
+        expected |= tags[i] != skip && i % modulus == 0;
+      const bool got = g.anyOverlapping(query, skip, [&](BoxGrid::Hit h) {
+        EXPECT_NE(h.tag, skip);
+        EXPECT_EQ(h.tag, tags[h.id]);
+        return h.id % modulus == 0;
+      });
+      ASSERT_EQ(got, expected) << "query " << q;
+      (got ? yes : no)++;
+    }
+    EXPECT_GT(yes, 100);
+    EXPECT_GT(no, 100);
+  }
+}
+
 TEST(BoxGrid, EmptyGridsReportNothing) {
   const Aabb q{{0, 0, 0}, {1, 1, 1}};
   BoxGrid never_built;
