@@ -30,6 +30,7 @@ function(meshfuse_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
+add_subdirectory(core/common)
 add_subdirectory(core/mesh)
 add_subdirectory(core/geometry)
 add_subdirectory(core/io)

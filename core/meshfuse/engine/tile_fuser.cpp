@@ -1,4 +1,5 @@
 #include "meshfuse/engine/tile_fuser.h"
+#include "meshfuse/common/gallop.h"
 
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -252,16 +253,20 @@ Result<LoadedChunk> prepareChunk(TileInput&& input) {
   const auto& vs = c.input.vertices;
   c.corners.resize(c.input.faces.size());
   c.boxes.resize(c.input.faces.size());
+  // Faces come by index, so each corner is near the same corner of the face before: searched
+  // from there (gallopLowerBound), not over all the vertices.
+  size_t hint[3] = {0, 0, 0};
+  auto gidLess = [](const TileVertexRecord& v, uint64_t g) { return v.gid < g; };
   for (size_t f = 0; f < c.input.faces.size(); ++f) {
     const TileFaceRecord& face = c.input.faces[f];
     for (int k = 0; k < 3; ++k) {
-      const auto it = std::lower_bound(vs.begin(), vs.end(), face.v[k],
-                                       [](const TileVertexRecord& v, uint64_t g) { return v.gid < g; });
-      if (it == vs.end() || it->gid != face.v[k])
+      const size_t i = gallopLowerBound(vs.data(), vs.size(), hint[k], face.v[k], gidLess);
+      if (i == vs.size() || vs[i].gid != face.v[k])
         return Status::invalid("tile input of scan " + std::to_string(face.scan) + ": face " +
                                std::to_string(face.face) + " uses a vertex it does not hold");
-      c.corners[f][k] = static_cast<uint32_t>(it - vs.begin());
-      c.boxes[f].extend({it->x, it->y, it->z});
+      hint[k] = i;
+      c.corners[f][k] = static_cast<uint32_t>(i);
+      c.boxes[f].extend({vs[i].x, vs[i].y, vs[i].z});
     }
   }
   return c;

@@ -1,0 +1,2 @@
+# tests for core/common
+meshfuse_add_test(gallop_test gallop_test.cpp)
