@@ -94,36 +94,10 @@ class BoxGrid {
   // less than the grid's resolution, see above).
   template <typename F>
   void forEachOverlapping(const Aabb& query, F&& f) const {
-    if (cells_.empty()) return;
-    const Query q = makeQuery(query);
-    for (int64_t x = q.c0[0]; x <= q.c1[0]; ++x)
-      for (int64_t y = q.c0[1]; y <= q.c1[1]; ++y)
-        for (int64_t z = q.c0[2]; z <= q.c1[2]; ++z) {
-          const uint32_t slot = findSlot(pack(x, y, z));
-          if (slot == kEmpty) continue;
-          const QueryInCell in = q.in(x, y, z);
-          const Cell& c = cells_[slot];
-          const Entry* e = entries_.data();
-          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
-            const uint32_t end = runs_[r].end;
-            for (uint32_t k = in.next(e, runs_[r].begin, end); k < end; k = in.next(e, k + 1, end))
-              f(Hit{e[k].id, runs_[r].tag});
-          }
-          // Inserted items keep their float boxes: reported from the first cell, per axis,
-          // that they and the query share.
-          const int64_t cell[3] = {x, y, z};
-          for (uint32_t b = c.extra; b != kEmpty; b = extra_[b].next) {
-            const ExtraBlock& block = extra_[b];
-            for (uint32_t j = 0; j < block.count; ++j) {
-              const Item& it = block.items[j];
-              bool report = true;
-              for (int a = 0; a < 3 && report; ++a)
-                report = it.lo[a] <= q.hi[a] && it.hi[a] >= q.lo[a] &&
-                         (cell[a] == q.c0[a] || floatCellCoord(it.lo[a]) == cell[a]);
-              if (report) f(Hit{it.id, it.tag});
-            }
-          }
-        }
+    visitOverlapping(query, false, 0, true, [&](Hit h) {
+      f(h);
+      return false;
+    });
   }
 
   // True if pred(Hit) holds for some item overlapping `query` (as forEachOverlapping reports
@@ -131,35 +105,7 @@ class BoxGrid {
   // than once (once per cell it shares with the query), so it must not count.
   template <typename Pred>
   bool anyOverlapping(const Aabb& query, uint32_t skip_tag, Pred&& pred) const {
-    if (cells_.empty()) return false;
-    const Query q = makeQuery(query);
-    for (int64_t x = q.c0[0]; x <= q.c1[0]; ++x)
-      for (int64_t y = q.c0[1]; y <= q.c1[1]; ++y)
-        for (int64_t z = q.c0[2]; z <= q.c1[2]; ++z) {
-          const uint32_t slot = findSlot(pack(x, y, z));
-          if (slot == kEmpty) continue;
-          const QueryInCell in = q.in(x, y, z);
-          const Cell& c = cells_[slot];
-          const Entry* e = entries_.data();
-          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
-            if (runs_[r].tag == skip_tag) continue;
-            const uint32_t end = runs_[r].end;
-            for (uint32_t k = in.next(e, runs_[r].begin, end); k < end; k = in.next(e, k + 1, end))
-              if (pred(Hit{e[k].id, runs_[r].tag})) return true;
-          }
-          for (uint32_t b = c.extra; b != kEmpty; b = extra_[b].next) {
-            const ExtraBlock& block = extra_[b];
-            for (uint32_t j = 0; j < block.count; ++j) {
-              const Item& it = block.items[j];
-              if (it.tag == skip_tag) continue;
-              if (it.lo[0] <= q.hi[0] && it.hi[0] >= q.lo[0] && it.lo[1] <= q.hi[1] &&
-                  it.hi[1] >= q.lo[1] && it.lo[2] <= q.hi[2] && it.hi[2] >= q.lo[2] &&
-                  pred(Hit{it.id, it.tag}))
-                return true;
-            }
-          }
-        }
-    return false;
+    return visitOverlapping(query, true, skip_tag, false, pred);
   }
 
   // Like forEachOverlapping, but skips items tagged `skip_tag`, and f returns false for an item
@@ -264,6 +210,44 @@ class BoxGrid {
 
  private:
   static constexpr uint32_t kEmpty = 0xffffffffu;
+  // The items overlapping `query`: f(Hit) for each, but not for those tagged skip_tag (if
+  // `skip`), an inserted item only from the first cell it shares with the query if `once` (the
+  // built entries always so); stops at the first f that returns true, and says whether it did.
+  template <typename F>
+  bool visitOverlapping(const Aabb& query, bool skip, uint32_t skip_tag, bool once, F&& f) const {
+    if (cells_.empty()) return false;
+    const Query q = makeQuery(query);
+    for (int64_t x = q.c0[0]; x <= q.c1[0]; ++x)
+      for (int64_t y = q.c0[1]; y <= q.c1[1]; ++y)
+        for (int64_t z = q.c0[2]; z <= q.c1[2]; ++z) {
+          const uint32_t slot = findSlot(pack(x, y, z));
+          if (slot == kEmpty) continue;
+          const QueryInCell in = q.in(x, y, z);
+          const Cell& c = cells_[slot];
+          const Entry* e = entries_.data();
+          for (uint32_t r = c.run_begin; r < c.run_begin + c.run_count; ++r) {
+            if (skip && runs_[r].tag == skip_tag) continue;
+            const uint32_t end = runs_[r].end;
+            for (uint32_t k = in.next(e, runs_[r].begin, end); k < end; k = in.next(e, k + 1, end))
+              if (f(Hit{e[k].id, runs_[r].tag})) return true;
+          }
+          // Inserted items keep their float boxes.
+          const int64_t cell[3] = {x, y, z};
+          for (uint32_t b = c.extra; b != kEmpty; b = extra_[b].next) {
+            const ExtraBlock& block = extra_[b];
+            for (uint32_t j = 0; j < block.count; ++j) {
+              const Item& it = block.items[j];
+              if (skip && it.tag == skip_tag) continue;
+              bool report = true;
+              for (int a = 0; a < 3 && report; ++a)
+                report = it.lo[a] <= q.hi[a] && it.hi[a] >= q.lo[a] &&
+                         (!once || cell[a] == q.c0[a] || floatCellCoord(it.lo[a]) == cell[a]);
+              if (report && f(Hit{it.id, it.tag})) return true;
+            }
+          }
+        }
+    return false;
+  }
   static constexpr int kSteps = 1 << 14;  // quantisation steps per cell (fits int16 lanes)
   // An item's box as floats relative to the origin, rounded outward.
   struct Item {

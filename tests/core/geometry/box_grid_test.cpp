@@ -200,27 +200,39 @@ TEST(BoxGrid, FarFromTheOriginTinyBoxesStayExact) {
   EXPECT_GT(far_total, 50u);
 }
 
+// 1500 lattice boxes tagged i % 4: the first 1000 built into a grid of `cell`, the rest
+// inserted after build, some inside the built extent, every fifth far outside it (also below
+// the origin, with negative relative coordinates).
+struct InsertedScene {
+  std::vector<Aabb> all;
+  std::vector<uint32_t> tags;
+  BoxGrid grid;
+  size_t built_entries = 0;
+};
+InsertedScene insertedScene(std::mt19937_64& rng, double cell) {
+  InsertedScene s;
+  for (int i = 0; i < 1500; ++i) {
+    s.all.push_back(latticeBox(rng, {0, 0, 0}, 4.0, 0.3, 8));
+    s.tags.push_back(static_cast<uint32_t>(i % 4));
+  }
+  s.grid.build(std::span<const Aabb>(s.all.data(), 1000),
+               std::span<const uint32_t>(s.tags.data(), 1000), cell);
+  s.built_entries = s.grid.entryCount();
+  for (uint32_t i = 1000; i < 1500; ++i) {
+    if (i % 5 == 0) s.all[i] = latticeBox(rng, {-9, -3, 2}, 20.0, 0.5, 8);
+    s.grid.insert(i, s.all[i], s.tags[i]);
+  }
+  return s;
+}
+
 TEST(BoxGrid, InsertedItemsAreFoundToo) {
   std::mt19937_64 rng(25);
   for (double cell : {0.05, 0.5, 10.0}) {
     SCOPED_TRACE("cell " + std::to_string(cell));
-    std::vector<Aabb> all;
-    std::vector<uint32_t> tags;
-    for (int i = 0; i < 1500; ++i) {
-      all.push_back(latticeBox(rng, {0, 0, 0}, 4.0, 0.3, 8));
-      tags.push_back(static_cast<uint32_t>(i % 4));
-    }
-    BoxGrid g;
-    g.build(std::span<const Aabb>(all.data(), 1000), std::span<const uint32_t>(tags.data(), 1000),
-            cell);
-    const size_t built_entries = g.entryCount();
-    // The rest after build: some inside the built extent, some far outside it (also below the
-    // origin, with negative relative coordinates).
-    for (uint32_t i = 1000; i < 1500; ++i) {
-      if (i % 5 == 0) all[i] = latticeBox(rng, {-9, -3, 2}, 20.0, 0.5, 8);
-      g.insert(i, all[i], tags[i]);
-    }
-    EXPECT_GT(g.entryCount(), built_entries);
+    InsertedScene scene = insertedScene(rng, cell);
+    const std::vector<Aabb>& all = scene.all;
+    const BoxGrid& g = scene.grid;
+    EXPECT_GT(g.entryCount(), scene.built_entries);
     for (int q = 0; q < 400; ++q) {
       const Aabb query =
           q % 4 == 0 ? all[1000 + rng() % 500] : latticeBox(rng, {-9, -3, -1}, 20.0, 1.0, 8);
@@ -235,16 +247,10 @@ TEST(BoxGrid, AnyOverlappingIsExactOnLatticeCoordinates) {
   std::mt19937_64 rng(28);
   for (double cell : {0.05, 0.5, 10.0}) {
     SCOPED_TRACE("cell " + std::to_string(cell));
-    std::vector<Aabb> all;
-    std::vector<uint32_t> tags;
-    for (int i = 0; i < 1500; ++i) {
-      all.push_back(latticeBox(rng, {0, 0, 0}, 4.0, 0.3, 8));
-      tags.push_back(static_cast<uint32_t>(i % 4));
-    }
-    BoxGrid g;
-    g.build(std::span<const Aabb>(all.data(), 1000), std::span<const uint32_t>(tags.data(), 1000),
-            cell);
-    for (uint32_t i = 1000; i < 1500; ++i) g.insert(i, all[i], tags[i]);
+    InsertedScene scene = insertedScene(rng, cell);
+    const std::vector<Aabb>& all = scene.all;
+    const std::vector<uint32_t>& tags = scene.tags;
+    const BoxGrid& g = scene.grid;
     int yes = 0, no = 0;
     for (int q = 0; q < 600; ++q) {
       const Aabb query =
