@@ -204,6 +204,45 @@ class BoxGrid {
     return std::nullopt;
   }
 
+  // v rounded to a float toward -inf / +inf (boxes are stored rounded outward). One ulp step by
+  // hand: nextafterf is a library call, and this is on every query's path. Coordinates here are
+  // relative to the grid origin, finite and far from float's range limits. Branch-free: whether
+  // the nearest float lies above or below v is a coin toss, and a mispredicted branch per
+  // coordinate cost more than the rest of a box's conversion. Public for the tests.
+  static float roundDown(double v) {
+    const float f = static_cast<float>(v);
+    const uint32_t bits = floatBits(f);
+    // The float below f: +-0 -> -denorm_min; positive: one step down; negative: one step out.
+    const uint32_t below = (bits & 0x7fffffffu) == 0 ? 0x80000001u
+                           : (bits >> 31)           ? bits + 1
+                                                    : bits - 1;
+    return bitsFloat(select(static_cast<double>(f) > v, below, bits));
+  }
+  static float roundUp(double v) {
+    const float f = static_cast<float>(v);
+    const uint32_t bits = floatBits(f);
+    // The float above f: +-0 -> denorm_min; positive: one step out; negative: one step in.
+    const uint32_t above = (bits & 0x7fffffffu) == 0 ? 0x00000001u
+                           : (bits >> 31)           ? bits - 1
+                                                    : bits + 1;
+    return bitsFloat(select(static_cast<double>(f) < v, above, bits));
+  }
+  // c ? a : b by masks (a conditional the compiler would make a branch).
+  static uint32_t select(bool c, uint32_t a, uint32_t b) {
+    const uint32_t m = 0u - static_cast<uint32_t>(c);
+    return (a & m) | (b & ~m);
+  }
+  static uint32_t floatBits(float f) {
+    uint32_t bits;
+    std::memcpy(&bits, &f, 4);
+    return bits;
+  }
+  static float bitsFloat(uint32_t bits) {
+    float f;
+    std::memcpy(&f, &bits, 4);
+    return f;
+  }
+
   double cellSize() const { return cell_; }
   size_t cellCount() const { return used_cells_; }
   size_t entryCount() const { return entries_.size() + extra_items_; }
@@ -384,27 +423,6 @@ class BoxGrid {
     const int64_t i = static_cast<int64_t>(v);
     if (v >= 0) return i;  // truncation is floor: nearly every coordinate (the origin is low)
     return i - (static_cast<double>(i) > v);
-  }
-  // v rounded to a float toward -inf / +inf (boxes are stored rounded outward). One ulp step by
-  // hand: nextafterf is a library call, and this is on every query's path. Coordinates here are
-  // relative to the grid origin, finite and far from float's range limits.
-  static float stepFloat(float f, bool up) {
-    if (f == 0.0f)
-      return up ? std::numeric_limits<float>::denorm_min()
-                : -std::numeric_limits<float>::denorm_min();
-    uint32_t bits;
-    std::memcpy(&bits, &f, 4);
-    bits += ((f > 0) == up) ? 1 : -1;
-    std::memcpy(&f, &bits, 4);
-    return f;
-  }
-  static float roundDown(double v) {
-    const float f = static_cast<float>(v);
-    return static_cast<double>(f) > v ? stepFloat(f, false) : f;
-  }
-  static float roundUp(double v) {
-    const float f = static_cast<float>(v);
-    return static_cast<double>(f) < v ? stepFloat(f, true) : f;
   }
   static uint64_t pack(int64_t x, int64_t y, int64_t z) {
     constexpr int64_t kOff = 1 << 20;
