@@ -1,5 +1,6 @@
 #include "meshfuse/engine/tile_fuser.h"
 #include "meshfuse/common/gallop.h"
+#include "meshfuse/common/radix_sort.h"
 
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -192,10 +193,14 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
   std::vector<uint64_t> first_tile(s.vertexCount(), 0);
   for (uint32_t v = 0; v < s.vertexCount(); ++v)
     if (first[v] != kNoIndex) first_tile[v] = order[first[v]].first;
-  std::sort(order.begin(), order.end());
+  {
+    // By tile, then face (the faces come in order and the sort is stable).
+    std::vector<std::pair<uint64_t, uint32_t>> scratch;
+    radixSort(order, scratch, [](const std::pair<uint64_t, uint32_t>& x) { return x.first; });
+  }
 
   const auto stride = static_cast<uint32_t>(attributeStride(scanColumns(s)));
-  std::vector<uint32_t> used;
+  std::vector<uint32_t> used, scratch;
   for (size_t i = 0; i < order.size();) {
     const uint64_t morton = order[i].first;
     size_t end = i;
@@ -223,7 +228,7 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
             in.reach = std::max({in.reach, tile.lo[a] - p[a], p[a] - tile.hi[a]});
         }
       }
-      std::sort(used.begin(), used.end());
+      radixSort(used, scratch, [](uint32_t v) { return uint64_t{v}; });
       used.erase(std::unique(used.begin(), used.end()), used.end());
       in.vertices.reserve(used.size());
       in.vertex_attributes.reserve(used.size() * stride);
@@ -333,8 +338,8 @@ struct SubScans {
 
 SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
   SubScans out;
-  std::vector<uint64_t> keys;    // (vertex in its scan << 32) | corner slot, sorted
-  std::vector<uint32_t> local;   // per corner slot: the sub-scan vertex
+  std::vector<uint64_t> keys, scratch;  // (vertex in its scan << 32) | corner slot, sorted
+  std::vector<uint32_t> local;          // per corner slot: the sub-scan vertex
   for (size_t i = 0; i < faces.size();) {
     const uint32_t s = faces[i].scan;
     size_t j = i;
@@ -343,7 +348,7 @@ SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
     keys.resize(corners);
     for (size_t k = 0; k < corners; ++k)
       keys[k] = uint64_t{vertexOf(faces[i + k / 3].v[k % 3].rec->gid)} << 32 | k;
-    std::sort(keys.begin(), keys.end());
+    radixSort(keys, scratch, [](uint64_t k) { return k; });
     local.resize(corners);
     std::vector<VertexRef> used;
     for (size_t k = 0; k < corners; ++k) {

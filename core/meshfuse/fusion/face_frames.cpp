@@ -1,5 +1,6 @@
 #include "meshfuse/fusion/face_frames.h"
 #include "meshfuse/common/huge_pages.h"
+#include "meshfuse/common/radix_sort.h"
 
 #include <algorithm>
 #include <cmath>
@@ -88,45 +89,26 @@ bool priorityBefore(const FusionProblem& p, const FaceFrames& frames, double qua
 void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const FaceFrames& frames,
                     const std::vector<double>& quality) {
   // By quality first; runs of exactly equal quality, rare except for duplicated surfaces, are
-  // then ordered by the full key, so the first sort needs no order among equal qualities: an
-  // LSD radix sort on the quality's bits, 11 at a time, skipping the digits all keys share
-  // (qualities in [0, 1] share the top ones).
+  // then ordered by the full key, so the first sort needs no order among equal qualities: a
+  // radix sort on the quality's bits (qualities in [0, 1] share the top ones, which cost no
+  // pass).
   struct Keyed {
     uint64_t key;  // ascending key = descending quality
     uint32_t face;
   };
   const size_t m = faces.size();
-  std::vector<Keyed> sorted(m);
-  {
-    constexpr int kBits = 11, kPasses = 6;  // 6 x 11 >= 64
-    constexpr uint32_t kBuckets = 1u << kBits;
-    std::vector<uint32_t> count(size_t{kPasses} * kBuckets, 0);
-    for (size_t i = 0; i < m; ++i) {
-      uint64_t u;
-      const double q = quality[faces[i]] + 0.0;  // -0.0 becomes 0.0: equal keys, equal qualities
-      std::memcpy(&u, &q, sizeof u);
-      // Order-preserving bits of q (negatives flipped whole, positives' sign bit set), then
-      // inverted for descending order.
-      constexpr uint64_t kSign = uint64_t{1} << 63;
-      const uint64_t ascending = (u & kSign) ? ~u : (u | kSign);
-      sorted[i] = {~ascending, faces[i]};
-      for (int d = 0; d < kPasses; ++d)
-        ++count[d * kBuckets + ((sorted[i].key >> (d * kBits)) & (kBuckets - 1))];
-    }
-    std::vector<Keyed> other(m);
-    for (int d = 0; d < kPasses; ++d) {
-      uint32_t* c = &count[d * kBuckets];
-      if (*std::max_element(c, c + kBuckets) == m) continue;  // one digit value (or none): no-op
-      uint32_t sum = 0;
-      for (uint32_t k = 0; k < kBuckets; ++k) {
-        const uint32_t n = c[k];
-        c[k] = sum;
-        sum += n;
-      }
-      for (const Keyed& x : sorted) other[c[(x.key >> (d * kBits)) & (kBuckets - 1)]++] = x;
-      sorted.swap(other);
-    }
+  std::vector<Keyed> sorted(m), scratch;
+  for (size_t i = 0; i < m; ++i) {
+    uint64_t u;
+    const double q = quality[faces[i]] + 0.0;  // -0.0 becomes 0.0: equal keys, equal qualities
+    std::memcpy(&u, &q, sizeof u);
+    // Order-preserving bits of q (negatives flipped whole, positives' sign bit set), then
+    // inverted for descending order.
+    constexpr uint64_t kSign = uint64_t{1} << 63;
+    const uint64_t ascending = (u & kSign) ? ~u : (u | kSign);
+    sorted[i] = {~ascending, faces[i]};
   }
+  radixSort(sorted, scratch, [](const Keyed& x) { return x.key; });
   std::vector<PriorityKey> keys;
   for (size_t i = 0; i < m;) {
     size_t j = i + 1;

@@ -1,0 +1,62 @@
+// radixSort against std::stable_sort: the same permutation (stability included) for keys that
+// share high digits, low digits or none, with many or no duplicates, across the short-input
+// cut-over, and for records carrying a payload.
+#include "meshfuse/common/radix_sort.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <functional>
+#include <random>
+#include <utility>
+#include <vector>
+
+namespace meshfuse {
+namespace {
+
+using Record = std::pair<uint64_t, uint32_t>;  // (key, original position)
+
+std::vector<Record> sortedByStd(std::vector<Record> v) {
+  std::stable_sort(v.begin(), v.end(),
+                   [](const Record& a, const Record& b) { return a.first < b.first; });
+  return v;
+}
+
+TEST(RadixSort, MatchesStableSortOnManyKeyShapes) {
+  std::mt19937_64 rng(5);
+  // Key generators: full 64-bit; small (shared high digits); clustered high bits with a
+  // shared low digit; few distinct values (long runs of equal keys); all equal.
+  const std::vector<std::function<uint64_t()>> shapes = {
+      [&] { return rng(); },
+      [&] { return rng() % 5000; },
+      [&] { return (uint64_t{0xabc} << 40) | ((rng() % 100000) << 11); },
+      [&] { return rng() % 7 * 0x0123456789ull; },
+      [&] { return uint64_t{42}; },
+  };
+  for (size_t s = 0; s < shapes.size(); ++s)
+    for (size_t n : {0, 1, 2, 255, 256, 257, 1000, 50000}) {
+      SCOPED_TRACE(testing::Message() << "shape " << s << " n " << n);
+      std::vector<Record> v(n), scratch;
+      for (size_t i = 0; i < n; ++i) v[i] = {shapes[s](), static_cast<uint32_t>(i)};
+      const std::vector<Record> want = sortedByStd(v);
+      radixSort(v, scratch, [](const Record& r) { return r.first; });
+      EXPECT_EQ(v, want);
+    }
+}
+
+TEST(RadixSort, ScratchMayHoldAnythingAndBeReused) {
+  std::mt19937_64 rng(9);
+  std::vector<uint64_t> scratch(3, 77);
+  for (int round = 0; round < 4; ++round) {
+    std::vector<uint64_t> v(3000 + round * 1000);
+    for (uint64_t& x : v) x = rng() >> (round * 13);
+    std::vector<uint64_t> want = v;
+    std::sort(want.begin(), want.end());
+    radixSort(v, scratch, [](uint64_t k) { return k; });
+    EXPECT_EQ(v, want);
+  }
+}
+
+}  // namespace
+}  // namespace meshfuse
