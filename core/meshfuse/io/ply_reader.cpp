@@ -194,16 +194,8 @@ class ValueSource {
       }
       return true;
     }
-    skipSpace();
-    if (tok_ >= cur_.size()) {
-      error = "too few values on the line";
-      return false;
-    }
-    size_t end = tok_;
-    while (end < cur_.size() && cur_[end] != ' ' && cur_[end] != '\t' && cur_[end] != '\r') ++end;
-    const char* b = cur_.data() + tok_;
-    const char* e = cur_.data() + end;
-    tok_ = end;
+    const char *b, *e;
+    if (!token(b, e, error)) return false;
     bool ok = false;
     switch (t) {
       case ScalarType::kFloat32: {
@@ -227,11 +219,45 @@ class ValueSource {
         break;
       }
     }
-    if (!ok) error = "bad " + std::string(plyTypeName(t)) + " value '" + std::string(b, e) + "'";
+    if (!ok) error = badValue(t, b, e);
     return ok;
+  }
+  // An integer of type t (a list's count or an index) as int64: read() then the bytes'
+  // value, but in ascii straight from the digits (the range grid's cells are most of the
+  // bunny scans' lines).
+  bool readInteger(ScalarType t, int64_t& v, std::string& error) {
+    if (binary() || isFloating(t)) {
+      unsigned char buf[8];
+      if (!read(t, buf, error)) return false;
+      v = static_cast<int64_t>(scalarToDouble(t, buf));
+      return true;
+    }
+    const char *b, *e;
+    if (!token(b, e, error)) return false;
+    auto [p, ec] = std::from_chars(skipPlus(b, e), e, v);
+    if (ec == std::errc() && p == e && fitsInteger(t, v)) return true;
+    error = badValue(t, b, e);
+    return false;
   }
 
  private:
+  // The next token of the line, [b, e); false (and `error`) if the line has no more.
+  bool token(const char*& b, const char*& e, std::string& error) {
+    skipSpace();
+    if (tok_ >= cur_.size()) {
+      error = "too few values on the line";
+      return false;
+    }
+    size_t end = tok_;
+    while (end < cur_.size() && cur_[end] != ' ' && cur_[end] != '\t' && cur_[end] != '\r') ++end;
+    b = cur_.data() + tok_;
+    e = cur_.data() + end;
+    tok_ = end;
+    return true;
+  }
+  static std::string badValue(ScalarType t, const char* b, const char* e) {
+    return "bad " + std::string(plyTypeName(t)) + " value '" + std::string(b, e) + "'";
+  }
   void skipSpace() {
     while (tok_ < cur_.size() && (cur_[tok_] == ' ' || cur_[tok_] == '\t' || cur_[tok_] == '\r'))
       ++tok_;
@@ -276,10 +302,6 @@ class ValueSource {
   std::string_view cur_;
   size_t tok_ = 0;
 };
-
-int64_t scalarToInt(ScalarType t, const unsigned char* b) {
-  return static_cast<int64_t>(scalarToDouble(t, b));
-}
 
 bool isIndexListName(const std::string& n) { return n == "vertex_indices" || n == "vertex_index"; }
 
@@ -438,10 +460,8 @@ class PlyParser {
   }
 
   Status readListCount(const ElementDef& e, uint64_t i, const PropertyDef& p, int64_t& n) {
-    unsigned char buf[8];
     std::string err;
-    if (!src_.read(p.count_type, buf, err)) return where(e, i, err);
-    n = scalarToInt(p.count_type, buf);
+    if (!src_.readInteger(p.count_type, n, err)) return where(e, i, err);
     if (n < 0) return where(e, i, "negative list length for '" + p.name + "'");
     return Status::ok();
   }
@@ -480,11 +500,10 @@ class PlyParser {
     int64_t n = 0;
     MESHFUSE_RETURN_IF_ERROR(readListCount(e, i, p, n));
     poly_.clear();
-    unsigned char buf[8];
     std::string err;
     for (int64_t k = 0; k < n; ++k) {
-      if (!src_.read(p.type, buf, err)) return where(e, i, err);
-      const int64_t v = scalarToInt(p.type, buf);
+      int64_t v;
+      if (!src_.readInteger(p.type, v, err)) return where(e, i, err);
       if (v < 0 || v >= static_cast<int64_t>(mesh_.positions.size()))
         return where(e, i,
                      "vertex index " + std::to_string(v) + " out of range (" +
