@@ -154,24 +154,43 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   for (uint32_t f : order) settled[f >> 6] &= ~(uint64_t{1} << (f & 63));
   const bool hole_free = options.reduce_rule == ReduceRule::kHoleFree;
   // A query first collects the unsettled faces it meets, asking for their frames as it goes,
-  // then tests them: the frames' cache misses overlap instead of coming one test at a time.
-  // (A face deleted here keeps its entries in this query's cells until a query meets them.)
-  std::vector<BoxGrid::Hit> met;
-  for (size_t i = 0; i < order.size(); ++i) {
-    frames.prefetchAhead(p, order, i);  // the query faces' own data (priority order: misses)
-    const uint32_t f = order[i];
-    // (At its turn a face is settled only if deleted.)
+  // and tests them two queries later: in between, the next query scans the grid and the one
+  // after asks for its faces' corners, so the frames' and corners' cache misses overlap with
+  // other work instead of stalling the tests. A scan ahead of its face's turn is a guess: the
+  // face may be deleted by the tests still pending (then its scan is dropped), and a face it
+  // met may be settled by them (then it is skipped), so the tests are exactly those of
+  // deciding one face at a time. (A face deleted here keeps its entries in the cells it was
+  // not met in until a query meets it there.)
+  constexpr size_t kDepth = 3;  // scanned, corners asked for, tested
+  std::array<std::vector<BoxGrid::Hit>, kDepth> met;
+  std::array<bool, kDepth> scanned{};
+  for (size_t i = 0; i < order.size() + kDepth - 1; ++i) {
+    if (i < order.size()) {
+      frames.prefetchAhead(p, order, i);  // the query faces' own data (priority order: misses)
+      const uint32_t f = order[i];
+      std::vector<BoxGrid::Hit>& hits = met[i % kDepth];
+      hits.clear();
+      // (At its turn a face is settled only if deleted.)
+      scanned[i % kDepth] = !(hole_free && isSettled(f));
+      if (scanned[i % kDepth])
+        grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), p.face_scan[f],
+                              [&](BoxGrid::Hit it) {
+                                if (isSettled(it.id)) return false;
+                                __builtin_prefetch(&frames.face[it.id]);
+                                hits.push_back(it);
+                                return true;
+                              });
+    }
+    if (i >= 1 && i - 1 < order.size() && scanned[(i - 1) % kDepth])
+      for (const BoxGrid::Hit& it : met[(i - 1) % kDepth])
+        for (const uint32_t v : frames.face[it.id].canonical) __builtin_prefetch(&p.positions[v]);
+    if (i < kDepth - 1 || !scanned[(i - 2) % kDepth]) continue;
+    const uint32_t f = order[i - 2];
     if (hole_free && isSettled(f)) continue;
     settle(f);
     const uint32_t scan_f = p.face_scan[f];
-    met.clear();
-    grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), scan_f, [&](BoxGrid::Hit it) {
-      if (isSettled(it.id)) return false;
-      __builtin_prefetch(&frames.face[it.id]);
-      met.push_back(it);
-      return true;
-    });
-    for (const BoxGrid::Hit& it : met) {
+    for (const BoxGrid::Hit& it : met[(i - 2) % kDepth]) {
+      if (isSettled(it.id)) continue;
       ++r.redundant_pairs_tested;
       if (test.redundant(f, scan_f, it.id, it.tag)) {
         settle(it.id);

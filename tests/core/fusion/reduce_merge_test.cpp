@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
+#include <string>
 #include <set>
 
 #include "core/fusion/tiny_cases.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/fusion/quality.h"
+#include "meshfuse/fusion/reduce_overlap.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/io/ply_reader.h"
 #include "support/fusion_invariants.h"
@@ -304,6 +307,68 @@ TEST(Merge, DoesNotBridgeSurfacesFacingAway) {
   ASSERT_TRUE(fused.isOk());
   EXPECT_EQ(rep.seed_pairs, 0u);
   EXPECT_EQ(rep.seeds + rep.stitched, 0u);
+}
+
+
+// A noisy height field patch: (nx + 1) x (ny + 1) vertices `step` apart from (x0, y0), every
+// coordinate jittered, two triangles per square wound to face +z.
+ScanMesh noisyPatch(const std::string& name, double x0, double y0, int nx, int ny, double step,
+                    std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+  ScanMesh s;
+  s.file = name;
+  s.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  for (int r = 0; r <= ny; ++r)
+    for (int c = 0; c <= nx; ++c)
+      s.positions.push_back({x0 + (c + jitter(rng)) * step, y0 + (r + jitter(rng)) * step,
+                             jitter(rng) * step});
+  const auto w = static_cast<uint32_t>(nx + 1);
+  for (uint32_t r = 0; r < static_cast<uint32_t>(ny); ++r)
+    for (uint32_t c = 0; c < static_cast<uint32_t>(nx); ++c) {
+      const uint32_t v = r * w + c;
+      s.triangles.push_back({v, v + 1, v + w + 1});
+      s.triangles.push_back({v, v + w + 1, v + w});
+    }
+  return s;
+}
+
+// Deciding (which reduce does with grid queries, pruning and queries scanned ahead of their
+// turn) against its definition, one face at a time over every pair: in priority order a face
+// kept at its turn (any face, for the paper's rule) deletes every lower-priority redundant
+// partner. Four overlapping noisy patches, so decisions chain.
+TEST(Reduce, DecidingEqualsTheGreedyRuleOverAllPairs) {
+  for (const ReduceRule rule : {ReduceRule::kHoleFree, ReduceRule::kPaper})
+    for (uint64_t seed = 1; seed <= 3; ++seed) {
+      SCOPED_TRACE(::testing::Message() << "rule " << static_cast<int>(rule) << " seed " << seed);
+      std::mt19937_64 rng(seed);
+      std::uniform_real_distribution<double> shift(0.0, 3.0);
+      std::vector<ScanMesh> scans;
+      for (int k = 0; k < 4; ++k)
+        scans.push_back(noisyPatch("patch" + std::to_string(k), shift(rng), shift(rng), 14, 12,
+                                   1.0, rng));
+      FusionOptions o = unitOptions(0.25, 1.5);
+      o.reduce_rule = rule;
+      FuseReport report;
+      auto run = runFusion(scans, o, report);
+      ASSERT_TRUE(run.isOk()) << run.status().message();
+      const FusionProblem& p = run->problem;
+      const std::vector<uint32_t>& order = run->reduce.order;
+      const RedundancyTest test(p, run->frames, o);
+      std::vector<uint8_t> deleted(p.faceCount(), 0);
+      for (size_t i = 0; i < order.size(); ++i) {
+        const uint32_t f = order[i];
+        if (rule == ReduceRule::kHoleFree && deleted[f]) continue;
+        for (size_t j = i + 1; j < order.size(); ++j)
+          if (test.redundant(f, order[j])) deleted[order[j]] = 1;
+      }
+      size_t want = 0;
+      for (uint32_t f = 0; f < p.faceCount(); ++f) {
+        want += deleted[f];
+        EXPECT_EQ(deleted[f] != 0, run->reduce.fate[f] == FaceFate::kRedundant) << "face " << f;
+      }
+      EXPECT_EQ(run->reduce.deleted_redundant, want);
+      EXPECT_GT(want, 50u);  // the patches do overlap
+    }
 }
 
 }  // namespace
