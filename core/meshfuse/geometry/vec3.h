@@ -67,9 +67,9 @@ inline bool isFinite(const Vec3& a) {
 // Strict lexicographic order on coordinates; used to make decisions independent of the order
 // in which a file lists its vertices and faces (DESIGN invariant 5).
 constexpr bool lexLess(const Vec3& a, const Vec3& b) {
-  if (a.x != b.x) return a.x < b.x;
-  if (a.y != b.y) return a.y < b.y;
-  return a.z < b.z;
+  // Without branches (bitwise on the comparisons): which of two nearby points comes first is
+  // a coin toss, and this decides every face's canonical corner and every priority tie.
+  return (a.x < b.x) | ((a.x == b.x) & ((a.y < b.y) | ((a.y == b.y) & (a.z < b.z))));
 }
 
 struct Aabb {
