@@ -192,8 +192,7 @@ class BoxGrid {
   std::optional<bool> otherTagNearPoint(const Vec3& point, double reach, uint32_t tag) {
     if (cells_.empty()) return false;
     int64_t c[3];
-    for (int a = 0; a < 3; ++a)
-      c[a] = static_cast<int64_t>(std::floor((point[a] - origin_[a]) * inv_cell_));
+    for (int a = 0; a < 3; ++a) c[a] = floorToInt((point[a] - origin_[a]) * inv_cell_);
     const uint32_t slot = findSlot(pack(c[0], c[1], c[2]));
     if (slot == kEmpty) return std::nullopt;
     Cell& home = cells_[slot];
@@ -214,8 +213,8 @@ class BoxGrid {
     const uint32_t bits = floatBits(f);
     // The float below f: +-0 -> -denorm_min; positive: one step down; negative: one step out.
     const uint32_t below = (bits & 0x7fffffffu) == 0 ? 0x80000001u
-                           : (bits >> 31)           ? bits + 1
-                                                    : bits - 1;
+                           : (bits >> 31)            ? bits + 1
+                                                     : bits - 1;
     return bitsFloat(select(static_cast<double>(f) > v, below, bits));
   }
   static float roundUp(double v) {
@@ -223,8 +222,8 @@ class BoxGrid {
     const uint32_t bits = floatBits(f);
     // The float above f: +-0 -> denorm_min; positive: one step out; negative: one step in.
     const uint32_t above = (bits & 0x7fffffffu) == 0 ? 0x00000001u
-                           : (bits >> 31)           ? bits - 1
-                                                    : bits + 1;
+                           : (bits >> 31)            ? bits - 1
+                                                     : bits + 1;
     return bitsFloat(select(static_cast<double>(f) < v, above, bits));
   }
   // c ? a : b by masks (a conditional the compiler would make a branch).
@@ -418,11 +417,7 @@ class BoxGrid {
   };
 
   int64_t floatCellCoord(float rel) const {
-    // floor() without a libm call (the baseline x86-64 target has no rounding instruction).
-    const double v = static_cast<double>(rel) * inv_cell_;
-    const int64_t i = static_cast<int64_t>(v);
-    if (v >= 0) return i;  // truncation is floor: nearly every coordinate (the origin is low)
-    return i - (static_cast<double>(i) > v);
+    return floorToInt(static_cast<double>(rel) * inv_cell_);
   }
   static uint64_t pack(int64_t x, int64_t y, int64_t z) {
     constexpr int64_t kOff = 1 << 20;

@@ -54,9 +54,7 @@ class UniformGrid {
     uint32_t extra = kEmpty;  // linked list of items inserted after build
   };
 
-  int64_t coord(double v, int axis) const {
-    return static_cast<int64_t>(std::floor((v - origin_[axis]) * inv_cell_));
-  }
+  int64_t coord(double v, int axis) const { return floorToInt((v - origin_[axis]) * inv_cell_); }
   static uint64_t pack(int64_t x, int64_t y, int64_t z) {
     // 21 bits per axis, offset so that the neighbourhood of the origin stays positive.
     constexpr int64_t kOff = 1 << 20;

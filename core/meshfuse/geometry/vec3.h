@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace meshfuse {
 
@@ -63,6 +64,12 @@ constexpr Vec3 componentMax(const Vec3& a, const Vec3& b) {
 }
 inline bool isFinite(const Vec3& a) {
   return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z);
+}
+// floor(v) as an integer, for |v| < 2^62: truncation, one less for a negative non-integer. No
+// libm call (the baseline x86-64 target has no rounding instruction), no branch.
+constexpr int64_t floorToInt(double v) {
+  const auto i = static_cast<int64_t>(v);
+  return i - (static_cast<double>(i) > v);
 }
 // Strict lexicographic order on coordinates; used to make decisions independent of the order
 // in which a file lists its vertices and faces (DESIGN invariant 5).

@@ -50,7 +50,7 @@ bool TileLattice::inRange(const Vec3& p) const {
 }
 
 TileCoord TileLattice::tileOf(const Vec3& p) const {
-  auto c = [&](double v) { return static_cast<int32_t>(std::floor(v / size_)); };
+  auto c = [&](double v) { return static_cast<int32_t>(floorToInt(v / size_)); };
   return {c(p.x), c(p.y), c(p.z)};
 }
 

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <random>
-#include <string>
 #include <set>
+#include <string>
 
 #include "core/fusion/tiny_cases.h"
 #include "meshfuse/fusion/fuse_scans.h"
@@ -219,9 +219,9 @@ TEST(InputRepair, NonManifoldAndFlippedFacesAreDroppedNotFatal) {
   ScanMesh a = testing::strip("A", 0, 0, 0, 4);
   const uint32_t apex = a.vertexCount();
   a.positions.push_back({1.5, 0.5, 0.7});
-  a.triangles.push_back({1, 6, apex});               // edge 1-6 already has two faces
+  a.triangles.push_back({1, 6, apex});  // edge 1-6 already has two faces
   a.triangles.push_back({a.triangles[5][0], a.triangles[5][2], a.triangles[5][1]});  // flipped copy
-  a.triangles.push_back(a.triangles[0]);             // duplicate
+  a.triangles.push_back(a.triangles[0]);                                             // duplicate
   std::vector<ScanMesh> scans = {a, testing::strip("B", 3, 0, 0.0002, 4)};
   const FusionOptions o = unitOptions(0.3, 1.5);
   FuseReport rep;
@@ -309,7 +309,6 @@ TEST(Merge, DoesNotBridgeSurfacesFacingAway) {
   EXPECT_EQ(rep.seeds + rep.stitched, 0u);
 }
 
-
 // A noisy height field patch: (nx + 1) x (ny + 1) vertices `step` apart from (x0, y0), every
 // coordinate jittered, two triangles per square wound to face +z.
 ScanMesh noisyPatch(const std::string& name, double x0, double y0, int nx, int ny, double step,
@@ -320,8 +319,8 @@ ScanMesh noisyPatch(const std::string& name, double x0, double y0, int nx, int n
   s.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
   for (int r = 0; r <= ny; ++r)
     for (int c = 0; c <= nx; ++c)
-      s.positions.push_back({x0 + (c + jitter(rng)) * step, y0 + (r + jitter(rng)) * step,
-                             jitter(rng) * step});
+      s.positions.push_back(
+          {x0 + (c + jitter(rng)) * step, y0 + (r + jitter(rng)) * step, jitter(rng) * step});
   const auto w = static_cast<uint32_t>(nx + 1);
   for (uint32_t r = 0; r < static_cast<uint32_t>(ny); ++r)
     for (uint32_t c = 0; c < static_cast<uint32_t>(nx); ++c) {
@@ -344,8 +343,8 @@ TEST(Reduce, DecidingEqualsTheGreedyRuleOverAllPairs) {
       std::uniform_real_distribution<double> shift(0.0, 3.0);
       std::vector<ScanMesh> scans;
       for (int k = 0; k < 4; ++k)
-        scans.push_back(noisyPatch("patch" + std::to_string(k), shift(rng), shift(rng), 14, 12,
-                                   1.0, rng));
+        scans.push_back(
+            noisyPatch("patch" + std::to_string(k), shift(rng), shift(rng), 14, 12, 1.0, rng));
       FusionOptions o = unitOptions(0.25, 1.5);
       o.reduce_rule = rule;
       FuseReport report;

@@ -481,7 +481,6 @@ TEST(BoxGrid, PrunedItemsLoseTheirEntriesAsTheyAreMet) {
   }
 }
 
-
 // The grid's outward rounding (branch-free bit steps) against std::nextafter: the nearest float
 // at or below / at or above v, for values near zero (signed zeros, denormals), at float
 // boundaries, exactly representable, halfway and random, of both signs.
@@ -498,13 +497,17 @@ TEST(BoxGrid, RoundingToFloatIsDirectedAndTight) {
   };
   std::vector<double> values = {0.0, -0.0, 1.0, -1.0, 0.1, -0.1, 1e-300, -1e-300, 1e-40, -1e-40};
   const float specials[] = {std::numeric_limits<float>::denorm_min(),
-                            std::numeric_limits<float>::min(), 1.0f, 3.0f, 1e6f, 16777216.0f};
+                            std::numeric_limits<float>::min(),
+                            1.0f,
+                            3.0f,
+                            1e6f,
+                            16777216.0f};
   for (float f : specials)
     for (float g : {f, -f}) {
       const double d = g;
       const double next = std::nextafter(g, INFINITY);
-      for (double v : {d, std::nextafter(d, -INFINITY), std::nextafter(d, INFINITY),
-                       0.5 * (d + next)})
+      for (double v :
+           {d, std::nextafter(d, -INFINITY), std::nextafter(d, INFINITY), 0.5 * (d + next)})
         values.push_back(v);
     }
   std::mt19937_64 rng(17);
