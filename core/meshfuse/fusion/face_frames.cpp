@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 
 namespace meshfuse {
 
@@ -35,9 +34,7 @@ void FaceFrames::build(const FusionProblem& p) {
     const double r =
         std::sqrt(std::max({squaredDistance(fr.centroid, a), squaredDistance(fr.centroid, b),
                             squaredDistance(fr.centroid, c)}));
-    fr.radius = static_cast<float>(r);
-    if (static_cast<double>(fr.radius) < r)
-      fr.radius = std::nextafter(fr.radius, std::numeric_limits<float>::infinity());
+    fr.radius = floatAtOrAbove(r);
     fr.normal = triangleNormal(a, b, c);
     const double e =
         std::max({squaredDistance(a, b), squaredDistance(b, c), squaredDistance(c, a)});

@@ -11,8 +11,8 @@ namespace meshfuse {
 BoxGrid::Item BoxGrid::makeItem(uint32_t id, const Aabb& box, uint32_t tag) const {
   Item it;
   for (int a = 0; a < 3; ++a) {
-    it.lo[a] = roundDown(box.lo[a] - origin_[a]);
-    it.hi[a] = roundUp(box.hi[a] - origin_[a]);
+    it.lo[a] = floatAtOrBelow(box.lo[a] - origin_[a]);
+    it.hi[a] = floatAtOrAbove(box.hi[a] - origin_[a]);
   }
   it.id = id;
   it.tag = tag;

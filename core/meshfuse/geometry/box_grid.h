@@ -21,7 +21,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <limits>
 #include <optional>
 #include <span>
 #include <vector>
@@ -168,8 +167,8 @@ class BoxGrid {
     if (cells_.empty()) return false;
     int64_t c0[3], c1[3];
     for (int a = 0; a < 3; ++a) {
-      c0[a] = floatCellCoord(roundDown(query.lo[a] - origin_[a]));
-      c1[a] = floatCellCoord(roundUp(query.hi[a] - origin_[a]));
+      c0[a] = floatCellCoord(floatAtOrBelow(query.lo[a] - origin_[a]));
+      c1[a] = floatCellCoord(floatAtOrAbove(query.hi[a] - origin_[a]));
     }
     for (int64_t x = c0[0]; x <= c1[0]; ++x)
       for (int64_t y = c0[1]; y <= c1[1]; ++y)
@@ -201,45 +200,6 @@ class BoxGrid {
     if (home.near == Near::kUnknown) home.near = neighbourhood(c, home.near_tag);
     if (home.near == Near::kOneTag && home.near_tag == tag) return false;
     return std::nullopt;
-  }
-
-  // v rounded to a float toward -inf / +inf (boxes are stored rounded outward). One ulp step by
-  // hand: nextafterf is a library call, and this is on every query's path. Coordinates here are
-  // relative to the grid origin, finite and far from float's range limits. Branch-free: whether
-  // the nearest float lies above or below v is a coin toss, and a mispredicted branch per
-  // coordinate cost more than the rest of a box's conversion. Public for the tests.
-  static float roundDown(double v) {
-    const float f = static_cast<float>(v);
-    const uint32_t bits = floatBits(f);
-    // The float below f: +-0 -> -denorm_min; positive: one step down; negative: one step out.
-    const uint32_t below = (bits & 0x7fffffffu) == 0 ? 0x80000001u
-                           : (bits >> 31)            ? bits + 1
-                                                     : bits - 1;
-    return bitsFloat(select(static_cast<double>(f) > v, below, bits));
-  }
-  static float roundUp(double v) {
-    const float f = static_cast<float>(v);
-    const uint32_t bits = floatBits(f);
-    // The float above f: +-0 -> denorm_min; positive: one step out; negative: one step in.
-    const uint32_t above = (bits & 0x7fffffffu) == 0 ? 0x00000001u
-                           : (bits >> 31)            ? bits - 1
-                                                     : bits + 1;
-    return bitsFloat(select(static_cast<double>(f) < v, above, bits));
-  }
-  // c ? a : b by masks (a conditional the compiler would make a branch).
-  static uint32_t select(bool c, uint32_t a, uint32_t b) {
-    const uint32_t m = 0u - static_cast<uint32_t>(c);
-    return (a & m) | (b & ~m);
-  }
-  static uint32_t floatBits(float f) {
-    uint32_t bits;
-    std::memcpy(&bits, &f, 4);
-    return bits;
-  }
-  static float bitsFloat(uint32_t bits) {
-    float f;
-    std::memcpy(&f, &bits, 4);
-    return f;
   }
 
   double cellSize() const { return cell_; }
@@ -356,8 +316,8 @@ class BoxGrid {
   Query makeQuery(const Aabb& query) const {
     Query q;
     for (int a = 0; a < 3; ++a) {
-      q.lo[a] = roundDown(query.lo[a] - origin_[a]);
-      q.hi[a] = roundUp(query.hi[a] - origin_[a]);
+      q.lo[a] = floatAtOrBelow(query.lo[a] - origin_[a]);
+      q.hi[a] = floatAtOrAbove(query.hi[a] - origin_[a]);
       q.c0[a] = floatCellCoord(q.lo[a]);
       q.c1[a] = floatCellCoord(q.hi[a]);
       q.first_lo[a] = quantLo(q.lo[a], q.c0[a]);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 
@@ -70,6 +71,31 @@ inline bool isFinite(const Vec3& a) {
 constexpr int64_t floorToInt(double v) {
   const auto i = static_cast<int64_t>(v);
   return i - (static_cast<double>(i) > v);
+}
+// v rounded to a float toward -inf / +inf: the largest float <= v, the smallest float >= v (for
+// finite v within float's range). The grid stores boxes rounded outward with these, and face
+// frames round radii up. An ulp step by hand, chosen with masks: nextafterf is a library call,
+// and whether the nearest float lies above or below v is a coin toss, so a branch there is
+// mispredicted about every other time.
+inline float floatAtOrBelow(double v) {
+  const float f = static_cast<float>(v);
+  const auto bits = std::bit_cast<uint32_t>(f);
+  // The float below f: +-0 -> -denorm_min; positive: one step down; negative: one step out.
+  const uint32_t below = (bits & 0x7fffffffu) == 0 ? 0x80000001u
+                         : (bits >> 31)            ? bits + 1
+                                                   : bits - 1;
+  const uint32_t m = 0u - static_cast<uint32_t>(static_cast<double>(f) > v);
+  return std::bit_cast<float>((below & m) | (bits & ~m));
+}
+inline float floatAtOrAbove(double v) {
+  const float f = static_cast<float>(v);
+  const auto bits = std::bit_cast<uint32_t>(f);
+  // The float above f: +-0 -> denorm_min; positive: one step out; negative: one step in.
+  const uint32_t above = (bits & 0x7fffffffu) == 0 ? 0x00000001u
+                         : (bits >> 31)            ? bits - 1
+                                                   : bits + 1;
+  const uint32_t m = 0u - static_cast<uint32_t>(static_cast<double>(f) < v);
+  return std::bit_cast<float>((above & m) | (bits & ~m));
 }
 // Strict lexicographic order on coordinates; used to make decisions independent of the order
 // in which a file lists its vertices and faces (DESIGN invariant 5).
