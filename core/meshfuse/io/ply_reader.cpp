@@ -212,9 +212,7 @@ class ValueSource {
       }
       default: {
         int64_t v;
-        const char* digits = skipPlus(b, e);
-        auto [p, ec] = std::from_chars(digits, e, v);
-        ok = ec == std::errc() && p == e && fitsInteger(t, v);
+        ok = parseInteger(t, b, e, v);
         if (ok) doubleToScalar(t, static_cast<double>(v), out);
         break;
       }
@@ -234,8 +232,7 @@ class ValueSource {
     }
     const char *b, *e;
     if (!token(b, e, error)) return false;
-    auto [p, ec] = std::from_chars(skipPlus(b, e), e, v);
-    if (ec == std::errc() && p == e && fitsInteger(t, v)) return true;
+    if (parseInteger(t, b, e, v)) return true;
     error = badValue(t, b, e);
     return false;
   }
@@ -268,6 +265,11 @@ class ValueSource {
     if (e - b >= 2 && *b == '+' && (std::isdigit(static_cast<unsigned char>(b[1])) || b[1] == '.'))
       return b + 1;
     return b;
+  }
+  // The whole token [b, e) as an integer that fits type t.
+  static bool parseInteger(ScalarType t, const char* b, const char* e, int64_t& v) {
+    auto [p, ec] = std::from_chars(skipPlus(b, e), e, v);
+    return ec == std::errc() && p == e && fitsInteger(t, v);
   }
   template <typename F>
   static bool parseFloating(const char* b, const char* e, F& v) {
