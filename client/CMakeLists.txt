@@ -6,4 +6,4 @@ add_executable(meshfuse
   fuse_command.cpp
   terminal_progress.cpp
 )
-target_link_libraries(meshfuse PRIVATE meshfuse_core meshfuse_engine meshfuse_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(meshfuse PRIVATE meshfuse_allocator meshfuse_core meshfuse_engine meshfuse_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)

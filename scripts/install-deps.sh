@@ -11,6 +11,7 @@ packages=(
   libcgal-dev libopenmesh-dev         # independent oracles in the tests
   libtbb-dev                          # the tiled engine's workers
   librocksdb-dev                      # the tile store
+  libjemalloc-dev                     # malloc with huge pages (CMakeLists.txt says why)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -5,7 +5,7 @@ target_include_directories(meshfuse_scansim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshfuse_scansim PUBLIC meshfuse_core PRIVATE meshfuse_warnings)
 
 add_executable(meshfuse-scansim scansim_main.cpp)
-target_link_libraries(meshfuse-scansim PRIVATE meshfuse_scansim meshfuse_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(meshfuse-scansim PRIVATE meshfuse_allocator meshfuse_scansim meshfuse_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 add_executable(meshfuse-scene-bench scene_bench.cpp)
-target_link_libraries(meshfuse-scene-bench PRIVATE meshfuse_scansim meshfuse_warnings CLI11::CLI11)
+target_link_libraries(meshfuse-scene-bench PRIVATE meshfuse_allocator meshfuse_scansim meshfuse_warnings CLI11::CLI11)
