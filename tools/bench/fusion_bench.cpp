@@ -48,10 +48,11 @@ struct Workload {
 };
 
 struct CentroidCloud {
+  const FusionProblem* problem;
   const FaceFrames* frames;
   size_t kdtree_get_point_count() const { return frames->face.size(); }
   double kdtree_get_pt(size_t i, size_t d) const {
-    return frames->centroid(static_cast<uint32_t>(i))[static_cast<int>(d)];
+    return frames->centroid(*problem, static_cast<uint32_t>(i))[static_cast<int>(d)];
   }
   template <class B>
   bool kdtree_get_bbox(B&) const {
@@ -145,7 +146,7 @@ void run(const Workload& w, int repeat) {
       });
     }
   });
-  CentroidCloud cloud{&frames};
+  CentroidCloud cloud{&p, &frames};
   double max_radius = 0;
   for (const FaceFrame& fr : frames.face) max_radius = std::max<double>(max_radius, fr.radius);
   KdTree* tree = nullptr;
@@ -157,7 +158,8 @@ void run(const Workload& w, int repeat) {
       const Aabb q = all_boxes[f].inflated(g);
       // A triangle's box lies within sqrt(3) x its radius of its centroid.
       const double radius = std::sqrt(3.0) * (g + frames.radius(f) + max_radius);
-      double c[3] = {frames.centroid(f).x, frames.centroid(f).y, frames.centroid(f).z};
+      const Vec3 centroid = frames.centroid(p, f);
+      double c[3] = {centroid.x, centroid.y, centroid.z};
       hits.clear();
       tree->radiusSearch(c, radius * radius, hits, nanoflann::SearchParams(0, 0.0, false));
       for (const auto& h : hits)

@@ -30,12 +30,11 @@ void FaceFrames::build(const FusionProblem& p) {
     const Vec3& a = p.positions[t[0]];
     const Vec3& b = p.positions[t[1]];
     const Vec3& c = p.positions[t[2]];
-    fr.centroid = (a + b + c) / 3.0;
+    const Vec3 centroid = faceCentroid({a, b, c});
     const double r =
-        std::sqrt(std::max({squaredDistance(fr.centroid, a), squaredDistance(fr.centroid, b),
-                            squaredDistance(fr.centroid, c)}));
+        std::sqrt(std::max({squaredDistance(centroid, a), squaredDistance(centroid, b),
+                            squaredDistance(centroid, c)}));
     fr.radius = floatAtOrAbove(r);
-    fr.normal = triangleNormal(a, b, c);
     const double e =
         std::max({squaredDistance(a, b), squaredDistance(b, c), squaredDistance(c, a)});
     longest2 = std::max(longest2, e);

@@ -14,13 +14,21 @@
 
 namespace meshfuse {
 
-// One face's frame, in one cache line: all a redundancy test reads of a face but its vertices.
-struct alignas(64) FaceFrame {
-  Vec3 centroid, normal;
+// One face's frame, four to a cache line: its canonical rotation and a bound on its size. The
+// centroid and normal follow from the corners (FaceFrames::centroid, normal) and are computed
+// where needed rather than stored: 48 bytes more per face would be memory first touched (on the
+// machines measured here a fault costs more than the arithmetic) and a frame per cache line
+// instead of four.
+struct alignas(16) FaceFrame {
   Triangle canonical;  // the face rotated to canonical order
   float radius;        // largest distance from the centroid to a vertex, rounded up to a float
 };
-static_assert(sizeof(FaceFrame) == 64);
+static_assert(sizeof(FaceFrame) == 16);
+
+// A face's centroid and unit normal from its corners in canonical order: the same expressions
+// wherever they are computed, so every caller gets the same bits.
+inline Vec3 faceCentroid(const TriangleRef& t) { return (t.a + t.b + t.c) / 3.0; }
+inline Vec3 faceNormal(const TriangleRef& t) { return triangleNormal(t.a, t.b, t.c); }
 
 struct FaceFrames {
   std::vector<FaceFrame> face;
@@ -28,8 +36,8 @@ struct FaceFrames {
   double median_edge = 0;  // of a sample; sizes the grid cells only, never a decision
 
   void build(const FusionProblem& problem);
-  const Vec3& centroid(uint32_t f) const { return face[f].centroid; }
-  const Vec3& normal(uint32_t f) const { return face[f].normal; }
+  Vec3 centroid(const FusionProblem& p, uint32_t f) const { return faceCentroid(triangle(p, f)); }
+  Vec3 normal(const FusionProblem& p, uint32_t f) const { return faceNormal(triangle(p, f)); }
   // Rounded up: a bound for filters that only skip what is certainly too far, never a decision.
   double radius(uint32_t f) const { return face[f].radius; }
   const Triangle& canonical(uint32_t f) const { return face[f].canonical; }

@@ -106,7 +106,7 @@ class Merger {
   }
 
   Vec3 meshFaceNormal(FaceId f) const {
-    if (f.index < n_input_) return frames_.normal(f.index);
+    if (f.index < n_input_) return frames_.normal(p_, f.index);
     const Triangle& t = created_[f.index - n_input_];
     return triangleNormal(p_.positions[t[0]], p_.positions[t[1]], p_.positions[t[2]]);
   }

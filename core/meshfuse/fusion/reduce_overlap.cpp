@@ -29,22 +29,33 @@ RedundancyTest::RedundancyTest(const FusionProblem& p, const FaceFrames& f, cons
       normal_cos(cosDeg(o.normal_angle_deg)),
       opposite_cos(cosDeg(o.opposite_angle_deg)) {}
 
-bool RedundancyTest::sameSide(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const {
-  if (dot(frames->normal(f), frames->normal(g)) < normal_cos) return false;
-  const Sensor& sf = problem->sensors[scan_f];
+RedundancyTest::Side RedundancyTest::side(uint32_t f, uint32_t scan_f) const {
+  Side s;
+  s.corners = frames->triangle(*problem, f);
+  s.centroid = faceCentroid(s.corners);
+  s.normal = faceNormal(s.corners);
+  s.radius = frames->radius(f);
+  s.scan = scan_f;
+  return s;
+}
+
+bool RedundancyTest::redundant(const Side& f, uint32_t g, uint32_t scan_g) const {
+  if (f.scan == scan_g) return false;
+  const TriangleRef tg = frames->triangle(*problem, g);
+  const Vec3 centroid_g = faceCentroid(tg);
+  const double reach = min_gap + f.radius + frames->radius(g);
+  if (squaredDistance(f.centroid, centroid_g) > reach * reach) return false;
+  if (dot(f.normal, faceNormal(tg)) < normal_cos) return false;
+  const Sensor& sf = problem->sensors[f.scan];
   const Sensor& sg = problem->sensors[scan_g];
-  if (sf.known() && sg.known() &&
-      dot(sf.beam(frames->centroid(f)), sg.beam(frames->centroid(g))) < opposite_cos)
+  if (sf.known() && sg.known() && dot(sf.beam(f.centroid), sg.beam(centroid_g)) < opposite_cos)
     return false;
-  return true;
+  return trianglesWithin(f.corners, tg, min_gap);
 }
 
 bool RedundancyTest::redundant(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const {
   if (scan_f == scan_g) return false;
-  const double reach = min_gap + frames->radius(f) + frames->radius(g);
-  if (squaredDistance(frames->centroid(f), frames->centroid(g)) > reach * reach) return false;
-  if (!sameSide(f, scan_f, g, scan_g)) return false;
-  return trianglesWithin(frames->triangle(*problem, f), frames->triangle(*problem, g), min_gap);
+  return redundant(side(f, scan_f), g, scan_g);
 }
 
 bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {
@@ -188,11 +199,13 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     const uint32_t f = order[i - 2];
     if (hole_free && isSettled(f)) continue;
     settle(f);
-    const uint32_t scan_f = p.face_scan[f];
-    for (const BoxGrid::Hit& it : met[(i - 2) % kDepth]) {
+    const std::vector<BoxGrid::Hit>& tested = met[(i - 2) % kDepth];
+    if (tested.empty()) continue;
+    const RedundancyTest::Side side = test.side(f, p.face_scan[f]);
+    for (const BoxGrid::Hit& it : tested) {
       if (isSettled(it.id)) continue;
       ++r.redundant_pairs_tested;
-      if (test.redundant(f, scan_f, it.id, it.tag)) {
+      if (test.redundant(side, it.id, it.tag)) {
         settle(it.id);
         r.fate[it.id] = FaceFate::kRedundant;
         ++r.deleted_redundant;

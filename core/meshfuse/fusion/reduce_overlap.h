@@ -48,13 +48,23 @@ struct RedundancyTest {
   const FaceFrames* frames;
   double min_gap, normal_cos, opposite_cos;
 
+  // What the test reads of one face, for a face tested against many (a query's).
+  struct Side {
+    TriangleRef corners;  // canonical order
+    Vec3 centroid, normal;
+    double radius;
+    uint32_t scan;
+  };
+
   RedundancyTest(const FusionProblem& p, const FaceFrames& f, const FusionOptions& o);
   // Same surface seen by two scans: close, facing the same way, not measured from opposite sides.
   bool redundant(uint32_t f, uint32_t g) const;
   // The same for faces f and g of scans scan_f and scan_g (known to the caller: one memory
   // access fewer per test).
   bool redundant(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const;
-  bool sameSide(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const;
+  // The same with f's side gathered once.
+  Side side(uint32_t f, uint32_t scan_f) const;
+  bool redundant(const Side& f, uint32_t g, uint32_t scan_g) const;
 };
 
 // Fixed-point qualities (units of kQualityScale^-1) averaged `rings` times over closed vertex
