@@ -5,9 +5,15 @@
 // sixth of its time in the kernel. jemalloc with transparent huge pages on all of its memory
 // takes one fault per 2 MiB instead, and it keeps freed memory for the next allocation rather
 // than unmapping it (glibc unmaps every large block on free, and the next one faults again).
-// MALLOC_CONF in the environment still overrides these.
+// Freed memory is never given back (no decay): by default jemalloc returns freed pages over
+// 10 s, and the tiled engine, which frees and allocates a tile's worth of memory per tile,
+// then faulted them in again (twice glibc's system time, 10-14% slower on the 10 M hall). One
+// arena for all threads: with no decay, an arena per thread kept each thread's freed memory
+// apart and the 10 M hall's peak RSS grew from 1.1-1.2 to 1.5-1.6 GiB; with one it matches
+// glibc's. MALLOC_CONF in the environment still overrides these.
 extern "C" {
 // NOLINTNEXTLINE: the name and type are jemalloc's.
 extern const char* malloc_conf;
-const char* malloc_conf = "thp:always,metadata_thp:always";
+const char* malloc_conf =
+    "thp:always,metadata_thp:always,narenas:1,dirty_decay_ms:-1,muzzy_decay_ms:-1";
 }
