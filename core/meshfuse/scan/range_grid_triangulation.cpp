@@ -102,6 +102,12 @@ Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGrid
     }
     return true;
   };
+  // `gap`: the vertices whose ring of triangles may be open (only these can be bow-ties,
+  // checked below). A vertex all of whose grid blocks (up to four) yield their two triangles
+  // lies inside a fully triangulated square of blocks, or on its straight outer side, so its
+  // faces form one fan. Marked: the corners of every block yielding fewer, and the corners of
+  // triangles rejected later.
+  std::vector<uint8_t> gap(P.size(), 0);
   const uint32_t last_block = st.wrapped ? g.cols : g.cols - 1;  // block c joins c and c + 1
   for (uint32_t r = 0; r + 1 < g.rows; ++r)
     for (uint32_t c = 0; c < last_block; ++c) {
@@ -110,9 +116,18 @@ Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGrid
       const uint32_t p10 = g.at(r + 1, c), p11 = g.at(r + 1, cn);
       const int present =
           (p00 != kNoIndex) + (p01 != kNoIndex) + (p10 != kNoIndex) + (p11 != kNoIndex);
+      auto markCorners = [&] {
+        for (const uint32_t p : {p00, p01, p10, p11})
+          if (p != kNoIndex) gap[p] = 1;
+      };
+      if (present < 4) markCorners();
       if (present < 3) continue;
       auto add = [&](uint32_t a, uint32_t b, uint32_t cc) {
-        if (edgesOk(a, b, cc)) tris.push_back({a, b, cc});
+        if (edgesOk(a, b, cc)) {
+          tris.push_back({a, b, cc});
+        } else {
+          markCorners();
+        }
       };
       if (present == 4) {
         if (squaredDistance(P[p00], P[p11]) <= squaredDistance(P[p01], P[p10])) {
@@ -156,6 +171,7 @@ Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGrid
     for (size_t i = 0; i < tris.size(); ++i) {
       if (facing[i] < min_cos) {
         ++st.rejected_oblique;
+        for (const uint32_t v : tris[i]) gap[v] = 1;
         continue;
       }
       tris[kept++] = tris[i];
@@ -167,7 +183,7 @@ Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGrid
   std::vector<uint8_t> alive(tris.size(), 1);
   std::vector<uint32_t> rank(tris.size());
   for (size_t i = 0; i < tris.size(); ++i) rank[i] = static_cast<uint32_t>(i);
-  st.dropped_bow_tie = dropBowTieFans(scan.vertexCount(), tris, alive, rank);
+  st.dropped_bow_tie = dropBowTieFans(scan.vertexCount(), tris, alive, rank, gap);
   scan.triangles.clear();
   for (size_t i = 0; i < tris.size(); ++i)
     if (alive[i]) scan.triangles.push_back(tris[i]);

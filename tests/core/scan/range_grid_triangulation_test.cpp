@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <set>
 
 #include "meshfuse/io/conf_reader.h"
@@ -141,6 +142,43 @@ TEST(RangeGridTriangulation, ConnectedFansAroundAVertexAreKept) {
   ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
   EXPECT_EQ(s.triangles.size(), 6u);
   EXPECT_EQ(st.dropped_bow_tie, 0u);
+}
+
+// Random grids with holes, depth jumps (long edges) and steep patches (oblique triangles): the
+// result never has a vertex with two fans (OpenMesh as the oracle). The triangulation looks for
+// bow-ties only around vertices next to a missing cell or a rejected triangle, so this checks
+// that every way a vertex's ring can open is among those.
+TEST(RangeGridTriangulation, RandomGridsWithHolesAndRejectionsAreVertexManifold) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  uint64_t dropped = 0, long_edges = 0, oblique = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    SCOPED_TRACE(trial);
+    const uint32_t cols = 12 + trial % 7, rows = 10 + trial % 5;
+    std::vector<double> h(size_t(cols) * rows);
+    for (double& z : h) {
+      const double x = u(rng);
+      z = x < 0.22 ? kNo : x < 0.32 ? -0.006 * u(rng) : x < 0.4 ? 0.0015 * u(rng) : 0;
+    }
+    ScanMesh s = gridScan(cols, rows, h);
+    RangeGridOptions o;
+    if (trial % 2) {  // a generous edge limit: the beam test rejects the steep triangles
+      o.max_edge = 0.02;
+      o.max_beam_angle_deg = 50;
+    }
+    RangeGridStats st;
+    ASSERT_TRUE(triangulateRangeGrid(s, o, &st).isOk());
+    dropped += st.dropped_bow_tie;
+    long_edges += st.rejected_long;
+    oblique += st.rejected_oblique;
+    if (s.triangles.empty()) continue;
+    const auto mr = testing::openMeshCheck(s.positions, s.triangles);
+    EXPECT_EQ(mr.nonmanifold_vertices, 0u);
+  }
+  // The cases the test is about did occur.
+  EXPECT_GT(dropped, 20u);
+  EXPECT_GT(long_edges, 100u);
+  EXPECT_GT(oblique, 100u);
 }
 
 // A terrestrial panorama: scanner at the origin, columns = azimuth in 1 degree steps, rows =
