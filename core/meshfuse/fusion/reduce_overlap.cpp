@@ -39,14 +39,13 @@ RedundancyTest::Side RedundancyTest::side(uint32_t f, uint32_t scan_f) const {
   return s;
 }
 
-template <typename NormalF>
-bool RedundancyTest::test(const Side& f, NormalF&& normal_f, uint32_t g, uint32_t scan_g) const {
+bool RedundancyTest::redundant(const Side& f, uint32_t g, uint32_t scan_g) const {
   if (f.scan == scan_g) return false;
   const TriangleRef tg = frames->triangle(*problem, g);
   const Vec3 centroid_g = faceCentroid(tg);
   const double reach = min_gap + f.radius + frames->radius(g);
   if (squaredDistance(f.centroid, centroid_g) > reach * reach) return false;
-  if (dot(normal_f(), faceNormal(tg)) < normal_cos) return false;
+  if (dot(f.normal, faceNormal(tg)) < normal_cos) return false;
   const Sensor& sf = problem->sensors[f.scan];
   const Sensor& sg = problem->sensors[scan_g];
   if (sf.known() && sg.known() && dot(sf.beam(f.centroid), sg.beam(centroid_g)) < opposite_cos)
@@ -54,19 +53,9 @@ bool RedundancyTest::test(const Side& f, NormalF&& normal_f, uint32_t g, uint32_
   return trianglesWithin(f.corners, tg, min_gap);
 }
 
-bool RedundancyTest::redundant(const Side& f, uint32_t g, uint32_t scan_g) const {
-  return test(f, [&] { return f.normal; }, g, scan_g);
-}
-
 bool RedundancyTest::redundant(uint32_t f, uint32_t scan_f, uint32_t g, uint32_t scan_g) const {
   if (scan_f == scan_g) return false;
-  // f's side without its normal, computed only for a pair close enough to need it.
-  Side s;
-  s.corners = frames->triangle(*problem, f);
-  s.centroid = faceCentroid(s.corners);
-  s.radius = frames->radius(f);
-  s.scan = scan_f;
-  return test(s, [&] { return faceNormal(s.corners); }, g, scan_g);
+  return redundant(side(f, scan_f), g, scan_g);
 }
 
 bool RedundancyTest::redundant(uint32_t f, uint32_t g) const {

@@ -65,11 +65,6 @@ struct RedundancyTest {
   // The same with f's side gathered once.
   Side side(uint32_t f, uint32_t scan_f) const;
   bool redundant(const Side& f, uint32_t g, uint32_t scan_g) const;
-
- private:
-  // The test with f's normal from normal_f(), asked for only once the pair is close.
-  template <typename NormalF>
-  bool test(const Side& f, NormalF&& normal_f, uint32_t g, uint32_t scan_g) const;
 };
 
 // Fixed-point qualities (units of kQualityScale^-1) averaged `rings` times over closed vertex
