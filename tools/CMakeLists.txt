@@ -18,6 +18,9 @@ target_link_libraries(meshfuse-bench PRIVATE meshfuse_allocator meshfuse_experim
 add_executable(meshfuse-ptx-bench bench/ptx_bench.cpp)
 target_link_libraries(meshfuse-ptx-bench PRIVATE meshfuse_allocator meshfuse_core meshfuse_warnings CLI11::CLI11)
 
+add_executable(meshfuse-page-bench bench/page_bench.cpp)
+target_link_libraries(meshfuse-page-bench PRIVATE meshfuse_warnings CLI11::CLI11)
+
 add_subdirectory(scansim)
 
 add_executable(meshfuse-tls-claim tls_claim_main.cpp)
