@@ -1,8 +1,8 @@
 // The options jemalloc reads at start-up, for the programs linked with it (MESHFUSE_JEMALLOC).
 //
 // Why: on the machines measured here a first touch of a 4 KiB page costs about 9 us (a page
-// fault through the hypervisor; meshfuse-page-bench measures it), so a fusion that first-touches a few hundred MB spends a
-// sixth of its time in the kernel. jemalloc with transparent huge pages on all of its memory
+// fault through the hypervisor; meshfuse-page-bench measures it), so a fusion that first-touches
+// a few hundred MB spends a sixth of its time in the kernel. jemalloc with transparent huge pages on all of its memory
 // takes one fault per 2 MiB instead, and it keeps freed memory for the next allocation rather
 // than unmapping it (glibc unmaps every large block on free, and the next one faults again).
 // Freed memory is never given back (no decay): by default jemalloc returns freed pages over
