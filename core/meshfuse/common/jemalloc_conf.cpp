@@ -1,16 +1,16 @@
 // The options jemalloc reads at start-up, for the programs linked with it (MESHFUSE_JEMALLOC).
 //
-// Why: on the machines measured here a first touch of a 4 KiB page costs about 9 us (a page
-// fault through the hypervisor; meshfuse-page-bench measures it), so a fusion that first-touches
-// a few hundred MB spends a sixth of its time in the kernel. jemalloc with transparent huge pages on all of its memory
-// takes one fault per 2 MiB instead, and it keeps freed memory for the next allocation rather
-// than unmapping it (glibc unmaps every large block on free, and the next one faults again).
-// Freed memory is never given back (no decay): by default jemalloc returns freed pages over
-// 10 s, and the tiled engine, which frees and allocates a tile's worth of memory per tile,
-// then faulted them in again (twice glibc's system time, 10-14% slower on the 10 M hall). One
-// arena for all threads: with no decay, an arena per thread kept each thread's freed memory
-// apart and the 10 M hall's peak RSS grew from 1.1-1.2 to 1.5-1.6 GiB; with one it matches
-// glibc's. MALLOC_CONF in the environment still overrides these.
+// Why: on the machines measured here a first touch of a 4 KiB page costs about 9 us (a page fault
+// through the hypervisor; meshfuse-page-bench measures it), so a fusion that first-touches a few
+// hundred MB spends a sixth of its time in the kernel. jemalloc with transparent huge pages on all
+// of its memory takes one fault per 2 MiB instead, and it keeps freed memory for the next
+// allocation rather than unmapping it (glibc unmaps every large block on free, and the next one
+// faults again). Freed memory is never given back (no decay): by default jemalloc returns freed
+// pages over 10 s, and the tiled engine, which frees and allocates a tile's worth of memory per
+// tile, then faulted them in again (twice glibc's system time, 10-14% slower on the 10 M hall). One
+// arena for all threads: with no decay, an arena per thread kept each thread's freed memory apart
+// and the 10 M hall's peak RSS grew from 1.1-1.2 to 1.5-1.6 GiB; with one it matches glibc's.
+// MALLOC_CONF in the environment still overrides these.
 extern "C" {
 // NOLINTNEXTLINE: the name and type are jemalloc's.
 extern const char* malloc_conf;
