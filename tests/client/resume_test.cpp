@@ -82,21 +82,34 @@ TEST(Resume, SigkilledRunsResumeWithoutRedoingTilesAndWriteTheSameBytes) {
   std::mt19937_64 rng(20261213);
   // Each restart gets a fraction of an uninterrupted run's time, so the kills land in ingest,
   // tiles or output writing, and together they leave part of the work for the last run.
+  // The uninterrupted run is timed under whatever else the machine runs then (ctest runs tests
+  // side by side); if a restart finishes before its kill, that time was too long for these
+  // minutes: the store and output are wiped and the three kills start again on half the time.
   std::uniform_real_distribution<double> when(0.1, 0.45);
   int killed = 0;
-  for (int attempt = 0; attempt < 3; ++attempt) {
-    const pid_t pid = spawnMeshfuse(fuseArgs(bunny, out, store, dir + "/r.json"));
-    ASSERT_GT(pid, 0);
-    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng) * seconds));
-    const bool sent = ::kill(pid, SIGKILL) == 0;
-    int status = 0;
-    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-    if (sent && WIFSIGNALED(status)) {
-      ++killed;
-      EXPECT_FALSE(fs::exists(out)) << "a killed run must not leave an output";
+  double scale = 1;
+  for (int round = 0; round < 4; ++round, scale /= 2) {
+    killed = 0;
+    bool finished = false;
+    for (int attempt = 0; attempt < 3 && !finished; ++attempt) {
+      const pid_t pid = spawnMeshfuse(fuseArgs(bunny, out, store, dir + "/r.json"));
+      ASSERT_GT(pid, 0);
+      std::this_thread::sleep_for(std::chrono::duration<double>(when(rng) * seconds * scale));
+      const bool sent = ::kill(pid, SIGKILL) == 0;
+      int status = 0;
+      ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+      if (sent && WIFSIGNALED(status)) {
+        ++killed;
+        EXPECT_FALSE(fs::exists(out)) << "a killed run must not leave an output";
+      } else {
+        finished = true;
+      }
     }
+    if (!finished) break;
+    fs::remove_all(store);
+    fs::remove(out);
   }
-  EXPECT_GE(killed, 2);
+  EXPECT_EQ(killed, 3) << "every restart killed, in one of the rounds";
   // The same command, to the end.
   const CommandResult last = runMeshfuse(fuseArgs(bunny, out, store, dir + "/r.json"));
   ASSERT_EQ(last.exit_code, 0) << last.err;
