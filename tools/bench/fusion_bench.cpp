@@ -131,9 +131,8 @@ void run(const Workload& w, int repeat) {
       mer.seconds_repair * 1e3);
   // Neighbour queries of reduce: every candidate face asks for the other scans' faces whose
   // boxes come within minGap. Grid versus k-d tree over centroids (radius minGap + both radii).
-  std::vector<uint32_t> queries;
-  for (uint32_t f = 0; f < p.faceCount(); ++f)
-    if (red.quality[f] != 0) queries.push_back(f);
+  std::vector<uint32_t> queries = red.order;
+  std::sort(queries.begin(), queries.end());
   const double g = w.options.min_gap;
   uint64_t found_grid = 0, found_kd = 0;
   BoxGrid grid;

@@ -1,6 +1,9 @@
-// A stable LSD radix sort on 64-bit keys, for the large sorts of reduce and the tiled engine
-// (faces by quality, corners by vertex, faces by tile): std::sort's comparisons are branches
-// that the data makes unpredictable, a radix pass is a count and a scatter.
+// Radix sorts on 64-bit keys, for the large sorts of reduce and the tiled engine (faces by
+// quality, corners by vertex, faces by tile): std::sort's comparisons are branches that the
+// data makes unpredictable, a radix pass is a count and a scatter. radixSort is a stable LSD
+// sort with a scratch array; radixSortInPlace an unstable MSD one without (for a sort whose
+// equal keys are ordered afterwards anyway, where the scratch array would be memory first
+// touched).
 #pragma once
 
 #include <algorithm>
@@ -43,6 +46,56 @@ void radixSort(std::vector<T>& v, std::vector<T>& scratch, Key&& key) {
     for (const T& x : v) scratch[c[(key(x) >> (d * kBits)) & (kBuckets - 1)]++] = x;
     v.swap(scratch);
   }
+}
+
+namespace radix_detail {
+
+// Sorts [a, a + n) by the key bits below `hi` (the bits above are equal in the range): 8 bits
+// a level, in place by cycling each element to its bucket (American flag sort), then each
+// bucket on the next 8 bits. The bits every key in the range shares are skipped first.
+template <typename T, typename Key>
+void msdSort(T* a, size_t n, const Key& key, int hi) {
+  if (n < 64) {
+    for (size_t i = 1; i < n; ++i) {  // insertion sort
+      T x = a[i];
+      const uint64_t k = key(x);
+      size_t j = i;
+      for (; j > 0 && key(a[j - 1]) > k; --j) a[j] = a[j - 1];
+      a[j] = x;
+    }
+    return;
+  }
+  const uint64_t k0 = key(a[0]);
+  uint64_t differ = 0;
+  for (size_t i = 1; i < n; ++i) differ |= key(a[i]) ^ k0;
+  if (hi < 64) differ &= (uint64_t{1} << hi) - 1;
+  if (differ == 0) return;
+  hi = 64 - __builtin_clzll(differ);
+  const int lo = std::max(hi - 8, 0);
+  const uint64_t mask = (uint64_t{1} << (hi - lo)) - 1;
+  auto digit = [&](const T& x) { return static_cast<uint32_t>((key(x) >> lo) & mask); };
+  std::array<size_t, 257> start{};
+  for (size_t i = 0; i < n; ++i) ++start[digit(a[i]) + 1];
+  for (int b = 0; b < 256; ++b) start[b + 1] += start[b];
+  std::array<size_t, 256> next;
+  std::copy(start.begin(), start.end() - 1, next.begin());
+  for (uint32_t b = 0; b < 256; ++b)
+    while (next[b] < start[b + 1]) {
+      T x = a[next[b]];
+      for (uint32_t d = digit(x); d != b; d = digit(x)) std::swap(x, a[next[d]++]);
+      a[next[b]++] = x;
+    }
+  if (lo == 0) return;
+  for (uint32_t b = 0; b < 256; ++b)
+    if (start[b + 1] - start[b] > 1) msdSort(a + start[b], start[b + 1] - start[b], key, lo);
+}
+
+}  // namespace radix_detail
+
+// Sorts v by key(x) ascending (a uint64_t) in place; equal keys end up in no particular order.
+template <typename T, typename Key>
+void radixSortInPlace(std::vector<T>& v, Key&& key) {
+  radix_detail::msdSort(v.data(), v.size(), key, 64);
 }
 
 }  // namespace meshfuse

@@ -82,43 +82,32 @@ bool priorityBefore(const FusionProblem& p, const FaceFrames& frames, double qua
   return priorityKey(p, frames, quality_a, a) < priorityKey(p, frames, quality_b, b);
 }
 
-void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& p, const FaceFrames& frames,
-                    const std::vector<double>& quality) {
+void sortByPriority(std::vector<PriorityEntry>& entries, const FusionProblem& p,
+                    const FaceFrames& frames) {
   // By quality first; runs of exactly equal quality, rare except for duplicated surfaces, are
   // then ordered by the full key, so the first sort needs no order among equal qualities: a
-  // radix sort on the quality's bits (qualities in [0, 1] share the top ones, which cost no
-  // pass).
-  struct Keyed {
-    uint64_t key;  // ascending key = descending quality
-    uint32_t face;
-  };
-  const size_t m = faces.size();
-  std::vector<Keyed> sorted(m), scratch;
-  for (size_t i = 0; i < m; ++i) {
-    uint64_t u;
-    const double q = quality[faces[i]] + 0.0;  // -0.0 becomes 0.0: equal keys, equal qualities
-    std::memcpy(&u, &q, sizeof u);
-    // Order-preserving bits of q (negatives flipped whole, positives' sign bit set), then
-    // inverted for descending order.
-    constexpr uint64_t kSign = uint64_t{1} << 63;
-    const uint64_t ascending = (u & kSign) ? ~u : (u | kSign);
-    sorted[i] = {~ascending, faces[i]};
-  }
-  radixSort(sorted, scratch, [](const Keyed& x) { return x.key; });
+  // radix sort on the quality's bits in place (qualities in [0, 1] share the top ones, which
+  // cost no pass).
+  radixSortInPlace(entries, [](const PriorityEntry& x) { return x.key; });
+  const size_t m = entries.size();
   std::vector<PriorityKey> keys;
   for (size_t i = 0; i < m;) {
     size_t j = i + 1;
-    while (j < m && sorted[j].key == sorted[i].key) ++j;  // (not the qualities: read at random)
+    while (j < m && entries[j].key == entries[i].key) ++j;  // (not the qualities: read at random)
     if (j - i > 1) {
-      const double q = quality[sorted[i].face];
+      // The quality back from the key.
+      constexpr uint64_t kSign = uint64_t{1} << 63;
+      const uint64_t ascending = ~entries[i].key;
+      const uint64_t u = (ascending & kSign) ? (ascending & ~kSign) : ~ascending;
+      double q;
+      std::memcpy(&q, &u, sizeof q);
       keys.resize(j - i);
-      for (size_t k = i; k < j; ++k) keys[k - i] = priorityKey(p, frames, q, sorted[k].face);
+      for (size_t k = i; k < j; ++k) keys[k - i] = priorityKey(p, frames, q, entries[k].face);
       std::sort(keys.begin(), keys.end());
-      for (size_t k = i; k < j; ++k) sorted[k].face = keys[k - i].face;
+      for (size_t k = i; k < j; ++k) entries[k].face = keys[k - i].face;
     }
     i = j;
   }
-  for (size_t i = 0; i < m; ++i) faces[i] = sorted[i].face;
 }
 
 }  // namespace meshfuse

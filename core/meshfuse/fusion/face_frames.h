@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "meshfuse/fusion/fusion_problem.h"
@@ -71,11 +72,38 @@ inline double faceGridCell(double min_gap, const FaceFrames& frames) {
 // The face rotated so that its lexicographically smallest vertex comes first.
 Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions);
 
-// Sorts faces into priority order, the total order behind every tie-break: quality (higher
-// first), then the sorted vertex positions, then the scan, and the face index only for
-// geometrically identical faces of one scan.
+// Priority order, the total order behind every tie-break: quality (higher first), then the
+// sorted vertex positions, then the scan, and the face index only for geometrically identical
+// faces of one scan.
+//
+// An entry of the priority sort: a face and its quality's order-preserving bits, inverted so
+// that ascending keys are descending qualities (-0.0 keyed as 0.0: equal keys, equal
+// qualities).
+struct PriorityEntry {
+  uint64_t key;
+  uint32_t face;
+};
+inline PriorityEntry priorityEntry(double quality, uint32_t face) {
+  uint64_t u;
+  const double q = quality + 0.0;
+  std::memcpy(&u, &q, sizeof u);
+  // Negatives flipped whole, positives' sign bit set.
+  constexpr uint64_t kSign = uint64_t{1} << 63;
+  const uint64_t ascending = (u & kSign) ? ~u : (u | kSign);
+  return {~ascending, face};
+}
+// Sorts the entries into priority order, in place.
+void sortByPriority(std::vector<PriorityEntry>& entries, const FusionProblem& problem,
+                    const FaceFrames& frames);
+// The same for faces, quality(f) giving face f's quality.
+template <typename QualityOf>
 void sortByPriority(std::vector<uint32_t>& faces, const FusionProblem& problem,
-                    const FaceFrames& frames, const std::vector<double>& quality);
+                    const FaceFrames& frames, QualityOf&& quality) {
+  std::vector<PriorityEntry> entries(faces.size());
+  for (size_t i = 0; i < faces.size(); ++i) entries[i] = priorityEntry(quality(faces[i]), faces[i]);
+  sortByPriority(entries, problem, frames);
+  for (size_t i = 0; i < faces.size(); ++i) faces[i] = entries[i].face;
+}
 // The same order for two faces with the given qualities.
 bool priorityBefore(const FusionProblem& problem, const FaceFrames& frames, double quality_a,
                     uint32_t a, double quality_b, uint32_t b);

@@ -240,8 +240,12 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
 }
 
 std::vector<FusedFace> FusionRun::fused() const {
+  // Reserved exactly: a fused mesh is about a third of its inputs, and a smaller buffer fits
+  // in memory that the run has freed (memory first touched costs, see common/huge_pages.h).
+  size_t kept = 0;
+  for (const FaceFate fate : reduce.fate) kept += fate == FaceFate::kKept;
   std::vector<FusedFace> out;
-  reserveHuge(out, problem.faceCount() + merge.created.size());
+  reserveHuge(out, kept + merge.created.size());
   auto gid = [&](uint32_t v) {
     const uint32_t s = problem.vertex_scan[v];
     return globalVertexId(s, v - offsets[s]);

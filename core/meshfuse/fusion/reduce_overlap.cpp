@@ -1,5 +1,4 @@
 #include "meshfuse/fusion/reduce_overlap.h"
-#include "meshfuse/common/huge_pages.h"
 
 #include <algorithm>
 #include <array>
@@ -70,21 +69,12 @@ std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Tr
   // edge with f comes twice and f itself three times, so ring sum = the three vertex sums -
   // 2 q[f] - q of each edge neighbour: a face sharing two vertices with f has that edge, and
   // is f's neighbour across it (the mesh refuses an edge of three faces, and f's flipped twin,
-  // the one face that could share all three). `minus`: the edge neighbours (kNoIndex: a border
-  // edge); `count`: the ring sizes.
-  std::vector<std::array<uint32_t, 3>> minus(n);
-  std::vector<uint32_t> fan_size(mesh.vertexCount(), 0), count(n);
+  // the one face that could share all three). The edge neighbours are read from the mesh in
+  // every pass rather than kept (12 bytes a face of memory first touched, which costs more
+  // here than reading them again).
+  std::vector<uint32_t> fan_size(mesh.vertexCount(), 0);
   for (const Triangle& t : faces)
     for (uint32_t v : t) ++fan_size[v];
-  for (uint32_t f = 0; f < n; ++f) {
-    const HalfedgeId h0 = mesh.faceHalfedge(FaceId(f));
-    const HalfedgeId hs[3] = {h0, mesh.next(h0), mesh.prev(h0)};
-    std::array<uint32_t, 3>& m = minus[f];
-    for (int k = 0; k < 3; ++k) m[k] = mesh.face(HalfedgeMesh::twin(hs[k])).index;
-    uint32_t c = fan_size[faces[f][0]] + fan_size[faces[f][1]] + fan_size[faces[f][2]] - 2;
-    for (uint32_t g : m) c -= g != kNoIndex;
-    count[f] = c;
-  }
   std::vector<int64_t> fan_sum(mesh.vertexCount()), next(n);
   for (int pass = 0; pass < rings; ++pass) {
     std::fill(fan_sum.begin(), fan_sum.end(), 0);
@@ -93,10 +83,16 @@ std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Tr
     for (uint32_t f = 0; f < n; ++f) {
       const Triangle& t = faces[f];
       int64_t sum = fan_sum[t[0]] + fan_sum[t[1]] + fan_sum[t[2]] - 2 * q[f];
-      for (uint32_t g : minus[f])
-        if (g != kNoIndex) sum -= q[g];
-      const auto c = static_cast<int64_t>(count[f]);
-      next[f] = (sum + c / 2) / c;
+      int64_t count = int64_t{fan_size[t[0]]} + fan_size[t[1]] + fan_size[t[2]] - 2;
+      const HalfedgeId h0 = mesh.faceHalfedge(FaceId(f));
+      for (const HalfedgeId h : {h0, mesh.next(h0), mesh.prev(h0)}) {
+        const uint32_t g = mesh.face(HalfedgeMesh::twin(h)).index;
+        if (g != kNoIndex) {
+          sum -= q[g];
+          --count;
+        }
+      }
+      next[f] = (sum + count / 2) / count;
     }
     q.swap(next);
   }
@@ -107,9 +103,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
                            HalfedgeMesh& mesh, const FusionOptions& options) {
   const uint32_t n = p.faceCount();
   ReduceResult r;
-  reserveHuge(r.quality, n);
   r.fate.assign(n, FaceFate::kKept);
-  r.quality.assign(n, 0.0);
   const RedundancyTest test(p, frames, options);
   auto clock = std::chrono::steady_clock::now();
 
@@ -117,6 +111,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   // untouched (invariant 2) without computing anything more for them. The set is a superset
   // and only saves work: every decision below follows the priority order (sortByPriority).
   std::vector<uint32_t> order;
+  order.reserve(n);  // (only the part used is touched)
   // First from the cells around a corner (one probe for most faces; the other corners lie
   // within twice the radius of it).
   for (uint32_t f = 0; f < n; ++f) {
@@ -134,23 +129,26 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
                            p.sensing(t[1]), p.sensing(t[2]), options.quality);
   };
   std::vector<int64_t> ring_quality;  // rings > 0: every face's
-  if (options.quality_rings <= 0) {
-    for (uint32_t f : order) r.quality[f] = rawQuality(f);
-  } else {
+  if (options.quality_rings > 0) {
     // Every face's raw quality, then the ring averages (cheaper than finding only the faces
     // within `quality_rings` of a candidate; the candidates' values are the same).
     ring_quality.resize(n);
     for (uint32_t f = 0; f < n; ++f) ring_quality[f] = std::llround(rawQuality(f) * kQualityScale);
     ring_quality = ringAveraged(mesh, p.faces, std::move(ring_quality), options.quality_rings);
-    for (uint32_t f : order) r.quality[f] = static_cast<double>(ring_quality[f]) / kQualityScale;
   }
   // Any face's quality (the bow-tie repair compares faces with and without partners).
   auto qualityOf = [&](uint32_t f) {
     return ring_quality.empty() ? rawQuality(f)
                                 : static_cast<double>(ring_quality[f]) / kQualityScale;
   };
+  // The candidates' qualities go straight into the sort's entries.
+  std::vector<PriorityEntry> entries(order.size());
+  for (size_t i = 0; i < order.size(); ++i)
+    entries[i] = priorityEntry(qualityOf(order[i]), order[i]);
   r.seconds_quality = lap(clock);
-  sortByPriority(order, p, frames, r.quality);
+  sortByPriority(entries, p, frames);
+  for (size_t i = 0; i < order.size(); ++i) order[i] = entries[i].face;
+  entries = {};
   r.seconds_sort = lap(clock);
 
   // Decided in priority order: a kept face deletes its lower-priority redundant partners that

@@ -31,7 +31,6 @@ enum class FaceFate : uint8_t {
 
 struct ReduceResult {
   std::vector<FaceFate> fate;    // per face
-  std::vector<double> quality;   // per face (computed for faces that have partners; else 0)
   std::vector<uint32_t> order;   // the candidate faces in priority order (highest first)
   uint64_t candidate_faces = 0;  // faces with another scan's face in a nearby grid cell
   uint64_t redundant_pairs_tested = 0;

@@ -76,7 +76,7 @@ struct ScanMesh {
   // Scalar face properties of the file (e.g. a fused mesh's scan_id), one value per triangle
   // (a polygon's value repeated for each triangle of its fan).
   std::vector<AttributeColumn> face_attributes;
-  std::optional<RangeGrid> grid;
+  std::optional<RangeGrid> grid;  // as read (loadScan drops it once it has triangulated it)
   Sensor sensor;
   // The point each vertex is in the source file, when that is not its index: a PTX scan keeps
   // only points with a return, and source_index[v] is v's position among the scan's

@@ -42,6 +42,7 @@ Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options, L
   if (scan.triangles.empty())
     return Status::invalid(path + (scan.grid ? ": range grid yields no triangles"
                                              : ": no triangles (no faces and no range_grid)"));
+  scan.grid.reset();  // triangulated: nothing reads it again (memory for the next scan)
   return scan;
 }
 
@@ -83,6 +84,7 @@ Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptio
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (scans[k].triangles.empty())
       return Status::invalid(scans[k].file + ": range grid yields no triangles");
+    scans[k].grid.reset();
     if (reports) reports->push_back(rep);
   }
   return scans;

@@ -27,14 +27,15 @@ struct LoadReport {
 
 // Reads a PLY `path`; registers it if a .conf is given (p_world = R(q)^T p + t, rounded to the
 // file's type); gives it a sensor (Stanford scans: a view direction); triangulates a range grid
-// when the file has no faces. Fails on a file with neither faces nor a range grid (unless
-// options.triangulate is false).
+// when the file has no faces, and drops the grid once the scan has its triangles (scan.grid is
+// empty then). Fails on a file with neither faces nor a range grid (unless
+// options.triangulate is false: then the grid is kept).
 Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options,
                           LoadReport* report = nullptr);
 
 // Every scan of a file: a PLY (one scan, as loadScan) or a Leica PTX (`.ptx`, any number of
 // scans, each registered by its own header and triangulated as a range grid with a point
-// sensor; a .conf does not apply to them). One report per scan.
+// sensor, the grid dropped afterwards; a .conf does not apply to them). One report per scan.
 Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptions& options,
                                         std::vector<LoadReport>* reports = nullptr);
 

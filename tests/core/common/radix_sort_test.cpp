@@ -1,6 +1,7 @@
 // radixSort against std::stable_sort: the same permutation (stability included) for keys that
 // share high digits, low digits or none, with many or no duplicates, across the short-input
-// cut-over, and for records carrying a payload.
+// cut-over, and for records carrying a payload. radixSortInPlace (unstable) against the same
+// oracle: the same keys in order, and the same multiset of records.
 #include "meshfuse/common/radix_sort.h"
 
 #include <gtest/gtest.h>
@@ -42,6 +43,34 @@ TEST(RadixSort, MatchesStableSortOnManyKeyShapes) {
       const std::vector<Record> want = sortedByStd(v);
       radixSort(v, scratch, [](const Record& r) { return r.first; });
       EXPECT_EQ(v, want);
+    }
+}
+
+TEST(RadixSortInPlace, SortsTheKeysAndKeepsEveryRecordOnManyKeyShapes) {
+  std::mt19937_64 rng(6);
+  // As above, plus keys differing in one low bit only and keys spread over every bit width
+  // (buckets of every size at every level).
+  const std::vector<std::function<uint64_t()>> shapes = {
+      [&] { return rng(); },
+      [&] { return rng() % 5000; },
+      [&] { return (uint64_t{0xabc} << 40) | ((rng() % 100000) << 11); },
+      [&] { return rng() % 7 * 0x0123456789ull; },
+      [&] { return uint64_t{42}; },
+      [&] { return (uint64_t{1} << 63) | (rng() & 1); },
+      [&] { return rng() >> (rng() % 64); },
+  };
+  for (size_t s = 0; s < shapes.size(); ++s)
+    for (size_t n : {0, 1, 2, 63, 64, 65, 1000, 50000}) {
+      SCOPED_TRACE(testing::Message() << "shape " << s << " n " << n);
+      std::vector<Record> v(n);
+      for (size_t i = 0; i < n; ++i) v[i] = {shapes[s](), static_cast<uint32_t>(i)};
+      const std::vector<Record> want = sortedByStd(v);
+      radixSortInPlace(v, [](const Record& r) { return r.first; });
+      for (size_t i = 0; i < n; ++i) ASSERT_EQ(v[i].first, want[i].first) << "at " << i;
+      std::sort(v.begin(), v.end());
+      std::vector<Record> want_set = want;
+      std::sort(want_set.begin(), want_set.end());
+      EXPECT_EQ(v, want_set);
     }
 }
 

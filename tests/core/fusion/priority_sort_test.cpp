@@ -67,7 +67,7 @@ TEST(PrioritySort, MatchesTheTotalOrderOfPriorityBefore) {
     std::sort(expected.begin(), expected.end(), [&](uint32_t a, uint32_t b) {
       return priorityBefore(s.problem, s.frames, quality[a], a, quality[b], b);
     });
-    sortByPriority(faces, s.problem, s.frames, quality);
+    sortByPriority(faces, s.problem, s.frames, [&](uint32_t f) { return quality[f]; });
     EXPECT_EQ(faces, expected);
   }
 }
@@ -90,7 +90,7 @@ TEST(PrioritySort, EveryDigitOfTheQualityCounts) {
     std::sort(expected.begin(), expected.end(), [&](uint32_t a, uint32_t b) {
       return priorityBefore(s.problem, s.frames, quality[a], a, quality[b], b);
     });
-    sortByPriority(faces, s.problem, s.frames, quality);
+    sortByPriority(faces, s.problem, s.frames, [&](uint32_t f) { return quality[f]; });
     EXPECT_EQ(faces, expected) << "variant " << variant;
   }
 }
