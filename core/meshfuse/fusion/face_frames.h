@@ -79,10 +79,14 @@ Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions
 // An entry of the priority sort: a face and its quality's order-preserving bits, inverted so
 // that ascending keys are descending qualities (-0.0 keyed as 0.0: equal keys, equal
 // qualities).
+// Packed to 12 bytes (a third less memory first touched than 16).
+#pragma pack(push, 4)
 struct PriorityEntry {
   uint64_t key;
   uint32_t face;
 };
+#pragma pack(pop)
+static_assert(sizeof(PriorityEntry) == 12);
 inline PriorityEntry priorityEntry(double quality, uint32_t face) {
   uint64_t u;
   const double q = quality + 0.0;
