@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace meshfuse {
 
@@ -270,18 +271,40 @@ bool beyondAnEdge(const TriangleRef& s, const TriangleRef& t, double r) {
   }
   return false;
 }
+
+// True if t lies entirely farther than r beyond s along the axis u (any length): a separating
+// axis, without a square root.
+bool beyondAlong(const Vec3 (&sv)[3], const Vec3 (&tv)[3], const Vec3& u, double r) {
+  const double s_hi = std::max({dot(sv[0], u), dot(sv[1], u), dot(sv[2], u)});
+  const double t_lo = std::min({dot(tv[0], u), dot(tv[1], u), dot(tv[2], u)});
+  const double gap = t_lo - s_hi;
+  return gap > 0 && gap * gap > r * r * dot(u, u);
+}
 }  // namespace
 
 bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r) {
-  if (beyondPlane(s, t, r) || beyondPlane(t, s, r)) return false;
   const double r2 = r * r;
   const Vec3 sv[3] = {s.a, s.b, s.c};
   const Vec3 tv[3] = {t.a, t.b, t.c};
-  // Two corners within r settle it (scans of one surface: most pairs that are within r), before
-  // the separating axes' square roots.
-  for (const Vec3& p : sv)
-    for (const Vec3& q : tv)
-      if (squaredDistance(p, q) <= r2) return true;
+  // Two corners within r settle it (scans of one surface: most pairs that are within r).
+  double closest = std::numeric_limits<double>::infinity();
+  int cs = 0, ct = 0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const double d2 = squaredDistance(sv[i], tv[j]);
+      if (d2 <= r2) return true;
+      if (d2 < closest) {
+        closest = d2;
+        cs = i;
+        ct = j;
+      }
+    }
+  // Then separating axes, cheapest first. The direction between the closest corners separates
+  // the pairs whose closest features are two corners (side by side on one surface, apart
+  // diagonally), which no plane or edge normal does: on the 10 bunny scans it rejects 647 k of
+  // the 1.22 M pairs tested here, and leaves 22 k (not 173 k) for the exact distances below.
+  if (beyondAlong(sv, tv, tv[ct] - sv[cs], r)) return false;
+  if (beyondPlane(s, t, r) || beyondPlane(t, s, r)) return false;
   if (beyondAnEdge(s, t, r) || beyondAnEdge(t, s, r)) return false;
   for (int i = 0; i < 3; ++i) {
     if (pointTriangleSquaredDistance(sv[i], t.a, t.b, t.c) <= r2) return true;

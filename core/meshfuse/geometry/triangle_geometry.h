@@ -23,8 +23,9 @@ bool segmentIntersectsTriangle(const Vec3& p, const Vec3& q, const Vec3& a, cons
 bool trianglesIntersect(const TriangleRef& s, const TriangleRef& t);
 // Exact squared distance between two triangles (0 when they intersect).
 double triangleSquaredDistance(const TriangleRef& s, const TriangleRef& t);
-// distance(s, t) <= r, faster than computing it: rejects on separating planes first and stops
-// at the first witness.
+// distance(s, t) <= r, faster than computing it: a pair of corners within r, then separating
+// axes (the closest corners' direction, the planes, the edge normals), and only then the exact
+// distances, stopping at the first witness.
 bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r);
 
 // Triangle normal, unit length (zero for a degenerate triangle).

@@ -466,6 +466,11 @@ std::vector<Pair> distancePairs(std::mt19937_64& rng, int per_kind) {
     // Edge-to-edge closest features: t is an edge-on triangle near an edge of s.
     const Vec3 m = at(s, 0.5, 0.5) + n * uniform(rng, -0.2, 0.2) + (s.a + s.b - s.c * 2) * 0.05;
     out.push_back({s, {m + randomUnit(rng) * 0.5, m - randomUnit(rng) * 0.5, m + n}});
+    // Corner to corner: s mirrored through its corner a, then moved away from s's centroid
+    // (and a little off the plane), so the closest features are often two corners.
+    const Vec3 away = normalized(s.a - (s.a + s.b + s.c) / 3.0) * uniform(rng, 0.01, 1) +
+                      n * uniform(rng, -0.1, 0.1);
+    out.push_back({s, {s.a * 2 - s.a + away, s.a * 2 - s.c + away, s.a * 2 - s.b + away}});
   }
   return out;
 }
