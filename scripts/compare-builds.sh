@@ -3,12 +3,16 @@
 # way speed changes are judged here: this machine's speed drifts by up to 2x from one hour to
 # the next, so the two builds run alternately in the same minutes (A B, then B A, ...), and the
 # medians of each phase (`--stats-json` seconds) are compared. Also checks that both write the
-# same bytes.
+# same bytes. PAUSE=S waits S seconds before each run: run back to back, a run reuses memory the
+# one before it has just freed, which the kernel hands out already backed by the hypervisor;
+# after a pause of a few seconds (4 s here) the guest has reported it free (virtio-balloon free page
+# reporting, 2 MiB blocks) and every page is first touched again, as in a single run of the demo.
 #
 #   scripts/compare-builds.sh OLD/client/meshfuse NEW/client/meshfuse [RUNS]   # RUNS=8
+#   PAUSE=4 scripts/compare-builds.sh OLD NEW 6                                # cold runs
 set -euo pipefail
 if [ $# -lt 2 ] || [ "$1" = "-h" ] || [ "$1" = "--help" ]; then
-  sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 fi
 a=$(realpath "$1")
@@ -31,6 +35,7 @@ for i in $(seq "$runs"); do
   for t in $order; do
     bin=$a
     [ "$t" = B ] && bin=$b
+    [ "${PAUSE:-0}" = 0 ] || sleep "$PAUSE"
     "$bin" fuse --conf bun.conf -o "$tmp/$t.ply" --quiet --stats-json "$tmp/$t.$i.json" "${scans[@]}"
   done
 done

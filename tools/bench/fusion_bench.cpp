@@ -83,9 +83,11 @@ void run(const Workload& w, int repeat) {
   for (int r = 0; r < repeat; ++r) {
     BoxGrid grid, merge_grid;
     HalfedgeMesh mesh;
-    t_mesh.push_back(seconds([&] { mesh = buildProblemMesh(p, nullptr); }));
+    ScanChecks checks;
+    t_mesh.push_back(seconds([&] { checks = checkScans(scans, p, frames, w.options); }));
     t_index.push_back(seconds([&] { grid.build(all_boxes, p.face_scan, cell); }));
-    t_reduce.push_back(seconds([&] { red = reduceOverlap(p, frames, grid, mesh, w.options); }));
+    t_reduce.push_back(seconds(
+        [&] { red = reduceOverlap(p, frames, grid, checks.ring_quality, mesh, w.options); }));
     t_candidates.push_back(red.seconds_candidates);
     t_quality.push_back(red.seconds_quality);
     t_sort.push_back(red.seconds_sort);

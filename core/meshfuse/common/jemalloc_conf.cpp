@@ -10,10 +10,15 @@
 // tile, then faulted them in again (twice glibc's system time, 10-14% slower on the 10 M hall). One
 // arena for all threads: with no decay, an arena per thread kept each thread's freed memory apart
 // and the 10 M hall's peak RSS grew from 1.1-1.2 to 1.5-1.6 GiB; with one it matches glibc's.
+// No separate arena for blocks over 8 MiB (oversize_threshold:0): jemalloc's default puts them
+// in an arena of their own, so the memory of a freed big block (the reduce grid's entries) was
+// never reused for the smaller blocks allocated after it (the kept faces' half-edge mesh) and
+// those were first touched afresh: peak RSS of the 10 bunny scans 142 -> 125 MB.
 // MALLOC_CONF in the environment still overrides these.
 extern "C" {
 // NOLINTNEXTLINE: the name and type are jemalloc's.
 extern const char* malloc_conf;
 const char* malloc_conf =
-    "thp:always,metadata_thp:always,narenas:1,dirty_decay_ms:-1,muzzy_decay_ms:-1";
+    "thp:always,metadata_thp:always,narenas:1,dirty_decay_ms:-1,muzzy_decay_ms:-1,"
+    "oversize_threshold:0";
 }

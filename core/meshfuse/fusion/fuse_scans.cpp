@@ -74,15 +74,38 @@ InputRepair repairInputMesh(ScanMesh& scan) {
   return result;
 }
 
-HalfedgeMesh buildProblemMesh(const FusionProblem& p, std::vector<uint32_t>* refused) {
-  HalfedgeMesh mesh(p.vertexCount());
-  mesh.reserveFaces(p.faceCount());
-  for (uint32_t f = 0; f < p.faceCount(); ++f) {
-    const Triangle& t = p.faces[f];
-    if (!mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid() && refused)
-      refused->push_back(f);
+ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& problem,
+                      const FaceFrames& frames, const FusionOptions& options) {
+  ScanChecks out;
+  const bool rings = options.quality_rings > 0;
+  if (rings) reserveHuge(out.ring_quality, problem.faceCount());
+  HalfedgeMesh mesh;
+  std::vector<int64_t> q;
+  uint32_t first_face = 0;  // the scan's first problem face
+  for (size_t s = 0; s < scans.size(); ++s) {
+    const std::vector<Triangle>& faces = scans[s].triangles;
+    mesh.reset(scans[s].vertexCount());
+    mesh.reserveFaces(faces.size());
+    bool refused = false;
+    for (const Triangle& t : faces)
+      refused |= !mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid();
+    if (refused) {
+      out.refusing.push_back(static_cast<uint32_t>(s));
+    } else {
+      out.border_halfedges += mesh.borderHalfedgeCount();
+      if (rings) {
+        q.resize(faces.size());
+        for (uint32_t f = 0; f < faces.size(); ++f)
+          q[f] = std::llround(rawFaceQuality(problem, frames, first_face + f, options.quality) *
+                              kQualityScale);
+        q = ringAveraged(mesh, faces, std::move(q), options.quality_rings);
+        out.ring_quality.insert(out.ring_quality.end(), q.begin(), q.end());
+      }
+    }
+    first_face += static_cast<uint32_t>(faces.size());
   }
-  return mesh;
+  if (!out.refusing.empty()) out.ring_quality.clear();
+  return out;
 }
 
 FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets) {
@@ -144,36 +167,37 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
     report.inputs[s].repaired_dropped =
         dropZeroAreaFaces(scans[s]) + scans[s].dropped_degenerate_faces;
   }
-  // The half-edge mesh of all inputs at once (scans share no vertex). A scan with faces it
-  // refuses is repaired on its own (see repairInputMesh) and everything is built again.
   FusionRun run;
   std::vector<uint32_t>& offsets = run.offsets;
   FusionProblem& problem = run.problem;
-  problem = buildProblem(scans, offsets);
-  std::vector<uint32_t> refused;
-  HalfedgeMesh mesh = buildProblemMesh(problem, &refused);
-  if (!refused.empty()) {
-    std::vector<uint8_t> needs_repair(scans.size(), 0);
-    for (uint32_t f : refused) needs_repair[problem.face_scan[f]] = 1;
-    for (size_t s = 0; s < scans.size(); ++s)
-      if (needs_repair[s]) report.inputs[s].repaired_dropped += repairInputMesh(scans[s]).dropped;
+  FaceFrames& frames = run.frames;
+  // Each scan's own half-edge mesh checks it. A scan with faces it refuses is repaired on its
+  // own (see repairInputMesh) and everything is built again.
+  double frames_s = 0;
+  auto prepare = [&] {
     problem = buildProblem(scans, offsets);
-    refused.clear();
-    mesh = buildProblemMesh(problem, &refused);
-    if (!refused.empty()) return Status::internal("repaired input refused by the half-edge mesh");
+    const auto t = std::chrono::steady_clock::now();
+    frames.build(problem);
+    frames_s += secondsSince(t);
+    return checkScans(scans, problem, frames, options);
+  };
+  ScanChecks checks = prepare();
+  if (!checks.refusing.empty()) {
+    for (uint32_t s : checks.refusing)
+      report.inputs[s].repaired_dropped += repairInputMesh(scans[s]).dropped;
+    checks = prepare();
+    if (!checks.refusing.empty())
+      return Status::internal("repaired input refused by the half-edge mesh");
   }
   for (size_t s = 0; s < scans.size(); ++s) {
     report.inputs[s].vertices = scans[s].vertexCount();
     report.inputs[s].triangles = scans[s].triangles.size();
     if (scans[s].triangles.empty()) return Status::invalid(scans[s].file + ": no triangles");
   }
-  report.border_edges_input = mesh.borderHalfedgeCount();
-  report.seconds_mesh = secondsSince(t0);
-  auto t1 = std::chrono::steady_clock::now();
-  FaceFrames& frames = run.frames;
-  frames.build(problem);
-  report.seconds_frames = secondsSince(t1);
-  t1 = std::chrono::steady_clock::now();
+  report.border_edges_input = checks.border_halfedges;
+  report.seconds_frames = frames_s;
+  report.seconds_mesh = secondsSince(t0) - frames_s;
+  const auto t1 = std::chrono::steady_clock::now();
   BoxGrid grid;
   const double cell = faceGridCell(options.min_gap, frames);
   grid.buildWith(
@@ -184,7 +208,9 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
 
   if (progress) progress->beginPhase("reduce", 0);
   t0 = std::chrono::steady_clock::now();
-  run.reduce = reduceOverlap(problem, frames, grid, mesh, options);
+  HalfedgeMesh mesh;
+  run.reduce = reduceOverlap(problem, frames, grid, checks.ring_quality, mesh, options);
+  checks = {};
   const ReduceResult& red = run.reduce;
   report.seconds_reduce = secondsSince(t0);
   if (progress) progress->endPhase();
@@ -198,8 +224,7 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
 
   if (progress) progress->beginPhase("merge", 0);
   t0 = std::chrono::steady_clock::now();
-  // Merge sees only the kept faces (and adds what it creates): a fresh grid, built in the
-  // memory of the pruned one.
+  // Merge sees only the kept faces (and adds what it creates): a fresh grid.
   std::vector<uint32_t> kept_ids, kept_scans;
   for (uint32_t f = 0; f < problem.faceCount(); ++f)
     if (red.fate[f] == FaceFate::kKept) {

@@ -36,7 +36,8 @@ struct FuseReport {
   uint64_t border_edges_input = 0, border_edges_before = 0, border_edges_after = 0;
   uint64_t merge_candidates_tested = 0;
   double seconds_prepare = 0, seconds_reduce = 0, seconds_merge = 0;
-  // Parts of prepare: the half-edge mesh (with input repair), per-face frames, the face grid.
+  // Parts of prepare: the problem and each input's half-edge mesh (checkScans: input repair,
+  // ring-averaged qualities), per-face frames, the face grid.
   double seconds_mesh = 0, seconds_frames = 0, seconds_index = 0;
   // Parts of reduce (ReduceResult).
   double seconds_candidates = 0, seconds_quality = 0, seconds_sort = 0, seconds_decide = 0,
@@ -72,9 +73,19 @@ uint64_t dropZeroAreaFaces(ScanMesh& scan);
 
 // Builds the problem (global vertex numbering: scan offsets in input order).
 FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets);
-// The half-edge mesh of the problem's faces, added in order: face ids are face indices. Faces
-// it refuses (input that is not manifold) are listed in `refused` and left out.
-HalfedgeMesh buildProblemMesh(const FusionProblem& problem, std::vector<uint32_t>* refused);
+// What fusion needs of each input's own half-edge mesh, scan by scan (scans share no vertex;
+// one mesh object is reused, so its memory is first touched once, for the largest scan): the
+// scans whose faces it refuses (not manifold: they need repairInputMesh), the inputs' border
+// halfedges, and, with options.quality_rings > 0, every face's ring-averaged quality for
+// reduceOverlap (the ring of a face lies within its scan). problem and frames: built from
+// `scans` (buildProblem, FaceFrames::build).
+struct ScanChecks {
+  std::vector<uint32_t> refusing;  // scan indices
+  uint64_t border_halfedges = 0;
+  std::vector<int64_t> ring_quality;  // per problem face; empty without rings
+};
+ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& problem,
+                      const FaceFrames& frames, const FusionOptions& options);
 
 Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const FusionOptions& options,
                                          FuseReport& report, ProgressSink* progress = nullptr);

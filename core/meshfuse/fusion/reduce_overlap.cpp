@@ -99,8 +99,16 @@ std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Tr
   return q;
 }
 
+double rawFaceQuality(const FusionProblem& p, const FaceFrames& frames, uint32_t f,
+                      const QualityOptions& q) {
+  const Triangle& t = frames.canonical(f);
+  return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
+                         p.sensing(t[1]), p.sensing(t[2]), q);
+}
+
 ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid,
-                           HalfedgeMesh& mesh, const FusionOptions& options) {
+                           const std::vector<int64_t>& ring_quality, HalfedgeMesh& mesh,
+                           const FusionOptions& options) {
   const uint32_t n = p.faceCount();
   ReduceResult r;
   r.fate.assign(n, FaceFate::kKept);
@@ -123,19 +131,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   }
   r.candidate_faces = order.size();
   r.seconds_candidates = lap(clock);
-  auto rawQuality = [&](uint32_t f) {
-    const Triangle& t = frames.canonical(f);
-    return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
-                           p.sensing(t[1]), p.sensing(t[2]), options.quality);
-  };
-  std::vector<int64_t> ring_quality;  // rings > 0: every face's
-  if (options.quality_rings > 0) {
-    // Every face's raw quality, then the ring averages (cheaper than finding only the faces
-    // within `quality_rings` of a candidate; the candidates' values are the same).
-    ring_quality.resize(n);
-    for (uint32_t f = 0; f < n; ++f) ring_quality[f] = std::llround(rawQuality(f) * kQualityScale);
-    ring_quality = ringAveraged(mesh, p.faces, std::move(ring_quality), options.quality_rings);
-  }
+  auto rawQuality = [&](uint32_t f) { return rawFaceQuality(p, frames, f, options.quality); };
   // Any face's quality (the bow-tie repair compares faces with and without partners).
   auto qualityOf = [&](uint32_t f) {
     return ring_quality.empty() ? rawQuality(f)
@@ -148,7 +144,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   r.seconds_quality = lap(clock);
   sortByPriority(entries, p, frames);
   for (size_t i = 0; i < order.size(); ++i) order[i] = entries[i].face;
-  entries = {};
+  std::vector<PriorityEntry>().swap(entries);  // (memory for the mesh below)
   r.seconds_sort = lap(clock);
 
   // Decided in priority order: a kept face deletes its lower-priority redundant partners that
@@ -212,7 +208,31 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   }
   r.seconds_decide = lap(clock);
 
-  // Deleted faces leave the mesh; then vertices left with several fans keep the largest (ties:
+  // The half-edge mesh of the faces kept, in face order (deleted ones are tombstones: face ids
+  // stay face indices). Built here rather than taken from the whole input with the deleted faces
+  // removed: a third of the size, in memory the steps above have freed. Faces of a manifold
+  // input, added in any order, are all accepted; if one were refused anyway, the mesh is made
+  // the old way.
+  // The grid goes first (its memory is the mesh's then; merge builds its own grid).
+  grid.release();
+  const uint32_t kept = n - static_cast<uint32_t>(r.deleted_redundant);
+  mesh.reset(p.vertexCount());
+  mesh.reserve(n + kept / 4, size_t{kept} * 7 / 2);  // room for merge's faces
+  bool refused = false;
+  for (uint32_t f = 0; f < n && !refused; ++f) {
+    const Triangle& t = p.faces[f];
+    if (r.fate[f] != FaceFate::kKept)
+      mesh.addDeletedFace();
+    else
+      refused = !mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid();
+  }
+  if (refused) {
+    mesh.reset(p.vertexCount());
+    for (const Triangle& t : p.faces) mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2]));
+    for (uint32_t f = 0; f < n; ++f)
+      if (r.fate[f] != FaceFate::kKept) mesh.removeFace(FaceId(f));
+  }
+  // Then vertices left with several fans keep the largest (ties:
   // the fan holding the face first in priority order, every face's quality computed for it, so
   // the choice depends on the data only - not on which faces happened to be candidates), in
   // rounds decided from each round's start.
@@ -226,10 +246,8 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
     }
   };
   for (uint32_t f = 0; f < n; ++f)
-    if (r.fate[f] != FaceFate::kKept) {
-      mesh.removeFace(FaceId(f));
+    if (r.fate[f] != FaceFate::kKept)
       for (uint32_t v : p.faces[f]) list(v);
-    }
   auto before = [&](uint32_t a, uint32_t b) {
     return priorityBefore(p, frames, qualityOf(a), a, qualityOf(b), b);
   };

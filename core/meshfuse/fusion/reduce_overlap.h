@@ -36,7 +36,7 @@ struct ReduceResult {
   uint64_t redundant_pairs_tested = 0;
   uint64_t deleted_redundant = 0, dropped_bow_tie = 0;
   // Wall-clock parts: candidate faces, their quality, priority sort, the decisions in priority
-  // order, and the bow-tie repair.
+  // order, and the kept faces' half-edge mesh with the bow-tie repair.
   double seconds_candidates = 0, seconds_quality = 0, seconds_sort = 0, seconds_decide = 0,
          seconds_repair = 0;
 };
@@ -76,10 +76,18 @@ std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Tr
                                   std::vector<int64_t> q, int rings);
 inline constexpr double kQualityScale = 1099511627776.0;  // 2^40
 
+// Face f's quality before any ring averaging, from its canonical corners.
+double rawFaceQuality(const FusionProblem& problem, const FaceFrames& frames, uint32_t f,
+                      const QualityOptions& quality);
+
 // grid: built over the faces' boxes with tag = scan. Reduce prunes it as it goes (faces it is done
-// with leave their cells), so it is of no use afterwards. mesh: the problem's half-edge mesh
-// (face ids = face indices); the faces reduce deletes are removed from it.
+// with leave their cells) and releases it when done (BoxGrid::release). ring_quality: with
+// quality_rings > 0, every face's ring-averaged quality (ringAveraged of rawFaceQuality x
+// kQualityScale, rounded; checkScans in fuse_scans.h makes it), else empty. mesh: set to the
+// half-edge mesh of the faces reduce keeps (face ids = face indices; the faces it deletes or drops
+// are deleted in it), for merge.
 ReduceResult reduceOverlap(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
-                           HalfedgeMesh& mesh, const FusionOptions& options);
+                           const std::vector<int64_t>& ring_quality, HalfedgeMesh& mesh,
+                           const FusionOptions& options);
 
 }  // namespace meshfuse

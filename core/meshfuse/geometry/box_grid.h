@@ -78,6 +78,17 @@ class BoxGrid {
     }
     groupRuns();
   }
+  // Empty, its memory given back (for others to use before the next build).
+  void release() {
+    // (Swapped with empty vectors: `v = {}` would keep the capacity.)
+    std::vector<Cell>().swap(cells_);
+    std::vector<Entry>().swap(entries_);
+    std::vector<uint32_t>().swap(entry_tags_);
+    std::vector<Run>().swap(runs_);
+    std::vector<ExtraBlock>().swap(extra_);
+    mask_ = 0;
+    used_cells_ = extra_items_ = 0;
+  }
   // An empty grid over `bounds` (its origin: bounds.lo), for items added by insert() only.
   void reset(const Aabb& bounds, double cell_size) {
     startBuild(bounds, 0, cell_size);

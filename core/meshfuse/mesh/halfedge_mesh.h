@@ -50,12 +50,23 @@ class HalfedgeMesh {
  public:
   explicit HalfedgeMesh(uint32_t vertex_count = 0) : vertex_out_(vertex_count, kNoIndex) {}
 
-  void reserveFaces(size_t n) {
-    reserveHuge(face_he_, n);
-    reserveHuge(he_head_, n * 4);
-    reserveHuge(he_next_, n * 4);
-    reserveHuge(he_prev_, n * 4);
-    reserveHuge(he_face_, n * 4);
+  void reserveFaces(size_t n) { reserve(n, n * 4); }
+  void reserve(size_t faces, size_t halfedges) {
+    reserveHuge(face_he_, faces);
+    reserveHuge(he_head_, halfedges);
+    reserveHuge(he_next_, halfedges);
+    reserveHuge(he_prev_, halfedges);
+    reserveHuge(he_face_, halfedges);
+  }
+  // Empty again with `vertex_count` isolated vertices; the memory is kept for the next use.
+  void reset(uint32_t vertex_count) {
+    he_head_.clear();
+    he_next_.clear();
+    he_prev_.clear();
+    he_face_.clear();
+    face_he_.clear();
+    vertex_out_.assign(vertex_count, kNoIndex);
+    border_halfedges_ = 0;
   }
 
   struct AddResult {
@@ -63,6 +74,12 @@ class HalfedgeMesh {
     AddFaceError error = AddFaceError::kNone;
   };
   AddResult addFace(VertexId a, VertexId b, VertexId c);
+  // A face id that is deleted from the start (isDeleted), so that the ids of the faces added
+  // after it match an outside numbering that has faces the mesh leaves out.
+  FaceId addDeletedFace() {
+    face_he_.push_back(kNoIndex);
+    return FaceId(static_cast<uint32_t>(face_he_.size() - 1));
+  }
   // Removes a face (OpenMesh's delete_face): its halfedges become border, edges left without
   // any face are unlinked, vertices left without edges become isolated. The face id and the
   // removed halfedges stay as tombstones (ids of other elements do not change).
