@@ -184,9 +184,12 @@ Status triangulateRangeGrid(ScanMesh& scan, const RangeGridOptions& o, RangeGrid
   std::vector<uint32_t> rank(tris.size());
   for (size_t i = 0; i < tris.size(); ++i) rank[i] = static_cast<uint32_t>(i);
   st.dropped_bow_tie = dropBowTieFans(scan.vertexCount(), tris, alive, rank, gap);
-  scan.triangles.clear();
+  // Compacted in place and moved (a second array of triangles would be memory first touched).
+  size_t kept = 0;
   for (size_t i = 0; i < tris.size(); ++i)
-    if (alive[i]) scan.triangles.push_back(tris[i]);
+    if (alive[i]) tris[kept++] = tris[i];
+  tris.resize(kept);
+  scan.triangles = std::move(tris);
   if (stats_out) *stats_out = st;
   return Status::ok();
 }
