@@ -84,10 +84,17 @@ void run(const Workload& w, int repeat) {
     BoxGrid grid, merge_grid;
     HalfedgeMesh mesh;
     ScanChecks checks;
-    t_mesh.push_back(seconds([&] { checks = checkScans(scans, p, frames, w.options); }));
+    t_mesh.push_back(seconds([&] {
+      checks = checkScans(scans, p, frames, w.options,
+                          p.faceCount() <= kWholeMeshFaces ? &mesh : nullptr);
+    }));
     t_index.push_back(seconds([&] { grid.build(all_boxes, p.face_scan, cell); }));
     t_reduce.push_back(seconds(
         [&] { red = reduceOverlap(p, frames, grid, checks.ring_quality, mesh, w.options); }));
+    // The qualities are reduce's work, done while the scans' own meshes are at hand.
+    t_mesh.back() -= checks.seconds_quality;
+    t_reduce.back() += checks.seconds_quality;
+    red.seconds_quality += checks.seconds_quality;
     t_candidates.push_back(red.seconds_candidates);
     t_quality.push_back(red.seconds_quality);
     t_sort.push_back(red.seconds_sort);

@@ -75,9 +75,33 @@ InputRepair repairInputMesh(ScanMesh& scan) {
 }
 
 ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& problem,
-                      const FaceFrames& frames, const FusionOptions& options) {
+                      const FaceFrames& frames, const FusionOptions& options, HalfedgeMesh* whole) {
   ScanChecks out;
   const bool rings = options.quality_rings > 0;
+  if (whole) {
+    // All scans in one mesh (face ids = face indices), kept for reduce.
+    whole->reset(problem.vertexCount());
+    whole->reserveFaces(problem.faceCount());
+    std::vector<uint8_t> refusing(scans.size(), 0);
+    for (uint32_t f = 0; f < problem.faceCount(); ++f) {
+      const Triangle& t = problem.faces[f];
+      if (!whole->addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid())
+        refusing[problem.face_scan[f]] = 1;
+    }
+    for (uint32_t s = 0; s < scans.size(); ++s)
+      if (refusing[s]) out.refusing.push_back(s);
+    if (!out.refusing.empty()) return out;
+    out.border_halfedges = whole->borderHalfedgeCount();
+    if (rings) {
+      const auto t = std::chrono::steady_clock::now();
+      std::vector<int64_t> q(problem.faceCount());
+      for (uint32_t f = 0; f < problem.faceCount(); ++f)
+        q[f] = std::llround(rawFaceQuality(problem, frames, f, options.quality) * kQualityScale);
+      out.ring_quality = ringAveraged(*whole, problem.faces, std::move(q), options.quality_rings);
+      out.seconds_quality = secondsSince(t);
+    }
+    return out;
+  }
   if (rings) reserveHuge(out.ring_quality, problem.faceCount());
   HalfedgeMesh mesh;
   std::vector<int64_t> q;
@@ -94,12 +118,14 @@ ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& p
     } else {
       out.border_halfedges += mesh.borderHalfedgeCount();
       if (rings) {
+        const auto t = std::chrono::steady_clock::now();
         q.resize(faces.size());
         for (uint32_t f = 0; f < faces.size(); ++f)
           q[f] = std::llround(rawFaceQuality(problem, frames, first_face + f, options.quality) *
                               kQualityScale);
         q = ringAveraged(mesh, faces, std::move(q), options.quality_rings);
         out.ring_quality.insert(out.ring_quality.end(), q.begin(), q.end());
+        out.seconds_quality += secondsSince(t);
       }
     }
     first_face += static_cast<uint32_t>(faces.size());
@@ -173,13 +199,15 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   FaceFrames& frames = run.frames;
   // Each scan's own half-edge mesh checks it. A scan with faces it refuses is repaired on its
   // own (see repairInputMesh) and everything is built again.
+  HalfedgeMesh mesh;
   double frames_s = 0;
   auto prepare = [&] {
     problem = buildProblem(scans, offsets);
     const auto t = std::chrono::steady_clock::now();
     frames.build(problem);
     frames_s += secondsSince(t);
-    return checkScans(scans, problem, frames, options);
+    return checkScans(scans, problem, frames, options,
+                      problem.faceCount() <= kWholeMeshFaces ? &mesh : nullptr);
   };
   ScanChecks checks = prepare();
   if (!checks.refusing.empty()) {
@@ -196,7 +224,10 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   }
   report.border_edges_input = checks.border_halfedges;
   report.seconds_frames = frames_s;
-  report.seconds_mesh = secondsSince(t0) - frames_s;
+  // The qualities are reduce's work (they are computed here for the scans' own meshes): their
+  // time counts to reduce, not to prepare.
+  const double quality_s = checks.seconds_quality;
+  report.seconds_mesh = secondsSince(t0) - frames_s - quality_s;
   const auto t1 = std::chrono::steady_clock::now();
   BoxGrid grid;
   const double cell = faceGridCell(options.min_gap, frames);
@@ -204,20 +235,19 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
       problem.faceCount(), [&](uint32_t f) { return frames.box(problem, f); }, problem.face_scan,
       cell);
   report.seconds_index = secondsSince(t1);
-  report.seconds_prepare = secondsSince(t0);
+  report.seconds_prepare = secondsSince(t0) - quality_s;
 
   if (progress) progress->beginPhase("reduce", 0);
   t0 = std::chrono::steady_clock::now();
-  HalfedgeMesh mesh;
   run.reduce = reduceOverlap(problem, frames, grid, checks.ring_quality, mesh, options);
   checks = {};
   const ReduceResult& red = run.reduce;
-  report.seconds_reduce = secondsSince(t0);
+  report.seconds_reduce = secondsSince(t0) + quality_s;
   if (progress) progress->endPhase();
   report.candidate_faces = red.candidate_faces;
   report.redundant_pairs_tested = red.redundant_pairs_tested;
   report.seconds_candidates = red.seconds_candidates;
-  report.seconds_quality = red.seconds_quality;
+  report.seconds_quality = quality_s + red.seconds_quality;
   report.seconds_sort = red.seconds_sort;
   report.seconds_decide = red.seconds_decide;
   report.seconds_repair = red.seconds_repair;

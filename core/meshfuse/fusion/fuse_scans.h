@@ -78,14 +78,23 @@ FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint3
 // scans whose faces it refuses (not manifold: they need repairInputMesh), the inputs' border
 // halfedges, and, with options.quality_rings > 0, every face's ring-averaged quality for
 // reduceOverlap (the ring of a face lies within its scan). problem and frames: built from
-// `scans` (buildProblem, FaceFrames::build).
+// `scans` (buildProblem, FaceFrames::build). With `whole`, all scans go into *whole instead
+// (face ids = face indices, unless some scan refuses), for reduceOverlap to take.
 struct ScanChecks {
   std::vector<uint32_t> refusing;  // scan indices
   uint64_t border_halfedges = 0;
   std::vector<int64_t> ring_quality;  // per problem face; empty without rings
+  double seconds_quality = 0;         // of the above (reduce's work, done here)
 };
+// Up to this many faces, fusion keeps the half-edge mesh of all of them for reduce, which
+// removes the faces it deletes (cheaper than building the kept faces' mesh anew when most
+// faces are kept, as in the split bunny: its reduce 3 ms faster). Above, each scan's mesh is
+// built in turn and reduce builds the kept faces' mesh: the whole mesh would be memory first
+// touched (44 MB on the 10 bunny scans), and there most faces go.
+inline constexpr uint32_t kWholeMeshFaces = 1u << 18;
 ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& problem,
-                      const FaceFrames& frames, const FusionOptions& options);
+                      const FaceFrames& frames, const FusionOptions& options,
+                      HalfedgeMesh* whole = nullptr);
 
 Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const FusionOptions& options,
                                          FuseReport& report, ProgressSink* progress = nullptr);

@@ -208,30 +208,35 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   }
   r.seconds_decide = lap(clock);
 
-  // The half-edge mesh of the faces kept, in face order (deleted ones are tombstones: face ids
-  // stay face indices). Built here rather than taken from the whole input with the deleted faces
-  // removed: a third of the size, in memory the steps above have freed. Faces of a manifold
-  // input, added in any order, are all accepted; if one were refused anyway, the mesh is made
-  // the old way.
-  // The grid goes first (its memory is the mesh's then; merge builds its own grid).
-  grid.release();
-  const uint32_t kept = n - static_cast<uint32_t>(r.deleted_redundant);
-  mesh.reset(p.vertexCount());
-  mesh.reserve(n + kept / 4, size_t{kept} * 7 / 2);  // room for merge's faces
+  // The half-edge mesh of the faces kept. Given the mesh of all faces, the deleted ones leave
+  // it. Given an empty one, it is built of the kept faces in face order (deleted ones are
+  // tombstones: face ids stay face indices), rather than taken from the whole input with the
+  // deleted faces removed: a third of the size for the 10 bunny scans, in memory the steps
+  // above have freed. Faces of a manifold input, added in any order, are all accepted; if one
+  // were refused anyway, the mesh is made the other way.
+  grid.release();  // (its memory is the mesh's then; merge builds its own grid)
+  const bool whole = mesh.faceCount() == n;
   bool refused = false;
-  for (uint32_t f = 0; f < n && !refused; ++f) {
-    const Triangle& t = p.faces[f];
-    if (r.fate[f] != FaceFate::kKept)
-      mesh.addDeletedFace();
-    else
-      refused = !mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid();
-  }
-  if (refused) {
+  if (!whole) {
+    const uint32_t kept = n - static_cast<uint32_t>(r.deleted_redundant);
     mesh.reset(p.vertexCount());
-    for (const Triangle& t : p.faces) mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2]));
+    mesh.reserve(n + kept / 4, size_t{kept} * 7 / 2);  // room for merge's faces
+    for (uint32_t f = 0; f < n && !refused; ++f) {
+      const Triangle& t = p.faces[f];
+      if (r.fate[f] != FaceFate::kKept)
+        mesh.addDeletedFace();
+      else
+        refused = !mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid();
+    }
+    if (refused) {
+      mesh.reset(p.vertexCount());
+      for (const Triangle& t : p.faces)
+        mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2]));
+    }
+  }
+  if (whole || refused)
     for (uint32_t f = 0; f < n; ++f)
       if (r.fate[f] != FaceFate::kKept) mesh.removeFace(FaceId(f));
-  }
   // Then vertices left with several fans keep the largest (ties:
   // the fan holding the face first in priority order, every face's quality computed for it, so
   // the choice depends on the data only - not on which faces happened to be candidates), in

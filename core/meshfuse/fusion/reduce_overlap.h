@@ -83,9 +83,9 @@ double rawFaceQuality(const FusionProblem& problem, const FaceFrames& frames, ui
 // grid: built over the faces' boxes with tag = scan. Reduce prunes it as it goes (faces it is done
 // with leave their cells) and releases it when done (BoxGrid::release). ring_quality: with
 // quality_rings > 0, every face's ring-averaged quality (ringAveraged of rawFaceQuality x
-// kQualityScale, rounded; checkScans in fuse_scans.h makes it), else empty. mesh: set to the
-// half-edge mesh of the faces reduce keeps (face ids = face indices; the faces it deletes or drops
-// are deleted in it), for merge.
+// kQualityScale, rounded; checkScans in fuse_scans.h makes it), else empty. mesh: the half-edge
+// mesh of all the faces (face ids = face indices), or an empty one; either way it ends as the
+// mesh of the faces reduce keeps (the faces it deletes or drops are deleted in it), for merge.
 ReduceResult reduceOverlap(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
                            const std::vector<int64_t>& ring_quality, HalfedgeMesh& mesh,
                            const FusionOptions& options);

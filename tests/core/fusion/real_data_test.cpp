@@ -10,6 +10,7 @@
 
 #include "experiments/bunny_split.h"
 #include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/geometry/box_grid.h"
 #include "meshfuse/io/conf_reader.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/io/ply_reader.h"
@@ -113,6 +114,59 @@ TEST(BunnySplit, HoleFreeFusionClosesTheSeamAndKeepsTheInvariants) {
                         static_cast<double>(r.border_edges_before - kZipperBorderEdges);
     EXPECT_LT(open, noisy ? 0.15 : 0.05) << r.border_edges_after << " border edges left";
     checkInvariants(f, o);
+  }
+}
+
+// Reduce ends with merge's half-edge mesh made one of two ways: from the mesh of all the
+// faces, the deleted ones removed, or built anew from the kept faces (fuseScans picks by size,
+// kWholeMeshFaces). Both must give the same fates, the same valid mesh and the same merge.
+TEST(BunnySplit, BothWaysToTheKeptFacesMeshFuseTheSame) {
+  auto split = loadSplit();
+  if (!split) return;
+  for (const ReduceRule rule : {ReduceRule::kHoleFree, ReduceRule::kPaper}) {
+    SCOPED_TRACE(rule == ReduceRule::kPaper ? "paper" : "hole-free");
+    const FusionOptions o = bunnySplitOptions(rule);
+    std::vector<FaceFate> fates[2];
+    std::vector<Triangle> created[2];
+    uint64_t bow_ties[2] = {0, 0};
+    for (int whole = 0; whole < 2; ++whole) {
+      std::vector<ScanMesh> scans = {split->bottom_noisy, split->top};
+      for (ScanMesh& scan : scans) dropZeroAreaFaces(scan);
+      std::vector<uint32_t> offsets;
+      const FusionProblem p = buildProblem(scans, offsets);
+      FaceFrames frames;
+      frames.build(p);
+      HalfedgeMesh mesh;
+      const ScanChecks checks = checkScans(scans, p, frames, o, whole ? &mesh : nullptr);
+      ASSERT_TRUE(checks.refusing.empty());
+      EXPECT_EQ(mesh.faceCount(), whole ? p.faceCount() : 0u);
+      const double cell = faceGridCell(o.min_gap, frames);
+      BoxGrid grid;
+      grid.buildWith(
+          p.faceCount(), [&](uint32_t f) { return frames.box(p, f); }, p.face_scan, cell);
+      const ReduceResult red = reduceOverlap(p, frames, grid, checks.ring_quality, mesh, o);
+      ASSERT_TRUE(mesh.validate().isOk()) << mesh.validate().message();
+      for (uint32_t f = 0; f < p.faceCount(); ++f)
+        ASSERT_EQ(mesh.isDeleted(FaceId(f)), red.fate[f] != FaceFate::kKept) << "face " << f;
+      std::vector<uint32_t> ids, tags;
+      for (uint32_t f = 0; f < p.faceCount(); ++f)
+        if (red.fate[f] == FaceFate::kKept) {
+          ids.push_back(f);
+          tags.push_back(p.face_scan[f]);
+        }
+      grid.buildWith(
+          static_cast<uint32_t>(ids.size()), [&](uint32_t i) { return frames.box(p, ids[i]); },
+          tags, cell, ids);
+      const MergeResult mer = mergeBorders(p, frames, grid, mesh, red.fate, o);
+      ASSERT_TRUE(mesh.validate().isOk()) << mesh.validate().message();
+      fates[whole] = red.fate;
+      created[whole] = mer.created;
+      bow_ties[whole] = red.dropped_bow_tie;
+    }
+    EXPECT_EQ(fates[0], fates[1]);
+    EXPECT_EQ(created[0], created[1]);
+    EXPECT_EQ(bow_ties[0], bow_ties[1]);
+    EXPECT_GT(created[0].size(), 1000u);
   }
 }
 
