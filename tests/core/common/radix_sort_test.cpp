@@ -24,17 +24,24 @@ std::vector<Record> sortedByStd(std::vector<Record> v) {
   return v;
 }
 
-TEST(RadixSort, MatchesStableSortOnManyKeyShapes) {
-  std::mt19937_64 rng(5);
-  // Key generators: full 64-bit; small (shared high digits); clustered high bits with a
-  // shared low digit; few distinct values (long runs of equal keys); all equal.
-  const std::vector<std::function<uint64_t()>> shapes = {
+// Key generators: full 64-bit; small (shared high digits); clustered high bits with a shared
+// low digit; few distinct values (long runs of equal keys); all equal; keys differing in one
+// low bit only; keys spread over every bit width (buckets of every size at every level).
+std::vector<std::function<uint64_t()>> keyShapes(std::mt19937_64& rng) {
+  return {
       [&] { return rng(); },
       [&] { return rng() % 5000; },
       [&] { return (uint64_t{0xabc} << 40) | ((rng() % 100000) << 11); },
       [&] { return rng() % 7 * 0x0123456789ull; },
       [&] { return uint64_t{42}; },
+      [&] { return (uint64_t{1} << 63) | (rng() & 1); },
+      [&] { return rng() >> (rng() % 64); },
   };
+}
+
+TEST(RadixSort, MatchesStableSortOnManyKeyShapes) {
+  std::mt19937_64 rng(5);
+  const auto shapes = keyShapes(rng);
   for (size_t s = 0; s < shapes.size(); ++s)
     for (size_t n : {0, 1, 2, 255, 256, 257, 1000, 50000}) {
       SCOPED_TRACE(testing::Message() << "shape " << s << " n " << n);
@@ -48,17 +55,7 @@ TEST(RadixSort, MatchesStableSortOnManyKeyShapes) {
 
 TEST(RadixSortInPlace, SortsTheKeysAndKeepsEveryRecordOnManyKeyShapes) {
   std::mt19937_64 rng(6);
-  // As above, plus keys differing in one low bit only and keys spread over every bit width
-  // (buckets of every size at every level).
-  const std::vector<std::function<uint64_t()>> shapes = {
-      [&] { return rng(); },
-      [&] { return rng() % 5000; },
-      [&] { return (uint64_t{0xabc} << 40) | ((rng() % 100000) << 11); },
-      [&] { return rng() % 7 * 0x0123456789ull; },
-      [&] { return uint64_t{42}; },
-      [&] { return (uint64_t{1} << 63) | (rng() & 1); },
-      [&] { return rng() >> (rng() % 64); },
-  };
+  const auto shapes = keyShapes(rng);
   for (size_t s = 0; s < shapes.size(); ++s)
     for (size_t n : {0, 1, 2, 63, 64, 65, 1000, 50000}) {
       SCOPED_TRACE(testing::Message() << "shape " << s << " n " << n);
