@@ -197,8 +197,9 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   std::vector<uint32_t>& offsets = run.offsets;
   FusionProblem& problem = run.problem;
   FaceFrames& frames = run.frames;
-  // Each scan's own half-edge mesh checks it. A scan with faces it refuses is repaired on its
-  // own (see repairInputMesh) and everything is built again.
+  // The inputs' half-edge meshes check them (checkScans: one mesh of all faces, kept for
+  // reduce, up to kWholeMeshFaces; above, each scan's in turn). A scan with faces they refuse
+  // is repaired on its own (see repairInputMesh) and everything is built again.
   HalfedgeMesh mesh;
   double frames_s = 0;
   auto prepare = [&] {
