@@ -241,6 +241,48 @@ TEST(InputRepair, NonManifoldAndFlippedFacesAreDroppedNotFatal) {
   expectInvariants(scans, *fused, o);
 }
 
+// checkScans both ways - one mesh of all faces, or each scan's in turn (what fuseScans does
+// above kWholeMeshFaces) - refuses the same scans and gives the same border count and ring
+// qualities.
+TEST(InputChecks, EachScanOnItsOwnAgreesWithOneMeshOfAll) {
+  // Strips with their corners moved about, so that qualities differ from face to face.
+  auto jittered = [](ScanMesh s, uint32_t seed) {
+    for (uint32_t v = 0; v < s.vertexCount(); ++v) {
+      s.positions[v].x += 0.04 * ((v * 7 + seed) % 5);
+      s.positions[v].z += 0.03 * ((v * 3 + seed) % 4);
+    }
+    return s;
+  };
+  ScanMesh bad = testing::strip("A", 0, 0, 0, 4);
+  const uint32_t apex = bad.vertexCount();
+  bad.positions.push_back({1.5, 0.5, 0.7});
+  bad.triangles.push_back({1, 6, apex});  // a third face on edge 1-6
+  const FusionOptions o = unitOptions(0.3, 1.5);
+  for (const bool with_bad : {false, true}) {
+    SCOPED_TRACE(with_bad ? "a scan to repair" : "all manifold");
+    std::vector<ScanMesh> scans = {jittered(testing::strip("B", 3, 0, 0.2, 4), 1),
+                                   with_bad ? bad : jittered(testing::strip("A", 0, 0, 0, 4), 2),
+                                   jittered(testing::strip("C", 1, 0.5, 0.1, 5), 3)};
+    std::vector<uint32_t> offsets;
+    const FusionProblem p = buildProblem(scans, offsets);
+    FaceFrames frames;
+    frames.build(p);
+    HalfedgeMesh whole;
+    const ScanChecks one = checkScans(scans, p, frames, o, &whole);
+    const ScanChecks each = checkScans(scans, p, frames, o);
+    EXPECT_EQ(one.refusing, each.refusing);
+    EXPECT_EQ(each.refusing, with_bad ? std::vector<uint32_t>{1} : std::vector<uint32_t>{});
+    if (with_bad) continue;
+    EXPECT_EQ(whole.faceCount(), p.faceCount());
+    EXPECT_EQ(one.border_halfedges, each.border_halfedges);
+    EXPECT_EQ(one.border_halfedges, 2u * (2 * 4 + 2) + (2 * 5 + 2));  // a strip of n: 2n + 2
+    ASSERT_EQ(each.ring_quality.size(), p.faceCount());
+    EXPECT_EQ(one.ring_quality, each.ring_quality);
+    std::set<int64_t> distinct(each.ring_quality.begin(), each.ring_quality.end());
+    EXPECT_GT(distinct.size(), p.faceCount() / 2);
+  }
+}
+
 TEST(Merge, LadderAcrossAGapIsClosedWithSeedsAndStitches) {
   // A: [0,4] x [0,1]; B: [0,4] x [1.5,2.5]; gap 0.5 between y = 1 and y = 1.5. Every top
   // vertex of A and the vertex right above it in B are mutual nearest: 5 seeds. The four
