@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 
 namespace meshfuse {
 
@@ -95,12 +94,7 @@ void sortByPriority(std::vector<PriorityEntry>& entries, const FusionProblem& p,
     size_t j = i + 1;
     while (j < m && entries[j].key == entries[i].key) ++j;  // (not the qualities: read at random)
     if (j - i > 1) {
-      // The quality back from the key.
-      constexpr uint64_t kSign = uint64_t{1} << 63;
-      const uint64_t ascending = ~entries[i].key;
-      const uint64_t u = (ascending & kSign) ? (ascending & ~kSign) : ~ascending;
-      double q;
-      std::memcpy(&q, &u, sizeof q);
+      const double q = priorityEntryQuality(entries[i].key);
       keys.resize(j - i);
       for (size_t k = i; k < j; ++k) keys[k - i] = priorityKey(p, frames, q, entries[k].face);
       std::sort(keys.begin(), keys.end());

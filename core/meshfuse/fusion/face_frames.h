@@ -96,6 +96,15 @@ inline PriorityEntry priorityEntry(double quality, uint32_t face) {
   const uint64_t ascending = (u & kSign) ? ~u : (u | kSign);
   return {~ascending, face};
 }
+// The quality back from an entry's key (-0.0 as 0.0).
+inline double priorityEntryQuality(uint64_t key) {
+  constexpr uint64_t kSign = uint64_t{1} << 63;
+  const uint64_t ascending = ~key;
+  const uint64_t u = (ascending & kSign) ? (ascending & ~kSign) : ~ascending;
+  double q;
+  std::memcpy(&q, &u, sizeof q);
+  return q;
+}
 // Sorts the entries into priority order, in place.
 void sortByPriority(std::vector<PriorityEntry>& entries, const FusionProblem& problem,
                     const FaceFrames& frames);

@@ -78,6 +78,16 @@ ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& p
                       const FaceFrames& frames, const FusionOptions& options, HalfedgeMesh* whole) {
   ScanChecks out;
   const bool rings = options.quality_rings > 0;
+  // The ring-averaged qualities of `faces` (problem faces first_face.. in order, with the
+  // vertex ids of `mesh`).
+  auto ringQualities = [&](const HalfedgeMesh& mesh, const std::vector<Triangle>& faces,
+                           uint32_t first_face) {
+    std::vector<int64_t> q(faces.size());
+    for (uint32_t f = 0; f < faces.size(); ++f)
+      q[f] = std::llround(rawFaceQuality(problem, frames, first_face + f, options.quality) *
+                          kQualityScale);
+    return ringAveraged(mesh, faces, std::move(q), options.quality_rings);
+  };
   if (whole) {
     // All scans in one mesh (face ids = face indices), kept for reduce.
     whole->reset(problem.vertexCount());
@@ -94,17 +104,13 @@ ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& p
     out.border_halfedges = whole->borderHalfedgeCount();
     if (rings) {
       const auto t = std::chrono::steady_clock::now();
-      std::vector<int64_t> q(problem.faceCount());
-      for (uint32_t f = 0; f < problem.faceCount(); ++f)
-        q[f] = std::llround(rawFaceQuality(problem, frames, f, options.quality) * kQualityScale);
-      out.ring_quality = ringAveraged(*whole, problem.faces, std::move(q), options.quality_rings);
+      out.ring_quality = ringQualities(*whole, problem.faces, 0);
       out.seconds_quality = secondsSince(t);
     }
     return out;
   }
   if (rings) reserveHuge(out.ring_quality, problem.faceCount());
   HalfedgeMesh mesh;
-  std::vector<int64_t> q;
   uint32_t first_face = 0;  // the scan's first problem face
   for (size_t s = 0; s < scans.size(); ++s) {
     const std::vector<Triangle>& faces = scans[s].triangles;
@@ -119,11 +125,7 @@ ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& p
       out.border_halfedges += mesh.borderHalfedgeCount();
       if (rings) {
         const auto t = std::chrono::steady_clock::now();
-        q.resize(faces.size());
-        for (uint32_t f = 0; f < faces.size(); ++f)
-          q[f] = std::llround(rawFaceQuality(problem, frames, first_face + f, options.quality) *
-                              kQualityScale);
-        q = ringAveraged(mesh, faces, std::move(q), options.quality_rings);
+        const std::vector<int64_t> q = ringQualities(mesh, faces, first_face);
         out.ring_quality.insert(out.ring_quality.end(), q.begin(), q.end());
         out.seconds_quality += secondsSince(t);
       }
@@ -132,6 +134,19 @@ ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& p
   }
   if (!out.refusing.empty()) out.ring_quality.clear();
   return out;
+}
+
+void buildKeptFaceGrid(BoxGrid& grid, const FusionProblem& problem, const FaceFrames& frames,
+                       const std::vector<FaceFate>& fate, double cell) {
+  std::vector<uint32_t> kept_ids, kept_scans;
+  for (uint32_t f = 0; f < problem.faceCount(); ++f)
+    if (fate[f] == FaceFate::kKept) {
+      kept_ids.push_back(f);
+      kept_scans.push_back(problem.face_scan[f]);
+    }
+  grid.buildWith(
+      static_cast<uint32_t>(kept_ids.size()),
+      [&](uint32_t i) { return frames.box(problem, kept_ids[i]); }, kept_scans, cell, kept_ids);
 }
 
 FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets) {
@@ -255,16 +270,7 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
 
   if (progress) progress->beginPhase("merge", 0);
   t0 = std::chrono::steady_clock::now();
-  // Merge sees only the kept faces (and adds what it creates): a fresh grid.
-  std::vector<uint32_t> kept_ids, kept_scans;
-  for (uint32_t f = 0; f < problem.faceCount(); ++f)
-    if (red.fate[f] == FaceFate::kKept) {
-      kept_ids.push_back(f);
-      kept_scans.push_back(problem.face_scan[f]);
-    }
-  grid.buildWith(
-      static_cast<uint32_t>(kept_ids.size()),
-      [&](uint32_t i) { return frames.box(problem, kept_ids[i]); }, kept_scans, cell, kept_ids);
+  buildKeptFaceGrid(grid, problem, frames, red.fate, cell);
   run.merge = mergeBorders(problem, frames, grid, mesh, red.fate, options);
   const MergeResult& mer = run.merge;
   report.seconds_merge = secondsSince(t0);

@@ -86,6 +86,11 @@ struct ScanChecks {
   std::vector<int64_t> ring_quality;  // per problem face; empty without rings
   double seconds_quality = 0;         // of the above (reduce's work, done here)
 };
+// The grid merge queries: the faces reduce kept (item ids = face indices, tags = scans), built
+// in `grid`'s memory.
+void buildKeptFaceGrid(BoxGrid& grid, const FusionProblem& problem, const FaceFrames& frames,
+                       const std::vector<FaceFate>& fate, double cell);
+
 // Up to this many faces, fusion keeps the half-edge mesh of all of them for reduce, which
 // removes the faces it deletes (cheaper than building the kept faces' mesh anew when most
 // faces are kept, as in the split bunny: its reduce 3 ms faster). Above, each scan's mesh is

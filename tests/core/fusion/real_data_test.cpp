@@ -148,15 +148,7 @@ TEST(BunnySplit, BothWaysToTheKeptFacesMeshFuseTheSame) {
       ASSERT_TRUE(mesh.validate().isOk()) << mesh.validate().message();
       for (uint32_t f = 0; f < p.faceCount(); ++f)
         ASSERT_EQ(mesh.isDeleted(FaceId(f)), red.fate[f] != FaceFate::kKept) << "face " << f;
-      std::vector<uint32_t> ids, tags;
-      for (uint32_t f = 0; f < p.faceCount(); ++f)
-        if (red.fate[f] == FaceFate::kKept) {
-          ids.push_back(f);
-          tags.push_back(p.face_scan[f]);
-        }
-      grid.buildWith(
-          static_cast<uint32_t>(ids.size()), [&](uint32_t i) { return frames.box(p, ids[i]); },
-          tags, cell, ids);
+      buildKeptFaceGrid(grid, p, frames, red.fate, cell);
       const MergeResult mer = mergeBorders(p, frames, grid, mesh, red.fate, o);
       ASSERT_TRUE(mesh.validate().isOk()) << mesh.validate().message();
       fates[whole] = red.fate;
