@@ -13,7 +13,8 @@
 // No separate arena for blocks over 8 MiB (oversize_threshold:0): jemalloc's default puts them
 // in an arena of their own, so the memory of a freed big block (the reduce grid's entries) was
 // never reused for the smaller blocks allocated after it (the kept faces' half-edge mesh) and
-// those were first touched afresh: peak RSS of the 10 bunny scans 142 -> 125 MB.
+// those were first touched afresh: peak RSS of the 10 bunny scans 145 -> 123 MB
+// (/usr/bin/time).
 // MALLOC_CONF in the environment still overrides these.
 extern "C" {
 // NOLINTNEXTLINE: the name and type are jemalloc's.

@@ -95,7 +95,7 @@ void buildKeptFaceGrid(BoxGrid& grid, const FusionProblem& problem, const FaceFr
 // removes the faces it deletes (cheaper than building the kept faces' mesh anew when most
 // faces are kept, as in the split bunny: its reduce 3 ms faster). Above, each scan's mesh is
 // built in turn and reduce builds the kept faces' mesh: the whole mesh would be memory first
-// touched (44 MB on the 10 bunny scans), and there most faces go.
+// touched (about 38 MB on the 10 bunny scans: 16 bytes a halfedge), and there most faces go.
 inline constexpr uint32_t kWholeMeshFaces = 1u << 18;
 ScanChecks checkScans(const std::vector<ScanMesh>& scans, const FusionProblem& problem,
                       const FaceFrames& frames, const FusionOptions& options,

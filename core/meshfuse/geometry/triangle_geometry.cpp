@@ -301,8 +301,8 @@ bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r) {
     }
   // Then separating axes, cheapest first. The direction between the closest corners separates
   // the pairs whose closest features are two corners (side by side on one surface, apart
-  // diagonally), which no plane or edge normal does: on the 10 bunny scans it rejects 647 k of
-  // the 1.22 M pairs tested here, and leaves 22 k (not 173 k) for the exact distances below.
+  // diagonally), which no plane or edge normal does; on the 10 bunny scans most of the pairs
+  // that reached the exact distances below before it now stop here.
   if (beyondAlong(sv, tv, tv[ct] - sv[cs], r)) return false;
   if (beyondPlane(s, t, r) || beyondPlane(t, s, r)) return false;
   if (beyondAnEdge(s, t, r) || beyondAnEdge(t, s, r)) return false;
