@@ -164,6 +164,34 @@ class ValueSource {
     skipSpace();
     return tok_ >= cur_.size();
   }
+  // Ascii: if the next line is a range-grid cell in its usual form - "0", or "1" and a vertex
+  // index below `limit` that fits `index_type`, white space around the values allowed - moves
+  // past it and returns its count (the index in `index`); otherwise changes nothing and
+  // returns -1 (the general path reads the line, and reports what is wrong with it). These
+  // lines are most of a Stanford scan's; this reads them without the per-value work.
+  int simpleCellLine(ScalarType index_type, uint64_t limit, uint32_t& index) {
+    const char* p = data_.data() + pos_;
+    const char* const end = data_.data() + data_.size();
+    auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r'; };
+    while (p < end && blank(*p)) ++p;
+    if (p == end || (*p != '0' && *p != '1')) return -1;
+    const int count = *p++ - '0';
+    if (p < end && !blank(*p) && *p != '\n') return -1;
+    if (count == 1) {
+      while (p < end && blank(*p)) ++p;
+      const char* digits = p;
+      uint64_t v = 0;
+      while (p < end && *p >= '0' && *p <= '9' && p - digits < 10) v = v * 10 + (*p++ - '0');
+      if (p == digits || (p < end && !blank(*p) && *p != '\n')) return -1;
+      if (v >= limit || !fitsInteger(index_type, static_cast<int64_t>(v))) return -1;
+      index = static_cast<uint32_t>(v);
+    }
+    while (p < end && blank(*p)) ++p;
+    if (p < end && *p != '\n') return -1;
+    pos_ = static_cast<size_t>(p - data_.data()) + 1;
+    ++line_;
+    return count;
+  }
   size_t line() const { return line_; }
   bool atEnd() const { return pos_ >= data_.size(); }
   size_t size() const { return data_.size(); }
@@ -598,7 +626,19 @@ class PlyParser {
     g.rows = static_cast<uint32_t>(*h_.num_rows);
     g.cell_vertex.assign(e.count, kNoIndex);
     std::vector<uint8_t> used(mesh_.positions.size(), 0);
+    const bool ascii = !src_.binary() && !isFloating(e.properties[0].type);
     for (uint64_t i = 0; i < e.count; ++i) {
+      uint32_t v = 0;
+      const int simple =
+          ascii ? src_.simpleCellLine(e.properties[0].type, mesh_.positions.size(), v) : -1;
+      if (simple == 0) continue;
+      if (simple == 1) {
+        if (used[v])
+          return where(e, i, "vertex " + std::to_string(v) + " is in two range_grid cells");
+        used[v] = 1;
+        g.cell_vertex[i] = v;
+        continue;
+      }
       MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
       MESHFUSE_RETURN_IF_ERROR(readIndexList(e, i, e.properties[0]));
       if (poly_.size() > 1) return where(e, i, "range_grid cell holds more than one vertex");

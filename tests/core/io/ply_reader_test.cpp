@@ -373,6 +373,53 @@ TEST(PlyReader, RangeGridCellsAreRowMajor) {
   }
 }
 
+// Ascii cells take a short path when they are "0" or "1 index" (most of a Stanford scan's
+// lines); every other spelling the general path accepts must read the same, and every error
+// must still be found, with its line.
+TEST(PlyReader, AsciiRangeGridCellsReadTheSameInEverySpelling) {
+  auto grid = [](const std::string& index_type, const std::string& cells, int n) {
+    return "ply\nformat ascii 1.0\nobj_info num_cols " + std::to_string(n) +
+           "\nobj_info num_rows 1\nelement vertex 4\nproperty float x\nproperty float y\n"
+           "property float z\nelement range_grid " +
+           std::to_string(n) + "\nproperty list uchar " + index_type +
+           " vertex_indices\nend_header\n"
+           "0 0 0\n1 0 0\n0 1 0\n1 1 0\n" +
+           cells;
+  };
+  // Short-path forms, general-path forms (a sign, a blank line, a count of 01), line ends.
+  const std::string cells = "0\n \t0 \r\n1 2\n1\t003\r\n+1 0\n\n1 +1\n01 1\n";
+  for (const std::string type : {"int", "uint", "uchar", "short"}) {
+    SCOPED_TRACE(type);
+    // Cell 6 and 7 would both hold vertex 1: the last two lines are tried one at a time.
+    const ScanMesh m = mustParse(grid(type, cells.substr(0, cells.rfind("01 1")), 6));
+    ASSERT_TRUE(m.grid.has_value());
+    EXPECT_EQ(m.grid->cell_vertex, (std::vector<uint32_t>{kNoIndex, kNoIndex, 2, 3, 0, 1}));
+    const ScanMesh m2 = mustParse(grid(type, "0\n0\n0\n0\n0\n01 1\n", 6));
+    ASSERT_TRUE(m2.grid.has_value());
+    EXPECT_EQ(m2.grid->cell_vertex[5], 1u);
+  }
+  struct Bad {
+    std::string cells;
+    std::vector<std::string> want;
+  };
+  const Bad bad[] = {
+      {"0\n1 4\n", {"vertex index 4 out of range (4 vertices)", "line 17"}},
+      {"1 3\n1 3\n", {"vertex 3 is in two range_grid cells", "line 17"}},
+      {"0\n1\n", {"too few values on the line", "line 17"}},
+      {"0 0\n0\n", {"more values than the header's properties", "line 16"}},
+      {"1 99999999999\n0\n", {"bad int value '99999999999'", "line 16"}},
+      {"0\n", {"truncated", "range_grid"}},
+  };
+  for (const Bad& b : bad) {
+    SCOPED_TRACE(b.cells);
+    const std::string msg = parseError(grid("int", b.cells, 2));
+    for (const std::string& w : b.want) EXPECT_NE(msg.find(w), std::string::npos) << msg;
+  }
+  // An index the index type cannot hold goes the general way, which refuses it.
+  const std::string msg = parseError(grid("uchar", "0\n1 300\n", 2));
+  EXPECT_NE(msg.find("line 17: bad uchar value '300'"), std::string::npos) << msg;
+}
+
 // ---- elements the reader does not know, line ends, signs -----------------------------------
 
 TEST(PlyReader, UnknownElementsAreSkippedWhereverTheyAre) {
