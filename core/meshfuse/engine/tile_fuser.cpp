@@ -493,20 +493,55 @@ class TileFuser {
       trusted = true;
       return Status::ok();
     }
+    // A run's vertex v as loaded, and the tile owning a triangle of the run.
+    auto vertexIn = [&](const FusionRun& r, uint32_t v) -> const VertexRef& {
+      const uint32_t k = r.problem.vertex_scan[v];
+      return sub.vertex_of[k][v - r.offsets[k]];
+    };
+    auto tileIn = [&](const FusionRun& r, const Triangle& t) {
+      const auto corner = [&](uint32_t v) {
+        return std::pair{vertexIn(r, v).rec->gid, r.problem.positions[v]};
+      };
+      return ownedBy({corner(t[0]), corner(t[1]), corner(t[2])});
+    };
+    // Reduce's decisions are checked between reduce and merge: a tile to be fused again with
+    // more halo skips its merge.
+    std::vector<uint8_t> owned;
+    auto checkReduce = [&](const FusionRun& r) {
+      const FusionProblem& p = r.problem;
+      auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(r, v); };
+      // Vertices all of whose faces are loaded.
+      std::vector<uint8_t> vertex_complete(p.vertexCount(), 0);
+      {
+        std::vector<uint32_t> loaded_degree(p.vertexCount(), 0);
+        for (const Triangle& t : p.faces)
+          for (uint32_t v : t) ++loaded_degree[v];
+        for (uint32_t v = 0; v < p.vertexCount(); ++v)
+          vertex_complete[v] = loaded_degree[v] == ref(v).rec->degree;
+      }
+      owned.assign(p.faceCount(), 0);
+      std::vector<uint8_t> checked(p.faceCount(), 0);
+      {
+        std::vector<uint8_t> near_owned(p.vertexCount(), 0);
+        for (uint32_t f = 0; f < p.faceCount(); ++f) {
+          owned[f] = tileIn(r, p.faces[f]) == morton;
+          if (owned[f])
+            for (uint32_t v : p.faces[f]) near_owned[v] = 1;
+        }
+        for (uint32_t f = 0; f < p.faceCount(); ++f)
+          for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
+      }
+      trusted = decisionsTrusted(r, region, vertex_complete, checked);
+      return trusted;
+    };
     FuseReport report;
-    auto run = runFusion(sub.scans, c_.options, report);
+    auto run = runFusion(sub.scans, c_.options, report, nullptr, checkReduce);
     if (!run.isOk()) return run.status();
+    if (!trusted) return Status::ok();
     const FusionProblem& p = run->problem;
-    auto ref = [&](uint32_t v) -> const VertexRef& {
-      const uint32_t k = p.vertex_scan[v];
-      return sub.vertex_of[k][v - run->offsets[k]];
-    };
+    auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(*run, v); };
     auto gid = [&](uint32_t v) { return ref(v).rec->gid; };
-    auto tileOfTriangle = [&](const Triangle& t) {
-      return ownedBy({std::pair{gid(t[0]), p.positions[t[0]]},
-                      std::pair{gid(t[1]), p.positions[t[1]]},
-                      std::pair{gid(t[2]), p.positions[t[2]]}});
-    };
+    auto tileOfTriangle = [&](const Triangle& t) { return tileIn(*run, t); };
     // A created triangle whose owner point lies in a tile without input faces (a tile inside
     // a gap) goes to the tile owning the first input face of its vertex of smallest id.
     auto ownedCreated = [&](const Triangle& t) {
@@ -517,28 +552,6 @@ class TileFuser {
         if (gid(v) < gid(first)) first = v;
       return ref(first).rec->first_tile == morton;
     };
-    // Vertices all of whose faces are loaded.
-    std::vector<uint8_t> vertex_complete(p.vertexCount(), 0);
-    {
-      std::vector<uint32_t> loaded_degree(p.vertexCount(), 0);
-      for (const Triangle& t : p.faces)
-        for (uint32_t v : t) ++loaded_degree[v];
-      for (uint32_t v = 0; v < p.vertexCount(); ++v)
-        vertex_complete[v] = loaded_degree[v] == ref(v).rec->degree;
-    }
-    std::vector<uint8_t> owned(p.faceCount(), 0), checked(p.faceCount(), 0);
-    {
-      std::vector<uint8_t> near_owned(p.vertexCount(), 0);
-      for (uint32_t f = 0; f < p.faceCount(); ++f) {
-        owned[f] = tileOfTriangle(p.faces[f]) == morton;
-        if (owned[f])
-          for (uint32_t v : p.faces[f]) near_owned[v] = 1;
-      }
-      for (uint32_t f = 0; f < p.faceCount(); ++f)
-        for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
-    }
-    trusted = decisionsTrusted(*run, region, vertex_complete, checked);
-    if (!trusted) return Status::ok();
 
     for (uint32_t f = 0; f < p.faceCount(); ++f) {
       if (run->reduce.fate[f] != FaceFate::kKept || !owned[f]) continue;

@@ -192,7 +192,8 @@ Result<std::vector<FusedFace>> fuseScans(std::vector<ScanMesh>& scans, const Fus
 }
 
 Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& options,
-                            FuseReport& report, ProgressSink* progress) {
+                            FuseReport& report, ProgressSink* progress,
+                            const BeforeMerge& before_merge) {
   if (scans.empty()) return Status::invalid("no inputs");
   if (!(options.min_gap >= 0) || !(options.max_gap > 0))
     return Status::invalid("--min-gap must be >= 0 and --max-gap > 0");
@@ -268,6 +269,7 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   report.seconds_decide = red.seconds_decide;
   report.seconds_repair = red.seconds_repair;
 
+  if (before_merge && !before_merge(run)) return run;
   if (progress) progress->beginPhase("merge", 0);
   t0 = std::chrono::steady_clock::now();
   buildKeptFaceGrid(grid, problem, frames, red.fate, cell);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -117,7 +118,12 @@ struct FusionRun {
   // The fused faces with global ids, as fuseScans returns them.
   std::vector<FusedFace> fused() const;
 };
+// before_merge, if given, is called between reduce and merge: returning false ends the run
+// there (no merge; the report's merge and per-input counts are left out). The tiled engine
+// checks reduce's decisions there and skips the merge of a tile it must fuse again anyway.
+using BeforeMerge = std::function<bool(const FusionRun& run)>;
 Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& options,
-                            FuseReport& report, ProgressSink* progress = nullptr);
+                            FuseReport& report, ProgressSink* progress = nullptr,
+                            const BeforeMerge& before_merge = {});
 
 }  // namespace meshfuse
