@@ -402,7 +402,7 @@ class TileFuser {
       if (attempt >= c_.tiled.max_halo_doublings) {
         out.status = Status::internal(
             "tile " + std::to_string(coord.x) + "," + std::to_string(coord.y) + "," +
-            std::to_string(coord.z) + ": a reduce decision depends on faces farther than " +
+            std::to_string(coord.z) + ": a reduce or merge decision depends on faces farther than " +
             std::to_string(halo) + " m; allow more halo doublings or give a wider --halo");
         return out;
       }
@@ -505,9 +505,10 @@ class TileFuser {
       return ownedBy({corner(t[0]), corner(t[1]), corner(t[2])});
     };
     // Reduce's decisions are checked between reduce and merge: a tile to be fused again with
-    // more halo skips its merge.
+    // more halo skips its merge. Merge is told where the loaded faces end (MergeBounds).
     std::vector<uint8_t> owned;
-    auto checkReduce = [&](const FusionRun& r) {
+    MergeBounds bounds;
+    auto checkReduce = [&](const FusionRun& r, const MergeBounds*& merge_bounds) {
       const FusionProblem& p = r.problem;
       auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(r, v); };
       // Vertices all of whose faces are loaded.
@@ -532,6 +533,11 @@ class TileFuser {
           for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
       }
       trusted = decisionsTrusted(r, region, vertex_complete, checked);
+      if (trusted) {
+        bounds.region = region;
+        bounds.reach = mergeReach(p, c_.options);
+        merge_bounds = &bounds;
+      }
       return trusted;
     };
     FuseReport report;
@@ -552,6 +558,14 @@ class TileFuser {
         if (gid(v) < gid(first)) first = v;
       return ref(first).rec->first_tile == morton;
     };
+
+    // A created triangle this tile owns whose seed placement or walk came near the edge of the
+    // loaded faces (MergeBounds): the walk may have needed more than the halo holds.
+    for (size_t i = 0; i < run->merge.created.size(); ++i)
+      if (run->merge.near_edge[i] && ownedCreated(run->merge.created[i])) {
+        trusted = false;
+        return Status::ok();
+      }
 
     for (uint32_t f = 0; f < p.faceCount(); ++f) {
       if (run->reduce.fate[f] != FaceFate::kKept || !owned[f]) continue;

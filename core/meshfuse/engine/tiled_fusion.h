@@ -8,8 +8,12 @@
 // the decisions that depend on them (see decisionsTrusted in the .cpp). If a kept decision is
 // tainted, the tile is fused again with twice the halo.
 //
-// Merge runs on core + halo too; it matches the in-core merge where a walk between two seeds
-// stays inside the halo (see README for the measured difference).
+// Merge runs on core + halo too. A tile also refuses its merge, and is fused again with twice
+// the halo, if a triangle it owns was made by a seed placement or walk that came near the edge
+// of the loaded faces (within merge's reach of it: MergeBounds in fusion/merge_borders.h), i.e.
+// a walk that may have needed more than the halo. Not checked: a walk the tile does not see at
+// all reaching into it from outside, and clash tests between one walk's triangles and
+// another's (README, "Tiles").
 #pragma once
 
 #include <cstdint>

@@ -269,11 +269,12 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   report.seconds_decide = red.seconds_decide;
   report.seconds_repair = red.seconds_repair;
 
-  if (before_merge && !before_merge(run)) return run;
+  const MergeBounds* bounds = nullptr;
+  if (before_merge && !before_merge(run, bounds)) return run;
   if (progress) progress->beginPhase("merge", 0);
   t0 = std::chrono::steady_clock::now();
   buildKeptFaceGrid(grid, problem, frames, red.fate, cell);
-  run.merge = mergeBorders(problem, frames, grid, mesh, red.fate, options);
+  run.merge = mergeBorders(problem, frames, grid, mesh, red.fate, options, bounds);
   const MergeResult& mer = run.merge;
   report.seconds_merge = secondsSince(t0);
   if (progress) progress->endPhase();

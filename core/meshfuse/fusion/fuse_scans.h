@@ -119,9 +119,10 @@ struct FusionRun {
   std::vector<FusedFace> fused() const;
 };
 // before_merge, if given, is called between reduce and merge: returning false ends the run
-// there (no merge; the report's merge and per-input counts are left out). The tiled engine
-// checks reduce's decisions there and skips the merge of a tile it must fuse again anyway.
-using BeforeMerge = std::function<bool(const FusionRun& run)>;
+// there (no merge; the report's merge and per-input counts are left out); it may point
+// `bounds` at MergeBounds for merge. The tiled engine checks reduce's decisions there, and
+// skips the merge of a tile it must fuse again anyway.
+using BeforeMerge = std::function<bool(const FusionRun& run, const MergeBounds*& bounds)>;
 Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& options,
                             FuseReport& report, ProgressSink* progress = nullptr,
                             const BeforeMerge& before_merge = {});

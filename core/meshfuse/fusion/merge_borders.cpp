@@ -27,8 +27,9 @@ constexpr uint32_t kCreatedTag = 0xffffffffu;
 class Merger {
  public:
   Merger(const FusionProblem& p, const FaceFrames& frames, BoxGrid& grid, HalfedgeMesh& mesh,
-         const std::vector<FaceFate>& fate, const FusionOptions& o)
-      : p_(p),
+         const std::vector<FaceFate>& fate, const FusionOptions& o, const MergeBounds* bounds)
+      : bounds_(bounds),
+        p_(p),
         frames_(frames),
         grid_(grid),
         mesh_(mesh),
@@ -49,6 +50,7 @@ class Merger {
     };
     findBorderVertices();
     r_.border_edges_before = countBorderEdges();
+    if (bounds_) findEdgeVertices();
     lap(r_.seconds_setup);
     auto seeds = findSeeds();
     r_.seed_pairs = seeds.size();
@@ -63,7 +65,7 @@ class Merger {
       HalfedgeId hs[3] = {h0, mesh_.next(h0), mesh_.next(mesh_.next(h0))};
       for (HalfedgeId h : hs) {
         const HalfedgeId out = HalfedgeMesh::twin(h);
-        if (mesh_.isBorder(out)) walk(out);
+        if (mesh_.isBorder(out)) walk(out, bounds_ && created_edge_[f.index - n_input_]);
       }
     }
     lap(r_.seconds_stitch);
@@ -74,6 +76,7 @@ class Merger {
       r_.created.push_back(created_[i]);
       r_.kind.push_back(created_kind_[i]);
       (created_kind_[i] == CreatedKind::kSeed ? r_.seeds : r_.stitched)++;
+      if (bounds_) r_.near_edge.push_back(created_edge_[i]);
     }
     r_.border_edges_after = countBorderEdges();
     return std::move(r_);
@@ -282,6 +285,7 @@ class Merger {
     const uint32_t idx = static_cast<uint32_t>(created_.size());
     created_.push_back({a.index, b.index, c.index});
     created_kind_.push_back(kind);
+    if (bounds_) created_edge_.push_back(0);
     const Vec3 &pa = pos(a), &pb = pos(b), &pc = pos(c);
     grid_.insert(n_input_ + idx, triangleBox(pa, pb, pc), kCreatedTag);
     return res.face;
@@ -304,15 +308,23 @@ class Merger {
       }
     }
     if (best < 0) return FaceId();
-    return addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
+    const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
+    if (bounds_ && f.valid())
+      for (const VertexId v : {x, y, nx, px, ny, py}) created_edge_.back() |= edge_[v.index];
+    return f;
   }
 
-  void walk(HalfedgeId h) {
+  // near_edge: the walk's seed triangle used a vertex near the bounds' edge (then so does
+  // every triangle of the walk).
+  void walk(HalfedgeId h, bool near_edge) {
     while (mesh_.isBorder(h)) {
       const VertexId s = mesh_.tail(h), t = mesh_.head(h);
       if (scan(s) == scan(t)) return;
       const HalfedgeId hn = mesh_.next(h), hp = mesh_.prev(h);
       const VertexId w = mesh_.head(hn), w2 = mesh_.tail(hp);
+      if (bounds_)
+        near_edge =
+            near_edge || edge_[s.index] || edge_[t.index] || edge_[w.index] || edge_[w2.index];
       double qa = -1, qb = -1;
       const bool a_ok = w != s && evaluate(s, t, w, qa);
       const bool b_ok = w2 != t && w2 != w && evaluate(w2, s, t, qb);
@@ -324,6 +336,7 @@ class Merger {
         if (!addCreated(w2, s, t, CreatedKind::kStitch).valid()) return;
         h = mesh_.findHalfedge(w2, t);
       }
+      if (near_edge) created_edge_.back() = 1;
       if (!h.valid()) return;
     }
   }
@@ -381,6 +394,21 @@ class Merger {
     }
   }
 
+  // edge_[v]: v's reach leaves the bounds' region.
+  void findEdgeVertices() {
+    edge_.assign(p_.vertexCount(), 0);
+    const Aabb& region = bounds_->region;
+    for (uint32_t v = 0; v < p_.vertexCount(); ++v) {
+      const Vec3& q = p_.positions[v];
+      const double r = bounds_->reach[v];
+      for (int a = 0; a < 3; ++a)
+        if (q[a] - r < region.lo[a] || q[a] + r > region.hi[a]) edge_[v] = 1;
+    }
+  }
+
+  const MergeBounds* bounds_;
+  std::vector<uint8_t> edge_;          // per vertex (with bounds)
+  std::vector<uint8_t> created_edge_;  // per created_ (with bounds)
   const FusionProblem& p_;
   const FaceFrames& frames_;
   BoxGrid& grid_;
@@ -405,9 +433,24 @@ class Merger {
 
 MergeResult mergeBorders(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
                          HalfedgeMesh& mesh, const std::vector<FaceFate>& fate,
-                         const FusionOptions& options) {
-  Merger m(problem, frames, grid, mesh, fate, options);
+                         const FusionOptions& options, const MergeBounds* bounds) {
+  Merger m(problem, frames, grid, mesh, fate, options, bounds);
   return m.run();
+}
+
+std::vector<double> mergeReach(const FusionProblem& problem, const FusionOptions& options) {
+  std::vector<double> longest2(problem.vertexCount(), options.max_gap * options.max_gap);
+  for (const Triangle& t : problem.faces)
+    for (int i = 0; i < 3; ++i) {
+      const uint32_t a = t[i], b = t[(i + 1) % 3];
+      const double d2 = squaredDistance(problem.positions[a], problem.positions[b]);
+      longest2[a] = std::max(longest2[a], d2);
+      longest2[b] = std::max(longest2[b], d2);
+    }
+  std::vector<double> reach(problem.vertexCount());
+  for (size_t v = 0; v < reach.size(); ++v)
+    reach[v] = (std::sqrt(longest2[v]) + std::sqrt(3.0) * options.min_gap) * (1 + 1e-9) + 1e-12;
+  return reach;
 }
 
 }  // namespace meshfuse

@@ -44,17 +44,37 @@ struct MergeResult {
   uint64_t removed_bow_tie = 0;      // created triangles removed by the final repair
   uint64_t border_edges_before = 0, border_edges_after = 0;
   uint64_t candidates_tested = 0;
+  // With MergeBounds, per created triangle: whether the seed placement or walk that made it
+  // used, up to and including it, a vertex whose reach leaves the bounds' region.
+  std::vector<uint8_t> near_edge;
   // Seconds spent: collecting border vertices, finding seeds, placing seeds and stitching,
   // removing bow-ties.
   double seconds_setup = 0, seconds_seeds = 0, seconds_stitch = 0, seconds_repair = 0;
 };
 
+// For a merge run on a piece of a larger job (a tile and its halo): the space in which the
+// piece has every face (every face meeting it), and how far merge looks around each vertex it
+// uses as a corner (mergeReach). A created triangle whose seed placement or walk, up to that
+// triangle, used a vertex whose reach leaves the space may differ from the whole job's (the
+// walk there may have needed more than the piece holds); MergeResult::near_edge says which.
+// (Not followed: a walk the piece does not see at all, and clash tests between one walk's
+// triangles and another's: see the README, "Tiles".)
+struct MergeBounds {
+  Aabb region;
+  std::vector<double> reach;  // per vertex
+};
+// How far merge looks around a vertex v it uses as a corner: max(maxGap, the longest edge at
+// v) - a candidate's other corners lie within that of v, its edges at v being edges of the
+// mesh or new ones of at most maxGap - plus the sqrt(3) minGap its clash test looks across, and
+// a little for rounding.
+std::vector<double> mergeReach(const FusionProblem& problem, const FusionOptions& options);
+
 // grid: over the kept input faces (tag = scan, id = face index); merge adds the faces it
 // creates to it. mesh: the reduced half-edge mesh (face ids = face indices); merge adds the
 // faces it creates (ids from problem.faceCount() on, in creation order) and removes those its
-// final repair drops.
+// final repair drops. bounds: see MergeBounds (nullptr: a whole job).
 MergeResult mergeBorders(const FusionProblem& problem, const FaceFrames& frames, BoxGrid& grid,
                          HalfedgeMesh& mesh, const std::vector<FaceFate>& fate,
-                         const FusionOptions& options);
+                         const FusionOptions& options, const MergeBounds* bounds = nullptr);
 
 }  // namespace meshfuse

@@ -51,7 +51,7 @@ struct Comparison {
 };
 
 // Fuses in core and in tiles; reduce must agree exactly, merge within `created_tolerance`
-// (fraction of the in-core created triangles differing).
+// (fraction of the in-core created triangles differing; every test here asks for 0).
 Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOptions& o,
                               const TiledOptions& t, double created_tolerance) {
   std::vector<ScanMesh> a = scans, b = scans;
@@ -117,7 +117,7 @@ TEST(TiledFusion, BunnySplitMatchesInCoreForTileSizesAndThreads) {
     t.halo = c.halo;
     t.threads = c.threads;
     expectSameAsInCore({c.noisy ? split->bottom_noisy : split->bottom, split->top},
-                       bunnyOptions(c.rule), t, 0.05);
+                       bunnyOptions(c.rule), t, 0);
   }
 }
 
@@ -139,8 +139,21 @@ TEST(TiledFusion, TenBunnyScansMatchInCore) {
     TiledOptions t;
     t.tile_size = 0.05;
     t.threads = threads;
-    expectSameAsInCore(scans, o, t, 0.05);
+    expectSameAsInCore(scans, o, t, 0);
   }
+  // The command line's options (preset tls) with a halo below maxGap: reduce's check passes
+  // for most tiles at 4 mm, and a walk there runs to the halo's edge. Without merge's own
+  // check one tile kept a triangle the in-core run does not create.
+  FusionOptions cli;
+  cli.quality.weights = *qualityPreset("tls");
+  cli.quality.area_edge = cli.max_gap;
+  cli.quality.distance_max = 30;
+  TiledOptions t;
+  t.tile_size = 0.03;
+  t.halo = 0.004;
+  t.threads = 2;
+  const Comparison c = expectSameAsInCore(scans, cli, t, 0);
+  EXPECT_GT(c.report.widened, 0u);
 }
 
 // Two scans of one long strip, 1 mm apart, quality (intensity) falling along it: every
@@ -227,7 +240,7 @@ TEST(TiledFusion, SimulatedHallMatchesInCore) {
     TiledOptions t;
     t.tile_size = tile;
     t.threads = threads;
-    expectSameAsInCore(*scans, o, t, 0.05);
+    expectSameAsInCore(*scans, o, t, 0);
   }
 }
 
