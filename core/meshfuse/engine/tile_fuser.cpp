@@ -402,7 +402,8 @@ class TileFuser {
       if (attempt >= c_.tiled.max_halo_doublings) {
         out.status = Status::internal(
             "tile " + std::to_string(coord.x) + "," + std::to_string(coord.y) + "," +
-            std::to_string(coord.z) + ": a reduce or merge decision depends on faces farther than " +
+            std::to_string(coord.z) +
+            ": a reduce or merge decision depends on faces farther than " +
             std::to_string(halo) + " m; allow more halo doublings or give a wider --halo");
         return out;
       }

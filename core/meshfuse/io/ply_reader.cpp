@@ -626,6 +626,14 @@ class PlyParser {
     g.rows = static_cast<uint32_t>(*h_.num_rows);
     g.cell_vertex.assign(e.count, kNoIndex);
     std::vector<uint8_t> used(mesh_.positions.size(), 0);
+    // Cell i holds vertex v (by either path below).
+    auto place = [&](uint64_t i, uint32_t v) {
+      if (used[v])
+        return where(e, i, "vertex " + std::to_string(v) + " is in two range_grid cells");
+      used[v] = 1;
+      g.cell_vertex[i] = v;
+      return Status::ok();
+    };
     const bool ascii = !src_.binary() && !isFloating(e.properties[0].type);
     for (uint64_t i = 0; i < e.count; ++i) {
       uint32_t v = 0;
@@ -633,21 +641,13 @@ class PlyParser {
           ascii ? src_.simpleCellLine(e.properties[0].type, mesh_.positions.size(), v) : -1;
       if (simple == 0) continue;
       if (simple == 1) {
-        if (used[v])
-          return where(e, i, "vertex " + std::to_string(v) + " is in two range_grid cells");
-        used[v] = 1;
-        g.cell_vertex[i] = v;
+        MESHFUSE_RETURN_IF_ERROR(place(i, v));
         continue;
       }
       MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
       MESHFUSE_RETURN_IF_ERROR(readIndexList(e, i, e.properties[0]));
       if (poly_.size() > 1) return where(e, i, "range_grid cell holds more than one vertex");
-      if (poly_.size() == 1) {
-        if (used[poly_[0]])
-          return where(e, i, "vertex " + std::to_string(poly_[0]) + " is in two range_grid cells");
-        used[poly_[0]] = 1;
-        g.cell_vertex[i] = poly_[0];
-      }
+      if (poly_.size() == 1) MESHFUSE_RETURN_IF_ERROR(place(i, poly_[0]));
       MESHFUSE_RETURN_IF_ERROR(endInstance(e, i));
     }
     mesh_.grid = std::move(g);
