@@ -50,7 +50,7 @@ struct Workload {
 struct CentroidCloud {
   const FusionProblem* problem;
   const FaceFrames* frames;
-  size_t kdtree_get_point_count() const { return frames->face.size(); }
+  size_t kdtree_get_point_count() const { return problem->faces.size(); }
   double kdtree_get_pt(size_t i, size_t d) const {
     return frames->centroid(*problem, static_cast<uint32_t>(i))[static_cast<int>(d)];
   }
@@ -69,9 +69,10 @@ void run(const Workload& w, int repeat) {
   uint64_t triangles = 0;
   for (const auto& s : scans) triangles += s.triangles.size();
   std::vector<uint32_t> offsets;
-  const FusionProblem p = buildProblem(scans, offsets);
+  FusionProblem problem = buildProblem(scans, offsets);
   FaceFrames frames;
-  frames.build(p);
+  frames.build(problem);
+  const FusionProblem& p = problem;
   const double cell = faceGridCell(w.options.min_gap, frames);
   std::vector<Aabb> all_boxes(p.faceCount());
   for (uint32_t f = 0; f < p.faceCount(); ++f) all_boxes[f] = frames.box(p, f);
@@ -156,7 +157,8 @@ void run(const Workload& w, int repeat) {
   });
   CentroidCloud cloud{&p, &frames};
   double max_radius = 0;
-  for (const FaceFrame& fr : frames.face) max_radius = std::max<double>(max_radius, fr.radius);
+  for (uint32_t f = 0; f < p.faceCount(); ++f)
+    max_radius = std::max(max_radius, frames.radius(p, f));
   KdTree* tree = nullptr;
   const double t_kd_build =
       seconds([&] { tree = new KdTree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)); });
@@ -165,7 +167,7 @@ void run(const Workload& w, int repeat) {
     for (uint32_t f : queries) {
       const Aabb q = all_boxes[f].inflated(g);
       // A triangle's box lies within sqrt(3) x its radius of its centroid.
-      const double radius = std::sqrt(3.0) * (g + frames.radius(f) + max_radius);
+      const double radius = std::sqrt(3.0) * (g + frames.radius(p, f) + max_radius);
       const Vec3 centroid = frames.centroid(p, f);
       double c[3] = {centroid.x, centroid.y, centroid.z};
       hits.clear();

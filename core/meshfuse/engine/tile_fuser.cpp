@@ -570,7 +570,7 @@ class TileFuser {
 
     for (uint32_t f = 0; f < p.faceCount(); ++f) {
       if (run->reduce.fate[f] != FaceFate::kKept || !owned[f]) continue;
-      const Triangle& t = p.faces[f];
+      const Triangle t = run->frames.input(p, f);
       out.faces.push_back(
           {{gid(t[0]), gid(t[1]), gid(t[2])}, static_cast<int32_t>(sub.scan_of[p.face_scan[f]])});
       for (uint32_t v : t) corners_.push_back(ref(v));

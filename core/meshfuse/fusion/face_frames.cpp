@@ -14,26 +14,23 @@ Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions
   return {t[k], t[(k + 1) % 3], t[(k + 2) % 3]};
 }
 
-void FaceFrames::build(const FusionProblem& p) {
+void FaceFrames::build(FusionProblem& p) {
   const uint32_t n = p.faceCount();
-  reserveHuge(face, n);
-  face.resize(n);
+  rotation.assign(n, 0);
   double longest2 = 0;
   std::vector<double> sample;
   sample.reserve(std::min<uint32_t>(n, 4096));
   const uint32_t stride = std::max<uint32_t>(1, n / 4096);
   for (uint32_t f = 0; f < n; ++f) {
-    const Triangle t = canonicalRotation(p.faces[f], p.positions);
-    FaceFrame& fr = face[f];
-    fr.canonical = t;
+    Triangle& t = p.faces[f];
+    int k = 0;
+    if (lexLess(p.positions[t[1]], p.positions[t[k]])) k = 1;
+    if (lexLess(p.positions[t[2]], p.positions[t[k]])) k = 2;
+    t = {t[k], t[(k + 1) % 3], t[(k + 2) % 3]};
+    rotation[f] = static_cast<uint8_t>((3 - k) % 3);
     const Vec3& a = p.positions[t[0]];
     const Vec3& b = p.positions[t[1]];
     const Vec3& c = p.positions[t[2]];
-    const Vec3 centroid = faceCentroid({a, b, c});
-    const double r =
-        std::sqrt(std::max({squaredDistance(centroid, a), squaredDistance(centroid, b),
-                            squaredDistance(centroid, c)}));
-    fr.radius = floatAtOrAbove(r);
     const double e =
         std::max({squaredDistance(a, b), squaredDistance(b, c), squaredDistance(c, a)});
     longest2 = std::max(longest2, e);
@@ -68,7 +65,7 @@ PriorityKey priorityKey(const FusionProblem& p, const FaceFrames& frames, double
                         uint32_t f) {
   PriorityKey k;
   k.quality = quality;
-  for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[frames.canonical(f)[v]];
+  for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[p.faces[f][v]];
   std::sort(k.sorted.begin(), k.sorted.end(), lexLess);
   k.scan = p.face_scan[f];
   k.face = f;

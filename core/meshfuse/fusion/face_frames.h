@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -15,50 +16,63 @@
 
 namespace meshfuse {
 
-// One face's frame, four to a cache line: its canonical rotation and a bound on its size. The
-// centroid and normal follow from the corners (FaceFrames::centroid, normal) and are computed
-// where needed rather than stored: 48 bytes more per face would be memory first touched (on the
-// machines measured here a fault costs more than the arithmetic) and a frame per cache line
-// instead of four.
-struct alignas(16) FaceFrame {
-  Triangle canonical;  // the face rotated to canonical order
-  float radius;        // largest distance from the centroid to a vertex, rounded up to a float
-};
-static_assert(sizeof(FaceFrame) == 16);
-
 // A face's centroid and unit normal from its corners in canonical order: the same expressions
 // wherever they are computed, so every caller gets the same bits.
 inline Vec3 faceCentroid(const TriangleRef& t) { return (t.a + t.b + t.c) / 3.0; }
 inline Vec3 faceNormal(const TriangleRef& t) { return triangleNormal(t.a, t.b, t.c); }
+// A bound on a face's size for filters that only skip what is certainly too far, never a
+// decision: the largest distance from the centroid to a corner, rounded up to a float.
+inline float faceRadius(const TriangleRef& t, const Vec3& centroid) {
+  return floatAtOrAbove(std::sqrt(std::max({squaredDistance(centroid, t.a),
+                                            squaredDistance(centroid, t.b),
+                                            squaredDistance(centroid, t.c)})));
+}
 
+// Per-face geometry in canonical order. FaceFrames::build rotates each of the problem's faces
+// to its canonical rotation, in place, and remembers the rotation (one byte a face), so the
+// fused output can write a kept face as its input listed it. Everything else about a face
+// (box, centroid, normal, radius) is computed from its corners where it is needed rather than
+// stored: on the machines measured here memory first touched costs more than the arithmetic
+// (a stored 16-byte frame per face was 12 MB of the 10 bunny scans' run).
 struct FaceFrames {
-  std::vector<FaceFrame> face;
+  // The input face f is its canonical one c started at corner r = rotation[f]:
+  // (c[r], c[r + 1], c[r + 2]). Empty: every face was canonical already.
+  std::vector<uint8_t> rotation;
   double longest_edge = 0;
   double median_edge = 0;  // of a sample; sizes the grid cells only, never a decision
 
-  void build(const FusionProblem& problem);
+  void build(FusionProblem& problem);
   Vec3 centroid(const FusionProblem& p, uint32_t f) const { return faceCentroid(triangle(p, f)); }
   Vec3 normal(const FusionProblem& p, uint32_t f) const { return faceNormal(triangle(p, f)); }
-  // Rounded up: a bound for filters that only skip what is certainly too far, never a decision.
-  double radius(uint32_t f) const { return face[f].radius; }
-  const Triangle& canonical(uint32_t f) const { return face[f].canonical; }
-  Aabb box(const FusionProblem& p, uint32_t f) const {
-    const Triangle& t = face[f].canonical;
+  double radius(const FusionProblem& p, uint32_t f) const {
+    const TriangleRef t = triangle(p, f);
+    return faceRadius(t, faceCentroid(t));
+  }
+  // The face in canonical order (the problem's faces are, once built).
+  static const Triangle& canonical(const FusionProblem& p, uint32_t f) { return p.faces[f]; }
+  // The face as its input listed it (the same winding, maybe another first corner).
+  Triangle input(const FusionProblem& p, uint32_t f) const {
+    const Triangle& c = p.faces[f];
+    const uint32_t r = rotation.empty() ? 0 : rotation[f];
+    return {c[r], c[(r + 1) % 3], c[(r + 2) % 3]};
+  }
+  static Aabb box(const FusionProblem& p, uint32_t f) {
+    const Triangle& t = p.faces[f];
     return triangleBox(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]);
   }
-  TriangleRef triangle(const FusionProblem& p, uint32_t f) const {
-    const Triangle& t = face[f].canonical;
+  static TriangleRef triangle(const FusionProblem& p, uint32_t f) {
+    const Triangle& t = p.faces[f];
     return {p.positions[t[0]], p.positions[t[1]], p.positions[t[2]]};
   }
-  // For a loop over faces in priority order (so every face's frame and corners are cache
-  // misses, the corners waiting on the frame that names them), at its step i: asks for the
-  // frame of order[i + 16] and the corners of order[i + 8], whose frame is in by then.
-  void prefetchAhead(const FusionProblem& p, const std::vector<uint32_t>& order, size_t i) const {
+  // For a loop over faces in priority order (so every face and its corners are cache misses,
+  // the corners waiting on the face that names them), at its step i: asks for the face of
+  // order[i + 16] and the corners of order[i + 8], whose face is in by then.
+  static void prefetchAhead(const FusionProblem& p, const std::vector<uint32_t>& order,
+                            size_t i) {
     constexpr size_t kAhead = 16;
-    if (i + kAhead < order.size()) __builtin_prefetch(&face[order[i + kAhead]]);
+    if (i + kAhead < order.size()) __builtin_prefetch(&p.faces[order[i + kAhead]]);
     if (i + kAhead / 2 < order.size())
-      for (const uint32_t v : face[order[i + kAhead / 2]].canonical)
-        __builtin_prefetch(&p.positions[v]);
+      for (const uint32_t v : p.faces[order[i + kAhead / 2]]) __builtin_prefetch(&p.positions[v]);
   }
 };
 

@@ -317,7 +317,7 @@ std::vector<FusedFace> FusionRun::fused() const {
   };
   for (uint32_t f = 0; f < problem.faceCount(); ++f) {
     if (reduce.fate[f] != FaceFate::kKept) continue;
-    const Triangle& t = problem.faces[f];
+    const Triangle t = frames.input(problem, f);
     out.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, static_cast<int32_t>(problem.face_scan[f])});
   }
   for (const Triangle& t : merge.created) out.push_back({{gid(t[0]), gid(t[1]), gid(t[2])}, -1});

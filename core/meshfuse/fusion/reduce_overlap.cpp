@@ -30,19 +30,28 @@ RedundancyTest::RedundancyTest(const FusionProblem& p, const FaceFrames& f, cons
 
 RedundancyTest::Side RedundancyTest::side(uint32_t f, uint32_t scan_f) const {
   Side s;
-  s.corners = frames->triangle(*problem, f);
+  s.corners = FaceFrames::triangle(*problem, f);
   s.centroid = faceCentroid(s.corners);
   s.normal = faceNormal(s.corners);
-  s.radius = frames->radius(f);
+  s.radius = faceRadius(s.corners, s.centroid);
+  s.inv_radius = s.radius > 0 ? 1 / s.radius : 0;
   s.scan = scan_f;
   return s;
 }
 
 bool RedundancyTest::redundant(const Side& f, uint32_t g, uint32_t scan_g) const {
   if (f.scan == scan_g) return false;
-  const TriangleRef tg = frames->triangle(*problem, g);
+  const TriangleRef tg = FaceFrames::triangle(*problem, g);
   const Vec3 centroid_g = faceCentroid(tg);
-  const double reach = min_gap + f.radius + frames->radius(g);
+  // g's radius bound, without a square root: sqrt(m) <= (m / r + r) / 2 for any r > 0 (the
+  // mean of m / r and r is at least their geometric mean), tight for r close to sqrt(m), as f's
+  // radius usually is to g's. Widened by a millionth: a filter only skips what is certainly
+  // too far, the decisions are the exact tests below.
+  const double m = std::max({squaredDistance(centroid_g, tg.a), squaredDistance(centroid_g, tg.b),
+                             squaredDistance(centroid_g, tg.c)});
+  const double radius_g =
+      (f.inv_radius > 0 ? 0.5 * (m * f.inv_radius + f.radius) : std::sqrt(m)) * (1 + 1e-6);
+  const double reach = min_gap + f.radius + radius_g;
   if (squaredDistance(f.centroid, centroid_g) > reach * reach) return false;
   if (dot(f.normal, faceNormal(tg)) < normal_cos) return false;
   const Sensor& sf = problem->sensors[f.scan];
@@ -101,7 +110,7 @@ std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Tr
 
 double rawFaceQuality(const FusionProblem& p, const FaceFrames& frames, uint32_t f,
                       const QualityOptions& q) {
-  const Triangle& t = frames.canonical(f);
+  const Triangle& t = p.faces[f];  // (canonical)
   return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
                          p.sensing(t[1]), p.sensing(t[2]), q);
 }
@@ -120,12 +129,15 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   // and only saves work: every decision below follows the priority order (sortByPriority).
   std::vector<uint32_t> order;
   order.reserve(n);  // (only the part used is touched)
-  // First from the cells around a corner (one probe for most faces; the other corners lie
-  // within twice the radius of it).
+  // First from the cells around a corner (one probe for most faces): the face's box, grown by
+  // the min gap, lies within that much more than the other corners' offsets from it.
   for (uint32_t f = 0; f < n; ++f) {
     const uint32_t scan = p.face_scan[f];
-    const auto quick = grid.otherTagNearPoint(p.positions[frames.canonical(f)[0]],
-                                              2 * frames.radius(f) + options.min_gap, scan);
+    const TriangleRef t = FaceFrames::triangle(p, f);
+    double extent = 0;
+    for (int a = 0; a < 3; ++a)
+      extent = std::max({extent, std::abs(t.b[a] - t.a[a]), std::abs(t.c[a] - t.a[a])});
+    const auto quick = grid.otherTagNearPoint(t.a, extent + options.min_gap, scan);
     if (quick ? *quick : grid.anyOtherTagNear(frames.box(p, f).inflated(options.min_gap), scan))
       order.push_back(f);
   }
@@ -158,9 +170,9 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   auto settle = [&](uint32_t f) { settled[f >> 6] |= uint64_t{1} << (f & 63); };
   for (uint32_t f : order) settled[f >> 6] &= ~(uint64_t{1} << (f & 63));
   const bool hole_free = options.reduce_rule == ReduceRule::kHoleFree;
-  // A query first collects the unsettled faces it meets, asking for their frames as it goes,
+  // A query first collects the unsettled faces it meets, asking for their corners' ids as it goes,
   // and tests them two queries later: in between, the next query scans the grid and the one
-  // after asks for its faces' corners, so the frames' and corners' cache misses overlap with
+  // after asks for its faces' corners, so the ids' and corners' cache misses overlap with
   // other work instead of stalling the tests. A scan ahead of its face's turn is a guess: the
   // face may be deleted by the tests still pending (then its scan is dropped), and a face it
   // met may be settled by them (then it is skipped), so the tests are exactly those of
@@ -181,14 +193,14 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
         grid.pruneOverlapping(frames.box(p, f).inflated(options.min_gap), p.face_scan[f],
                               [&](BoxGrid::Hit it) {
                                 if (isSettled(it.id)) return false;
-                                __builtin_prefetch(&frames.face[it.id]);
+                                __builtin_prefetch(&p.faces[it.id]);
                                 hits.push_back(it);
                                 return true;
                               });
     }
     if (i >= 1 && i - 1 < order.size() && scanned[(i - 1) % kDepth])
       for (const BoxGrid::Hit& it : met[(i - 1) % kDepth])
-        for (const uint32_t v : frames.face[it.id].canonical) __builtin_prefetch(&p.positions[v]);
+        for (const uint32_t v : p.faces[it.id]) __builtin_prefetch(&p.positions[v]);
     if (i < kDepth - 1 || !scanned[(i - 2) % kDepth]) continue;
     const uint32_t f = order[i - 2];
     if (hole_free && isSettled(f)) continue;

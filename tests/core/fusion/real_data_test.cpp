@@ -133,7 +133,7 @@ TEST(BunnySplit, BothWaysToTheKeptFacesMeshFuseTheSame) {
       std::vector<ScanMesh> scans = {split->bottom_noisy, split->top};
       for (ScanMesh& scan : scans) dropZeroAreaFaces(scan);
       std::vector<uint32_t> offsets;
-      const FusionProblem p = buildProblem(scans, offsets);
+      FusionProblem p = buildProblem(scans, offsets);
       FaceFrames frames;
       frames.build(p);
       HalfedgeMesh mesh;

@@ -264,7 +264,7 @@ TEST(InputChecks, EachScanOnItsOwnAgreesWithOneMeshOfAll) {
                                    with_bad ? bad : jittered(testing::strip("A", 0, 0, 0, 4), 2),
                                    jittered(testing::strip("C", 1, 0.5, 0.1, 5), 3)};
     std::vector<uint32_t> offsets;
-    const FusionProblem p = buildProblem(scans, offsets);
+    FusionProblem p = buildProblem(scans, offsets);
     FaceFrames frames;
     frames.build(p);
     HalfedgeMesh whole;
