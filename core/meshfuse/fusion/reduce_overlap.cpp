@@ -34,7 +34,6 @@ RedundancyTest::Side RedundancyTest::side(uint32_t f, uint32_t scan_f) const {
   s.centroid = faceCentroid(s.corners);
   s.normal = faceNormal(s.corners);
   s.radius = faceRadius(s.corners, s.centroid);
-  s.inv_radius = s.radius > 0 ? 1 / s.radius : 0;
   s.scan = scan_f;
   return s;
 }
@@ -43,14 +42,11 @@ bool RedundancyTest::redundant(const Side& f, uint32_t g, uint32_t scan_g) const
   if (f.scan == scan_g) return false;
   const TriangleRef tg = FaceFrames::triangle(*problem, g);
   const Vec3 centroid_g = faceCentroid(tg);
-  // g's radius bound, without a square root: sqrt(m) <= (m / r + r) / 2 for any r > 0 (the
-  // mean of m / r and r is at least their geometric mean), tight for r close to sqrt(m), as f's
-  // radius usually is to g's. Widened by a millionth: a filter only skips what is certainly
-  // too far, the decisions are the exact tests below.
+  // g's radius, widened by a millionth (a filter only skips what is certainly too far; the
+  // decisions are the exact tests below).
   const double m = std::max({squaredDistance(centroid_g, tg.a), squaredDistance(centroid_g, tg.b),
                              squaredDistance(centroid_g, tg.c)});
-  const double radius_g =
-      (f.inv_radius > 0 ? 0.5 * (m * f.inv_radius + f.radius) : std::sqrt(m)) * (1 + 1e-6);
+  const double radius_g = std::sqrt(m) * (1 + 1e-6);
   const double reach = min_gap + f.radius + radius_g;
   if (squaredDistance(f.centroid, centroid_g) > reach * reach) return false;
   if (dot(f.normal, faceNormal(tg)) < normal_cos) return false;

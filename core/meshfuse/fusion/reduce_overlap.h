@@ -51,7 +51,7 @@ struct RedundancyTest {
   struct Side {
     TriangleRef corners;  // canonical order
     Vec3 centroid, normal;
-    double radius, inv_radius;  // inv_radius: 1 / radius, 0 for a face of no size
+    double radius;
     uint32_t scan;
   };
 
