@@ -198,7 +198,9 @@ Status writeTileFile(TileStore& store, const std::vector<ScanInfo>& scans, uint6
 std::string storedJobFingerprint(const std::string& inputs, const FusionOptions& o,
                                  const TiledOptions& t) {
   const QualityOptions& q = o.quality;
-  std::string s = "meshfuse stored job 1\n";
+  // The number after "job" is the engine's: a store is resumed only by the engine whose tile
+  // results it holds (2: merge's blind-gap check, MergeResult::blind_gap).
+  std::string s = "meshfuse stored job 2\n";
   s += inputs;
   s += "\nmin_gap " + hexDouble(o.min_gap) + " max_gap " + hexDouble(o.max_gap) + " normal " +
        hexDouble(o.normal_angle_deg) + " opposite " + hexDouble(o.opposite_angle_deg) +

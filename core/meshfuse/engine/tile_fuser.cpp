@@ -537,6 +537,7 @@ class TileFuser {
       if (trusted) {
         bounds.region = region;
         bounds.reach = mergeReach(p, c_.options);
+        bounds.core = core;
         merge_bounds = &bounds;
       }
       return trusted;
@@ -567,6 +568,12 @@ class TileFuser {
         trusted = false;
         return Status::ok();
       }
+    // A gap left unstitched here that runs from beyond the loaded faces into the core: a walk
+    // from a seed this tile does not see may stitch it (MergeResult::blind_gap).
+    if (run->merge.blind_gap) {
+      trusted = false;
+      return Status::ok();
+    }
 
     for (uint32_t f = 0; f < p.faceCount(); ++f) {
       if (run->reduce.fate[f] != FaceFate::kKept || !owned[f]) continue;

@@ -61,8 +61,8 @@ struct PriorityKey {
 }  // namespace
 
 namespace {
-PriorityKey priorityKey(const FusionProblem& p, const FaceFrames& frames, double quality,
-                        uint32_t f) {
+// (The problem's faces are canonical once FaceFrames::build has run.)
+PriorityKey priorityKey(const FusionProblem& p, double quality, uint32_t f) {
   PriorityKey k;
   k.quality = quality;
   for (int v = 0; v < 3; ++v) k.sorted[v] = p.positions[p.faces[f][v]];
@@ -73,13 +73,13 @@ PriorityKey priorityKey(const FusionProblem& p, const FaceFrames& frames, double
 }
 }  // namespace
 
-bool priorityBefore(const FusionProblem& p, const FaceFrames& frames, double quality_a, uint32_t a,
-                    double quality_b, uint32_t b) {
-  return priorityKey(p, frames, quality_a, a) < priorityKey(p, frames, quality_b, b);
+bool priorityBefore(const FusionProblem& p, const FaceFrames& /*frames: built*/, double quality_a,
+                    uint32_t a, double quality_b, uint32_t b) {
+  return priorityKey(p, quality_a, a) < priorityKey(p, quality_b, b);
 }
 
 void sortByPriority(std::vector<PriorityEntry>& entries, const FusionProblem& p,
-                    const FaceFrames& frames) {
+                    const FaceFrames& /*frames: built*/) {
   // By quality first; runs of exactly equal quality, rare except for duplicated surfaces, are
   // then ordered by the full key, so the first sort needs no order among equal qualities: a
   // radix sort on the quality's bits in place (qualities in [0, 1] share the top ones, which
@@ -93,7 +93,7 @@ void sortByPriority(std::vector<PriorityEntry>& entries, const FusionProblem& p,
     if (j - i > 1) {
       const double q = priorityEntryQuality(entries[i].key);
       keys.resize(j - i);
-      for (size_t k = i; k < j; ++k) keys[k - i] = priorityKey(p, frames, q, entries[k].face);
+      for (size_t k = i; k < j; ++k) keys[k - i] = priorityKey(p, q, entries[k].face);
       std::sort(keys.begin(), keys.end());
       for (size_t k = i; k < j; ++k) entries[k].face = keys[k - i].face;
     }

@@ -23,9 +23,9 @@ inline Vec3 faceNormal(const TriangleRef& t) { return triangleNormal(t.a, t.b, t
 // A bound on a face's size for filters that only skip what is certainly too far, never a
 // decision: the largest distance from the centroid to a corner, rounded up to a float.
 inline float faceRadius(const TriangleRef& t, const Vec3& centroid) {
-  return floatAtOrAbove(std::sqrt(std::max({squaredDistance(centroid, t.a),
-                                            squaredDistance(centroid, t.b),
-                                            squaredDistance(centroid, t.c)})));
+  return floatAtOrAbove(
+      std::sqrt(std::max({squaredDistance(centroid, t.a), squaredDistance(centroid, t.b),
+                          squaredDistance(centroid, t.c)})));
 }
 
 // Per-face geometry in canonical order. FaceFrames::build rotates each of the problem's faces
@@ -67,8 +67,7 @@ struct FaceFrames {
   // For a loop over faces in priority order (so every face and its corners are cache misses,
   // the corners waiting on the face that names them), at its step i: asks for the face of
   // order[i + 16] and the corners of order[i + 8], whose face is in by then.
-  static void prefetchAhead(const FusionProblem& p, const std::vector<uint32_t>& order,
-                            size_t i) {
+  static void prefetchAhead(const FusionProblem& p, const std::vector<uint32_t>& order, size_t i) {
     constexpr size_t kAhead = 16;
     if (i + kAhead < order.size()) __builtin_prefetch(&p.faces[order[i + kAhead]]);
     if (i + kAhead / 2 < order.size())

@@ -79,6 +79,7 @@ class Merger {
       if (bounds_) r_.near_edge.push_back(created_edge_[i]);
     }
     r_.border_edges_after = countBorderEdges();
+    if (bounds_ && bounds_->core) r_.blind_gap = findBlindGap(*bounds_->core);
     return std::move(r_);
   }
 
@@ -179,17 +180,26 @@ class Merger {
     // nearest[i]: index into border_ of i's nearest compatible border vertex of another scan.
     std::vector<uint32_t> nearest(border_.size(), kNoIndex);
     std::vector<double> nearest_d2(border_.size(), 0);
+    // For findBlindGap: each one's nearest border vertex of another scan within maxGap,
+    // compatible or not (a walk joins vertices evaluate() accepts, compatible or not).
+    const bool blind = bounds_ && bounds_->core;
+    if (blind) gap_partner_.assign(border_.size(), kNoIndex);
     for (size_t i = 0; i < border_.size(); ++i) {
       const uint32_t x = border_[i];
       const Vec3& px = pts[i];
       Aabb q{px, px};
       q = q.inflated(o_.max_gap);
-      uint32_t best = kNoIndex;
-      double best_d2 = max_gap2_;
+      uint32_t best = kNoIndex, any = kNoIndex;
+      double best_d2 = max_gap2_, any_d2 = max_gap2_;
       vgrid.forEachCandidate(q, [&](uint32_t j) {
         const uint32_t y = border_[j];
         if (p_.vertex_scan[y] == p_.vertex_scan[x]) return;
         const double d2 = squaredDistance(px, pts[j]);
+        if (blind && d2 <= any_d2 &&
+            (any == kNoIndex || d2 < any_d2 || lexLess(pts[j], pts[any]))) {
+          any = j;
+          any_d2 = d2;
+        }
         if (d2 > best_d2) return;
         if (best != kNoIndex && d2 == best_d2 && !lexLess(pts[j], pts[best])) return;
         if (!compatible(x, y)) return;
@@ -198,6 +208,18 @@ class Merger {
       });
       nearest[i] = best;
       nearest_d2[i] = best_d2;
+      if (blind) gap_partner_[i] = any;
+    }
+    if (blind) {
+      // For findBlindGap: the border loops as they are before merge.
+      auto index = [&](VertexId v) {
+        const auto it = std::lower_bound(border_.begin(), border_.end(), v.index);
+        return it != border_.end() && *it == v.index ? static_cast<uint32_t>(it - border_.begin())
+                                                     : kNoIndex;
+      };
+      loop_next_.resize(border_.size());
+      for (size_t i = 0; i < border_.size(); ++i)
+        loop_next_[i] = index(mesh_.head(mesh_.outgoing(VertexId(border_[i]))));
     }
     std::vector<Seed> seeds;
     for (size_t i = 0; i < border_.size(); ++i) {
@@ -395,6 +417,69 @@ class Merger {
   }
 
   // edge_[v]: v's reach leaves the bounds' region.
+  // See MergeBounds: union-find over the unused gap vertices (indices into border_).
+  bool findBlindGap(const Aabb& core) {
+    const size_t n = border_.size();
+    std::vector<uint8_t> used(n, 0);
+    auto index = [&](uint32_t v) {
+      const auto it = std::lower_bound(border_.begin(), border_.end(), v);
+      return it != border_.end() && *it == v ? static_cast<uint32_t>(it - border_.begin())
+                                             : kNoIndex;
+    };
+    for (size_t i = 0; i < created_.size(); ++i)
+      if (alive(i))
+        for (const uint32_t v : created_[i])
+          if (const uint32_t k = index(v); k != kNoIndex) used[k] = 1;
+    // Open: a gap vertex no created triangle uses that a walk could pass, i.e. one of the
+    // four triangles a seed of it and its partner could be (placeSeed's) is valid now. (Where
+    // the two borders overlap instead of leaving a gap, or meet at a crease, none is, and no
+    // walk comes through.)
+    const uint64_t tested = r_.candidates_tested;  // (these tests are not merge's)
+    std::vector<uint8_t> walkable(n, 0);
+    for (uint32_t k = 0; k < n; ++k) {
+      const uint32_t j = gap_partner_[k];
+      if (j == kNoIndex || used[k] || used[j]) continue;
+      const VertexId x(border_[k]), y(border_[j]);
+      if (mesh_.borderGapCount(x) != 1 || mesh_.borderGapCount(y) != 1) continue;
+      const HalfedgeId hx = mesh_.outgoing(x), hy = mesh_.outgoing(y);
+      const VertexId nx = mesh_.head(hx), px = mesh_.tail(mesh_.prev(hx));
+      const VertexId ny = mesh_.head(hy), py = mesh_.tail(mesh_.prev(hy));
+      const std::array<VertexId, 3> cands[4] = {{x, nx, y}, {px, x, y}, {y, ny, x}, {py, y, x}};
+      double q;
+      for (const auto& c : cands)
+        if (evaluate(c[0], c[1], c[2], q)) {
+          walkable[k] = 1;
+          break;
+        }
+    }
+    r_.candidates_tested = tested;
+    auto open = [&](uint32_t k) { return k != kNoIndex && walkable[k]; };
+    std::vector<uint32_t> parent(n);
+    for (uint32_t k = 0; k < n; ++k) parent[k] = k;
+    auto find = [&](uint32_t k) {
+      while (parent[k] != k) k = parent[k] = parent[parent[k]];
+      return k;
+    };
+    auto unite = [&](uint32_t a, uint32_t b) { parent[find(a)] = find(b); };
+    for (uint32_t k = 0; k < n; ++k) {
+      if (!open(k)) continue;
+      if (open(loop_next_[k])) unite(k, loop_next_[k]);
+      if (open(gap_partner_[k])) unite(k, gap_partner_[k]);
+    }
+    std::vector<uint8_t> reaches(n, 0);  // per root: 1 the edge, 2 the core
+    const double g = o_.max_gap;
+    const Aabb near_core = core.inflated(g);
+    for (uint32_t k = 0; k < n; ++k) {
+      if (!open(k)) continue;
+      const uint32_t v = border_[k];
+      uint8_t& r = reaches[find(k)];
+      if (edge_[v]) r |= 1;
+      if (near_core.overlaps(Aabb{p_.positions[v], p_.positions[v]})) r |= 2;
+      if (r == 3) return true;
+    }
+    return false;
+  }
+
   void findEdgeVertices() {
     edge_.assign(p_.vertexCount(), 0);
     const Aabb& region = bounds_->region;
@@ -408,6 +493,10 @@ class Merger {
 
   const MergeBounds* bounds_;
   std::vector<uint8_t> edge_;          // per vertex (with bounds)
+  // With bounds and a core (findBlindGap), per border_ index: its nearest border vertex of
+  // another scan within maxGap (a border_ index, or kNoIndex) and the next vertex
+  // along its border loop (a border_ index, or kNoIndex), both before merge.
+  std::vector<uint32_t> gap_partner_, loop_next_;
   std::vector<uint8_t> created_edge_;  // per created_ (with bounds)
   const FusionProblem& p_;
   const FaceFrames& frames_;

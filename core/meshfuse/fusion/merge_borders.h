@@ -23,6 +23,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "meshfuse/fusion/face_frames.h"
@@ -47,6 +48,9 @@ struct MergeResult {
   // With MergeBounds, per created triangle: whether the seed placement or walk that made it
   // used, up to and including it, a vertex whose reach leaves the bounds' region.
   std::vector<uint8_t> near_edge;
+  // With MergeBounds::core: a stretch of gap that this merge left unstitched runs from the
+  // edge of the region to within maxGap of the core (see MergeBounds).
+  bool blind_gap = false;
   // Seconds spent: collecting border vertices, finding seeds, placing seeds and stitching,
   // removing bow-ties.
   double seconds_setup = 0, seconds_seeds = 0, seconds_stitch = 0, seconds_repair = 0;
@@ -57,11 +61,18 @@ struct MergeResult {
 // uses as a corner (mergeReach). A created triangle whose seed placement or walk, up to that
 // triangle, used a vertex whose reach leaves the space may differ from the whole job's (the
 // walk there may have needed more than the piece holds); MergeResult::near_edge says which.
-// (Not followed: a walk the piece does not see at all, and clash tests between one walk's
-// triangles and another's: see the README, "Tiles".)
+// A walk the piece does not see at all (its seed lies beyond the region; along a gap that
+// narrows one way, the only mutual-nearest pair is at the narrow end, and one walk zips the
+// whole gap) is caught where it would enter: with `core` given, MergeResult::blind_gap says
+// whether a stretch of gap vertices (border vertices with a border vertex of another scan
+// within maxGap) that no created triangle uses, connected along their border
+// loops and across the gap, holds both a vertex whose reach leaves the region and one within
+// maxGap of the core (where a created triangle using it could lie). (Not followed: clash tests
+// between one walk's triangles and another's: see the README, "Tiles".)
 struct MergeBounds {
   Aabb region;
   std::vector<double> reach;  // per vertex
+  std::optional<Aabb> core;   // the part the caller keeps, for blind_gap
 };
 // How far merge looks around a vertex v it uses as a corner: max(maxGap, the longest edge at
 // v) - a candidate's other corners lie within that of v, its edges at v being edges of the

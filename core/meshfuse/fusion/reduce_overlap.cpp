@@ -104,9 +104,9 @@ std::vector<int64_t> ringAveraged(const HalfedgeMesh& mesh, const std::vector<Tr
   return q;
 }
 
-double rawFaceQuality(const FusionProblem& p, const FaceFrames& frames, uint32_t f,
+double rawFaceQuality(const FusionProblem& p, const FaceFrames& /*frames: built*/, uint32_t f,
                       const QualityOptions& q) {
-  const Triangle& t = p.faces[f];  // (canonical)
+  const Triangle& t = p.faces[f];  // (canonical: frames built)
   return triangleQuality(p.positions[t[0]], p.positions[t[1]], p.positions[t[2]], p.sensing(t[0]),
                          p.sensing(t[1]), p.sensing(t[2]), q);
 }

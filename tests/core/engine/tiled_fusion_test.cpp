@@ -1,8 +1,7 @@
 // The tiled engine against the in-core fusion (issue 4 section 3): for the same inputs and
 // options, the same reduce decisions exactly (the kept input triangles, as sets of provenance
 // triples), for several tile sizes - tiles that cut through overlaps and seams - and 1, 2 and 4
-// threads; merge's created triangles may differ where a walk leaves a tile's halo, and the
-// difference is bounded here and reported.
+// threads; merge's created triangles too (every test here asks for exactly the same ones).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -242,6 +241,51 @@ TEST(TiledFusion, SimulatedHallMatchesInCore) {
     t.threads = threads;
     expectSameAsInCore(*scans, o, t, 0);
   }
+}
+
+TEST(TiledFusion, WalksFromSeedsBeyondTheHaloAreSeen) {
+  // The four stations of scripts/scale-bench.sh's 10 M hall, one PTX file each (as that
+  // script writes them), at 0.7 degree steps. Along a gap between two scans' borders whose
+  // vertices are too far apart in normal for a seed (at a crease, say), the only seed may lie
+  // far away: one walk from it stitches the whole gap, triangles that tiles which never see
+  // the seed own. Those tiles find the gap unstitched from the edge of their faces into their
+  // core (MergeResult::blind_gap) and are fused again with more halo. Without that, 2.8 m
+  // tiles lose 13 of the in-core run's created triangles (a crack along such a gap).
+  auto scene = Scene::tryHall(HallOptions{});
+  ASSERT_TRUE(scene.isOk());
+  const Vec3 stations[] = {{5, 4, 1.5}, {25, 12, 1.5}, {15, 8, 1.5}, {10, 12, 1.5}};
+  std::vector<ScanMesh> scans;
+  for (int k = 0; k < 4; ++k) {
+    const std::string ptx = testing::scratchDir() + "/walk" + std::to_string(k) + ".ptx";
+    scansim::ScanSettings settings;
+    settings.pattern.h_step_deg = settings.pattern.v_step_deg = 0.7;
+    settings.sensor.k = 1e-5;
+    settings.sensor.seed = static_cast<uint64_t>(k + 1);
+    const scansim::ScanSimulator sim(*scene, settings);
+    const scansim::Station station{stations[k], 0};
+    auto writer = PtxWriter::create(ptx, false);
+    ASSERT_TRUE(writer.isOk());
+    ASSERT_TRUE((*writer)->beginScan(sim.header(station)).isOk());
+    std::vector<PtxPoint> column;
+    for (uint32_t col = 0; col < sim.grid().cols; ++col) {
+      sim.column(station, 0, col, column);
+      ASSERT_TRUE((*writer)->writeColumn(column).isOk());
+    }
+    ASSERT_TRUE((*writer)->commit().isOk());
+    auto loaded = loadScans(ptx, LoadOptions{});
+    ASSERT_TRUE(loaded.isOk()) << loaded.status().message();
+    for (ScanMesh& s : *loaded) scans.push_back(std::move(s));
+  }
+  FusionOptions o;  // as `meshfuse fuse --preset tls --min-gap 0.02 --max-gap 0.2`
+  o.min_gap = 0.02;
+  o.max_gap = 0.2;
+  o.quality.weights = *qualityPreset("tls");
+  o.quality.area_edge = o.max_gap;
+  TiledOptions t;
+  t.tile_size = 2.8;
+  t.threads = 2;
+  const Comparison c = expectSameAsInCore(scans, o, t, 0);
+  EXPECT_GT(c.created_in_core, 5000u);
 }
 
 }  // namespace
