@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "meshfuse/geometry/uniform_grid.h"
 #include "meshfuse/mesh/fan_repair.h"
@@ -212,14 +213,9 @@ class Merger {
     }
     if (blind) {
       // For findBlindGap: the border loops as they are before merge.
-      auto index = [&](VertexId v) {
-        const auto it = std::lower_bound(border_.begin(), border_.end(), v.index);
-        return it != border_.end() && *it == v.index ? static_cast<uint32_t>(it - border_.begin())
-                                                     : kNoIndex;
-      };
       loop_next_.resize(border_.size());
       for (size_t i = 0; i < border_.size(); ++i)
-        loop_next_[i] = index(mesh_.head(mesh_.outgoing(VertexId(border_[i]))));
+        loop_next_[i] = borderIndex(mesh_.head(mesh_.outgoing(VertexId(border_[i]))).index);
     }
     std::vector<Seed> seeds;
     for (size_t i = 0; i < border_.size(); ++i) {
@@ -313,13 +309,22 @@ class Merger {
     return res.face;
   }
 
-  FaceId placeSeed(uint32_t xi, uint32_t yi) {
-    const VertexId x(xi), y(yi);
-    if (mesh_.borderGapCount(x) != 1 || mesh_.borderGapCount(y) != 1) return FaceId();
+  // The four triangles a seed of border vertices x and y could be (Fig. 3: x, y and the
+  // border neighbour before or after either), or nothing if either is not a simple border
+  // vertex (one gap).
+  std::optional<std::array<std::array<VertexId, 3>, 4>> seedCandidates(VertexId x,
+                                                                       VertexId y) const {
+    if (mesh_.borderGapCount(x) != 1 || mesh_.borderGapCount(y) != 1) return std::nullopt;
     const HalfedgeId hx = mesh_.outgoing(x), hy = mesh_.outgoing(y);
     const VertexId nx = mesh_.head(hx), px = mesh_.tail(mesh_.prev(hx));
     const VertexId ny = mesh_.head(hy), py = mesh_.tail(mesh_.prev(hy));
-    const std::array<VertexId, 3> cands[4] = {{x, nx, y}, {px, x, y}, {y, ny, x}, {py, y, x}};
+    return std::array<std::array<VertexId, 3>, 4>{{{x, nx, y}, {px, x, y}, {y, ny, x}, {py, y, x}}};
+  }
+
+  FaceId placeSeed(uint32_t xi, uint32_t yi) {
+    const auto found = seedCandidates(VertexId(xi), VertexId(yi));
+    if (!found) return FaceId();
+    const auto& cands = *found;
     int best = -1;
     double best_q = -1;
     for (int k = 0; k < 4; ++k) {
@@ -332,7 +337,8 @@ class Merger {
     if (best < 0) return FaceId();
     const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
     if (bounds_ && f.valid())
-      for (const VertexId v : {x, y, nx, px, ny, py}) created_edge_.back() |= edge_[v.index];
+      for (const auto& c : cands)
+        for (const VertexId v : c) created_edge_.back() |= edge_[v.index];
     return f;
   }
 
@@ -416,20 +422,20 @@ class Merger {
     }
   }
 
-  // edge_[v]: v's reach leaves the bounds' region.
-  // See MergeBounds: union-find over the unused gap vertices (indices into border_).
+  // v's index in border_ (sorted), or kNoIndex.
+  uint32_t borderIndex(uint32_t v) const {
+    const auto it = std::lower_bound(border_.begin(), border_.end(), v);
+    return it != border_.end() && *it == v ? static_cast<uint32_t>(it - border_.begin()) : kNoIndex;
+  }
+
+  // See MergeBounds: union-find over the open gap vertices (indices into border_).
   bool findBlindGap(const Aabb& core) {
     const size_t n = border_.size();
     std::vector<uint8_t> used(n, 0);
-    auto index = [&](uint32_t v) {
-      const auto it = std::lower_bound(border_.begin(), border_.end(), v);
-      return it != border_.end() && *it == v ? static_cast<uint32_t>(it - border_.begin())
-                                             : kNoIndex;
-    };
     for (size_t i = 0; i < created_.size(); ++i)
       if (alive(i))
         for (const uint32_t v : created_[i])
-          if (const uint32_t k = index(v); k != kNoIndex) used[k] = 1;
+          if (const uint32_t k = borderIndex(v); k != kNoIndex) used[k] = 1;
     // Open: a gap vertex no created triangle uses that a walk could pass, i.e. one of the
     // four triangles a seed of it and its partner could be (placeSeed's) is valid now. (Where
     // the two borders overlap instead of leaving a gap, or meet at a crease, none is, and no
@@ -439,14 +445,10 @@ class Merger {
     for (uint32_t k = 0; k < n; ++k) {
       const uint32_t j = gap_partner_[k];
       if (j == kNoIndex || used[k] || used[j]) continue;
-      const VertexId x(border_[k]), y(border_[j]);
-      if (mesh_.borderGapCount(x) != 1 || mesh_.borderGapCount(y) != 1) continue;
-      const HalfedgeId hx = mesh_.outgoing(x), hy = mesh_.outgoing(y);
-      const VertexId nx = mesh_.head(hx), px = mesh_.tail(mesh_.prev(hx));
-      const VertexId ny = mesh_.head(hy), py = mesh_.tail(mesh_.prev(hy));
-      const std::array<VertexId, 3> cands[4] = {{x, nx, y}, {px, x, y}, {y, ny, x}, {py, y, x}};
+      const auto cands = seedCandidates(VertexId(border_[k]), VertexId(border_[j]));
+      if (!cands) continue;
       double q;
-      for (const auto& c : cands)
+      for (const auto& c : *cands)
         if (evaluate(c[0], c[1], c[2], q)) {
           walkable[k] = 1;
           break;
@@ -480,6 +482,7 @@ class Merger {
     return false;
   }
 
+  // edge_[v]: v's reach leaves the bounds' region.
   void findEdgeVertices() {
     edge_.assign(p_.vertexCount(), 0);
     const Aabb& region = bounds_->region;

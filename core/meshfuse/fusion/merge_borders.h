@@ -61,14 +61,15 @@ struct MergeResult {
 // uses as a corner (mergeReach). A created triangle whose seed placement or walk, up to that
 // triangle, used a vertex whose reach leaves the space may differ from the whole job's (the
 // walk there may have needed more than the piece holds); MergeResult::near_edge says which.
-// A walk the piece does not see at all (its seed lies beyond the region; along a gap that
-// narrows one way, the only mutual-nearest pair is at the narrow end, and one walk zips the
-// whole gap) is caught where it would enter: with `core` given, MergeResult::blind_gap says
-// whether a stretch of gap vertices (border vertices with a border vertex of another scan
-// within maxGap) that no created triangle uses, connected along their border
-// loops and across the gap, holds both a vertex whose reach leaves the region and one within
-// maxGap of the core (where a created triangle using it could lie). (Not followed: clash tests
-// between one walk's triangles and another's: see the README, "Tiles".)
+// A walk the piece does not see at all (its seed lies beyond the region: along a gap whose
+// border vertices are too far apart in normal to seed, at a crease say, one walk from a far
+// seed may zip the whole gap) is caught where it would enter: with `core` given,
+// MergeResult::blind_gap says whether a stretch of open gap vertices - border vertices with a
+// border vertex of another scan within maxGap, used by no created triangle, where a seed of
+// the two would be valid - connected along their border loops and across the gap, holds both
+// a vertex whose reach leaves the region and one within maxGap of the core (where a created
+// triangle using it could lie). (Not followed: clash tests between one walk's triangles and
+// another's, and a walk entering along vertices that could not seed: see the README, "Tiles".)
 struct MergeBounds {
   Aabb region;
   std::vector<double> reach;  // per vertex
