@@ -7,11 +7,19 @@
 
 namespace meshfuse {
 
-Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions) {
+namespace {
+// The corner canonicalRotation starts at.
+int canonicalStart(const Triangle& t, const std::vector<Vec3>& positions) {
   int k = 0;
   if (lexLess(positions[t[1]], positions[t[k]])) k = 1;
   if (lexLess(positions[t[2]], positions[t[k]])) k = 2;
-  return {t[k], t[(k + 1) % 3], t[(k + 2) % 3]};
+  return k;
+}
+Triangle rotated(const Triangle& t, int k) { return {t[k], t[(k + 1) % 3], t[(k + 2) % 3]}; }
+}  // namespace
+
+Triangle canonicalRotation(const Triangle& t, const std::vector<Vec3>& positions) {
+  return rotated(t, canonicalStart(t, positions));
 }
 
 void FaceFrames::build(FusionProblem& p) {
@@ -23,10 +31,8 @@ void FaceFrames::build(FusionProblem& p) {
   const uint32_t stride = std::max<uint32_t>(1, n / 4096);
   for (uint32_t f = 0; f < n; ++f) {
     Triangle& t = p.faces[f];
-    int k = 0;
-    if (lexLess(p.positions[t[1]], p.positions[t[k]])) k = 1;
-    if (lexLess(p.positions[t[2]], p.positions[t[k]])) k = 2;
-    t = {t[k], t[(k + 1) % 3], t[(k + 2) % 3]};
+    const int k = canonicalStart(t, p.positions);
+    t = rotated(t, k);
     rotation[f] = static_cast<uint8_t>((3 - k) % 3);
     const Vec3& a = p.positions[t[0]];
     const Vec3& b = p.positions[t[1]];

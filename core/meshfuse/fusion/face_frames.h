@@ -36,7 +36,7 @@ inline float faceRadius(const TriangleRef& t, const Vec3& centroid) {
 // (a stored 16-byte frame per face was 12 MB of the 10 bunny scans' run).
 struct FaceFrames {
   // The input face f is its canonical one c started at corner r = rotation[f]:
-  // (c[r], c[r + 1], c[r + 2]). Empty: every face was canonical already.
+  // (c[r], c[r + 1], c[r + 2]). Empty: not built (faces taken as listed).
   std::vector<uint8_t> rotation;
   double longest_edge = 0;
   double median_edge = 0;  // of a sample; sizes the grid cells only, never a decision
@@ -48,8 +48,6 @@ struct FaceFrames {
     const TriangleRef t = triangle(p, f);
     return faceRadius(t, faceCentroid(t));
   }
-  // The face in canonical order (the problem's faces are, once built).
-  static const Triangle& canonical(const FusionProblem& p, uint32_t f) { return p.faces[f]; }
   // The face as its input listed it (the same winding, maybe another first corner).
   Triangle input(const FusionProblem& p, uint32_t f) const {
     const Triangle& c = p.faces[f];

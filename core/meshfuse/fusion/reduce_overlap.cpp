@@ -42,12 +42,7 @@ bool RedundancyTest::redundant(const Side& f, uint32_t g, uint32_t scan_g) const
   if (f.scan == scan_g) return false;
   const TriangleRef tg = FaceFrames::triangle(*problem, g);
   const Vec3 centroid_g = faceCentroid(tg);
-  // g's radius, widened by a millionth (a filter only skips what is certainly too far; the
-  // decisions are the exact tests below).
-  const double m = std::max({squaredDistance(centroid_g, tg.a), squaredDistance(centroid_g, tg.b),
-                             squaredDistance(centroid_g, tg.c)});
-  const double radius_g = std::sqrt(m) * (1 + 1e-6);
-  const double reach = min_gap + f.radius + radius_g;
+  const double reach = min_gap + f.radius + faceRadius(tg, centroid_g);
   if (squaredDistance(f.centroid, centroid_g) > reach * reach) return false;
   if (dot(f.normal, faceNormal(tg)) < normal_cos) return false;
   const Sensor& sf = problem->sensors[f.scan];
