@@ -37,6 +37,7 @@ struct FuseArgs {
   double tile_size = 0, halo = 0;
   int threads = 1;
   std::string store, tiles_dir;
+  std::string store_compression = "lz4";
   double store_above_gb = 0.5;
 };
 
@@ -97,6 +98,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& fil
   out.path = a.output;
   out.tiles_dir = a.tiles_dir;
   out.ply.ascii = a.ascii;
+  out.store_compression = parseStoreCompression(a.store_compression).value();  // checked
   StoredReport report;
   std::string phase;
   auto phase_start = std::chrono::steady_clock::now();
@@ -200,6 +202,10 @@ int runFuse(const FuseArgs& a) {
     opt.reduce_rule = ReduceRule::kHoleFree;
   else
     return fail(2, "--reduce-rule must be 'paper' or 'hole-free', not '" + a.reduce_rule + "'");
+  if (!parseStoreCompression(a.store_compression)) {
+    return fail(2, "--store-compression must be 'lz4', 'zstd' or 'none', not '" +
+                       a.store_compression + "'");
+  }
   if (!a.weights.empty()) {
     auto w = parseQualityWeights(a.weights);
     if (!w.isOk()) return fail(2, w.status().message());
@@ -481,6 +487,10 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "fuse out of core with a tile store (RocksDB) in this folder: inputs are "
                   "ingested one file at a time, tiles fused from the store, the output streamed "
                   "from it; the same command on the same store resumes a stopped run");
+  cmd->add_option("--store-compression", args->store_compression,
+                  "how the tile store compresses what it writes: lz4 (fast), zstd (about a "
+                  "fifth smaller, slower) or none")
+      ->capture_default_str();
   cmd->add_option("--store-above", args->store_above_gb,
                   "GB; inputs larger than this in total are fused out of core without --store, "
                   "with a store in OUTPUT.store (removed when done, kept to resume after a "

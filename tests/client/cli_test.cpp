@@ -42,7 +42,7 @@ TEST(Cli, HelpListsEveryOption) {
   for (const char* option :
        {"--output", "--conf", "--min-gap", "--max-gap", "--preset", "--weights", "--reduce-rule",
         "--stats-json", "--ascii", "--quiet", "--tile-size", "--halo", "--threads", "--store",
-        "--store-above", "--tiles-dir"})
+        "--store-above", "--store-compression", "--tiles-dir"})
     EXPECT_NE(fuse.out.find(option), std::string::npos) << option << " missing from\n" << fuse.out;
   EXPECT_TRUE(fuse.err.empty()) << fuse.err;
 
@@ -123,6 +123,7 @@ TEST(Cli, BadOptionsFailWithOneLine) {
       {{"--threads", "0"}, {"--threads", "0"}},
       {{"--tile-size", "-1"}, {"--tile-size", "-1"}},
       {{"--halo", "-0.5"}, {"--halo", "-0.5"}},
+      {{"--store-compression", "snappy"}, {"--store-compression", "'snappy'"}},
   };
   for (const auto& [extra, mention] : cases) {
     std::vector<std::string> args = {"fuse", "-o", out};

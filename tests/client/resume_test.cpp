@@ -191,5 +191,30 @@ TEST(Resume, LargeInputsGoOutOfCoreThroughATemporaryStore) {
   EXPECT_FALSE(readJson(dir + "/small.json").contains("store"));
 }
 
+TEST(Resume, StoreCompressionChangesTheStoreNotTheOutput) {
+  const std::string dir = testing::scratchDir();
+  const std::string a = testing::fixture("good/grid_a.ply"),
+                    b = testing::fixture("good/grid_b.ply");
+  std::string first;
+  for (const char* codec : {"lz4", "zstd", "none"}) {
+    SCOPED_TRACE(codec);
+    const std::string name = dir + "/" + codec;
+    std::vector<std::string> args = {"fuse",         "-q",          a,         b,
+                                     "-o",           name + ".ply", "--store", name + ".store",
+                                     "--stats-json", name + ".json"};
+    if (std::string(codec) != "lz4") {  // lz4 is the default
+      args.push_back("--store-compression");
+      args.push_back(codec);
+    }
+    const CommandResult r = runMeshfuse(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(readJson(name + ".json")["store"]["compression"], codec);
+    const std::string bytes = slurp(name + ".ply");
+    ASSERT_FALSE(bytes.empty());
+    if (first.empty()) first = bytes;
+    EXPECT_TRUE(bytes == first) << "output differs from lz4's";
+  }
+}
+
 }  // namespace
 }  // namespace meshfuse

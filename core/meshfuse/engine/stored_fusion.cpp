@@ -221,7 +221,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
                   const StoredOutput& output, StoredReport& report, const TileProgress& progress) {
   MESHFUSE_RETURN_IF_ERROR(checkTiledOptions(options, tiled));
   if (inputs.files == 0) return Status::invalid("no inputs");
-  auto opened = TileStore::open(store_dir, storedJobFingerprint(inputs.fingerprint, options, tiled));
+  auto opened = TileStore::open(store_dir, storedJobFingerprint(inputs.fingerprint, options, tiled),
+                                output.store_compression);
   if (!opened.isOk()) return opened.status();
   TileStore& store = **opened;
   report.compression = store.compression();

@@ -20,6 +20,7 @@
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/mesh/scan_mesh.h"
+#include "meshfuse/store/tile_store.h"
 
 namespace meshfuse {
 
@@ -36,6 +37,7 @@ struct StoredOutput {
   std::string path;       // the fused PLY; empty: none
   std::string tiles_dir;  // one PLY per tile (tile_X_Y_Z.ply, own vertex numbering); empty: none
   PlyWriteOptions ply;
+  StoreCompression store_compression = StoreCompression::kLz4;  // for what the store writes
 };
 
 struct StoredReport {

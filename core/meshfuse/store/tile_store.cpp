@@ -290,25 +290,37 @@ Status rocksError(const std::string& dir, const std::string& operation, const ro
 
 std::string_view view(const rocksdb::Slice& s) { return {s.data(), s.size()}; }
 
-// zstd if this RocksDB has it, else lz4, else none.
-rocksdb::CompressionType pickCompression(const char*& name) {
-  const auto supported = rocksdb::GetSupportedCompressions();
-  auto has = [&](rocksdb::CompressionType t) {
-    return std::find(supported.begin(), supported.end(), t) != supported.end();
-  };
-  if (has(rocksdb::kZSTD)) {
-    name = "zstd";
-    return rocksdb::kZSTD;
+rocksdb::CompressionType rocksCompression(StoreCompression c) {
+  switch (c) {
+    case StoreCompression::kZstd:
+      return rocksdb::kZSTD;
+    case StoreCompression::kNone:
+      return rocksdb::kNoCompression;
+    case StoreCompression::kLz4:
+      break;
   }
-  if (has(rocksdb::kLZ4Compression)) {
-    name = "lz4";
-    return rocksdb::kLZ4Compression;
-  }
-  name = "none";
-  return rocksdb::kNoCompression;
+  return rocksdb::kLZ4Compression;
 }
 
 }  // namespace
+
+const char* storeCompressionName(StoreCompression c) {
+  switch (c) {
+    case StoreCompression::kZstd:
+      return "zstd";
+    case StoreCompression::kNone:
+      return "none";
+    case StoreCompression::kLz4:
+      break;
+  }
+  return "lz4";
+}
+
+std::optional<StoreCompression> parseStoreCompression(std::string_view name) {
+  for (auto c : {StoreCompression::kLz4, StoreCompression::kZstd, StoreCompression::kNone})
+    if (name == storeCompressionName(c)) return c;
+  return std::nullopt;
+}
 
 TileStore::TileStore() = default;
 
@@ -319,16 +331,24 @@ TileStore::~TileStore() {
 }
 
 Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
-                                                   const std::string& fingerprint) {
+                                                   const std::string& fingerprint,
+                                                   StoreCompression compression) {
+  const auto supported = rocksdb::GetSupportedCompressions();
+  if (std::find(supported.begin(), supported.end(), rocksCompression(compression)) ==
+      supported.end()) {
+    return Status::invalid(dir + ": this RocksDB was built without " +
+                           storeCompressionName(compression) + " compression");
+  }
   std::unique_ptr<TileStore> store(new TileStore());
   store->dir_ = dir;
+  store->compression_ = storeCompressionName(compression);
 
   rocksdb::DBOptions db_options;
   db_options.create_if_missing = true;
   db_options.create_missing_column_families = true;
   db_options.keep_log_file_num = 2;
   rocksdb::ColumnFamilyOptions cf_options;
-  cf_options.compression = pickCompression(store->compression_);
+  cf_options.compression = rocksCompression(compression);
   const std::vector<rocksdb::ColumnFamilyDescriptor> families = {
       {rocksdb::kDefaultColumnFamilyName, cf_options},
       {ts::kMeta, cf_options},

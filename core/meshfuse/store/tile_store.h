@@ -12,8 +12,8 @@
 //   vertices [gid u64] -> an encoded StoredVertex (a vertex some result uses), written with
 //            that result; a vertex several tiles use is written by each, with the same value
 // Keys are big-endian and fixed width, so RocksDB's byte order is Morton order (then scan, then
-// chunk). Values are fixed-width little-endian records, compressed by RocksDB (zstd if the
-// library has it, else lz4, else none).
+// chunk). Values are fixed-width little-endian records, compressed by RocksDB with the
+// StoreCompression the store is opened with (lz4 by default).
 //
 // Errors come back as Status naming the store folder and the operation; a value that does not
 // decode names its key ("results/0x...").
@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -144,18 +145,28 @@ Result<uint32_t> decodeU32(std::string_view value);
 
 }  // namespace tile_store
 
+// How RocksDB compresses what the store writes from now on (what it wrote before stays
+// readable whatever the setting). lz4, the default: on the 10 M hall (scripts/scale-bench.sh
+// 10m, 2 threads) the run took 40.4 s against 48.1 s with zstd, whose store was 19% smaller
+// (840 against 1,037 MiB); none saved another second for a store 40% larger again.
+enum class StoreCompression : uint8_t { kLz4, kZstd, kNone };
+const char* storeCompressionName(StoreCompression c);  // "lz4", "zstd", "none"
+std::optional<StoreCompression> parseStoreCompression(std::string_view name);
+
 class TileStore {
  public:
   // Opens the store in dir: creates it (and the folder) if empty, reuses it if it was made with
-  // this fingerprint; refuses another schema version or another fingerprint.
-  static Result<std::unique_ptr<TileStore>> open(const std::string& dir,
-                                                 const std::string& fingerprint);
+  // this fingerprint; refuses another schema version or another fingerprint, and a compression
+  // this RocksDB was built without.
+  static Result<std::unique_ptr<TileStore>> open(
+      const std::string& dir, const std::string& fingerprint,
+      StoreCompression compression = StoreCompression::kLz4);
   ~TileStore();
   TileStore(const TileStore&) = delete;
   TileStore& operator=(const TileStore&) = delete;
 
   const std::string& dir() const { return dir_; }
-  // The compression RocksDB applies to values: "zstd", "lz4" or "none".
+  // The compression RocksDB applies to what the store writes: "lz4", "zstd" or "none".
   const char* compression() const { return compression_; }
 
   Status putScanTable(const std::string& table);  // synced

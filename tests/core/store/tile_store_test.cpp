@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <rocksdb/db.h>
 #include <rocksdb/options.h>
+#include <rocksdb/table_properties.h>
 
 #include <algorithm>
 #include <bit>
@@ -135,6 +136,14 @@ class RawDb {
   }
   void put(const std::string& cf, const std::string& key, const std::string& value) {
     ASSERT_TRUE(db_->Put(rocksdb::WriteOptions(), family(cf), key, value).ok());
+  }
+  // The compression of each table file in the family (RocksDB's names: "LZ4", "ZSTD", ...).
+  std::set<std::string> tableCompressions(const std::string& cf) {
+    rocksdb::TablePropertiesCollection tables;
+    EXPECT_TRUE(db_->GetPropertiesOfAllTables(family(cf), &tables).ok());
+    std::set<std::string> out;
+    for (const auto& [file, properties] : tables) out.insert(properties->compression_name);
+    return out;
   }
   std::vector<std::string> keys(const std::string& cf) {
     std::vector<std::string> out;
@@ -329,6 +338,46 @@ TEST(TileStore, KeysSortInMortonOrder) {
   EXPECT_EQ(seen, std::vector(keys.begin(), keys.end()));
 }
 
+TEST(TileStore, CompressesWithTheChosenCodecAndReadsAnyBack) {
+  EXPECT_EQ(parseStoreCompression("lz4"), StoreCompression::kLz4);
+  EXPECT_EQ(parseStoreCompression("zstd"), StoreCompression::kZstd);
+  EXPECT_EQ(parseStoreCompression("none"), StoreCompression::kNone);
+  EXPECT_FALSE(parseStoreCompression("snappy"));
+  EXPECT_FALSE(parseStoreCompression("LZ4"));
+  const auto dir = testing::scratchDir() + "/store";
+  std::mt19937_64 rng(5);
+  const std::vector<std::pair<StoreCompression, std::string>> codecs = {
+      {StoreCompression::kZstd, "ZSTD"},
+      {StoreCompression::kNone, "NoCompression"},
+      {StoreCompression::kLz4, "LZ4"}};
+  std::vector<TileInput> written;
+  std::set<std::string> seen;
+  for (size_t k = 0; k < codecs.size(); ++k) {
+    const auto [codec, rocks_name] = codecs[k];
+    {
+      // Each open adds one chunk to the same tile with its own codec; all earlier ones read back.
+      auto opened = TileStore::open(dir, "job", codec);
+      ASSERT_TRUE(opened.isOk()) << opened.status().message();
+      auto& store = **opened;
+      EXPECT_EQ(std::string(store.compression()), storeCompressionName(codec));
+      written.push_back(randomInput(rng, 0, static_cast<uint32_t>(k), 400, 300, 4));
+      auto batch = store.ingest();
+      ASSERT_TRUE(batch.add(7, written.back()).isOk());
+      ASSERT_TRUE(batch.flush().isOk());
+      auto back = store.inputs(7);
+      ASSERT_TRUE(back.isOk()) << back.status().message();
+      ASSERT_EQ(back->size(), written.size());
+      for (size_t i = 0; i < written.size(); ++i) expectSame((*back)[i], written[i]);
+    }
+    RawDb raw(dir);
+    const auto now = raw.tableCompressions(ts::kInputs);
+    EXPECT_TRUE(now.count(rocks_name))
+        << "no " << rocks_name << " table after opening with " << storeCompressionName(codec);
+    seen.insert(now.begin(), now.end());
+  }
+  EXPECT_EQ(seen, (std::set<std::string>{"ZSTD", "NoCompression", "LZ4"}));
+}
+
 TEST(TileStore, ReopenWithTheSameFingerprintResumes) {
   const auto dir = testing::scratchDir() + "/store";
   std::mt19937_64 rng(11);
@@ -337,9 +386,7 @@ TEST(TileStore, ReopenWithTheSameFingerprintResumes) {
   {
     auto store = openStore(dir, "inputs a.ply 123 456; tile 2");
     ASSERT_TRUE(store);
-    EXPECT_TRUE(std::string(store->compression()) == "zstd" ||
-                std::string(store->compression()) == "lz4" ||
-                std::string(store->compression()) == "none");
+    EXPECT_EQ(std::string(store->compression()), "lz4");  // the default
     EXPECT_EQ(store->scanTable().status().code(), StatusCode::kNotFound);
     ASSERT_TRUE(store->putScanTable(std::string("scan\0table", 10)).isOk());
     auto batch = store->ingest();
