@@ -311,22 +311,28 @@ class Neighbourhood {
           bool any = false;
           for (const LoadedChunk& in : **loaded) {
             if (!box.inflated(in.input.reach).overlaps(region)) continue;
-            chunks_.push_back(&in);
+            chunks_.push_back({&in, m});
             any = true;
           }
           if (any) hold.push_back(std::move(*loaded));
         }
     return Status::ok();
   }
-  const std::vector<const LoadedChunk*>& chunks() const { return chunks_; }
+  // A loaded chunk and its tile (which owns every face of it: bucketScan put them there).
+  struct Chunk {
+    const LoadedChunk* chunk;
+    uint64_t tile;
+  };
+  const std::vector<Chunk>& chunks() const { return chunks_; }
 
  private:
-  std::vector<const LoadedChunk*> chunks_;
+  std::vector<Chunk> chunks_;
 };
 
 struct LoadedFace {
   uint32_t scan, face;
   std::array<VertexRef, 3> v;
+  bool owned;  // by the tile being fused
 };
 
 // Sub-scans of the loaded faces (sorted by scan, then face), vertices by id.
@@ -448,20 +454,22 @@ class TileFuser {
     std::vector<LoadedFace> faces;
     out.owned_inputs = 0;
     corners_.clear();
-    for (const LoadedChunk* chunk : hood_.chunks()) {
+    for (const auto& [chunk, tile] : hood_.chunks()) {
       const TileInput& in = chunk->input;
       auto ref = [&](uint32_t i) {
         return VertexRef{&in.vertices[i], in.vertex_attributes.data() + i * in.attribute_stride};
       };
+      const bool owned = tile == morton;
       for (size_t f = 0; f < in.faces.size(); ++f) {
         if (!chunk->boxes[f].overlaps(region)) continue;
         const auto& c = chunk->corners[f];
-        faces.push_back({in.faces[f].scan, in.faces[f].face, {ref(c[0]), ref(c[1]), ref(c[2])}});
+        faces.push_back(
+            {in.faces[f].scan, in.faces[f].face, {ref(c[0]), ref(c[1]), ref(c[2])}, owned});
+        out.owned_inputs += owned;
       }
     }
-    std::sort(faces.begin(), faces.end(), [](const LoadedFace& a, const LoadedFace& b) {
-      return a.scan != b.scan ? a.scan < b.scan : a.face < b.face;
-    });
+    radixSort(faces, faces_scratch_,
+              [](const LoadedFace& f) { return uint64_t{f.scan} << 32 | f.face; });
     out.loaded = std::max<uint64_t>(out.loaded, faces.size());
     out.loaded_sum += faces.size();
     out.faces.clear();
@@ -470,22 +478,11 @@ class TileFuser {
     auto ownedBy = [&](const std::array<std::pair<uint64_t, Vec3>, 3>& v) {
       return mortonCode(c_.lattice.tileOf(ownerPoint(v)));
     };
-    auto corners = [&](const LoadedFace& f) {
-      return std::array<std::pair<uint64_t, Vec3>, 3>{
-          std::pair{gidOf(f.v[0]), position(*f.v[0].rec)},
-          std::pair{gidOf(f.v[1]), position(*f.v[1].rec)},
-          std::pair{gidOf(f.v[2]), position(*f.v[2].rec)}};
-    };
-    std::vector<uint8_t> owned_input(faces.size());
-    for (size_t f = 0; f < faces.size(); ++f) {
-      owned_input[f] = ownedBy(corners(faces[f])) == morton;
-      out.owned_inputs += owned_input[f];
-    }
     SubScans sub = restrict(c_, faces);
     if (sub.scans.size() < 2) {
       // One scan only: nothing to reduce or merge; every owned face stays.
       for (size_t i = 0; i < faces.size(); ++i)
-        if (owned_input[i]) {
+        if (faces[i].owned) {
           const LoadedFace& f = faces[i];
           out.faces.push_back({{gidOf(f.v[0]), gidOf(f.v[1]), gidOf(f.v[2])},
                                static_cast<int32_t>(f.scan)});
@@ -509,6 +506,7 @@ class TileFuser {
     // more halo skips its merge. Merge is told where the loaded faces end (MergeBounds).
     std::vector<uint8_t> owned;
     MergeBounds bounds;
+    FuseReport report;
     auto checkReduce = [&](const FusionRun& r, const MergeBounds*& merge_bounds) {
       const FusionProblem& p = r.problem;
       auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(r, v); };
@@ -525,8 +523,11 @@ class TileFuser {
       std::vector<uint8_t> checked(p.faceCount(), 0);
       {
         std::vector<uint8_t> near_owned(p.vertexCount(), 0);
+        // The problem's faces are the loaded ones in order unless the fusion dropped or
+        // reordered some (it repairs what the half-edge mesh refuses).
+        const bool as_loaded = p.faceCount() == faces.size() && report.scans_repaired == 0;
         for (uint32_t f = 0; f < p.faceCount(); ++f) {
-          owned[f] = tileIn(r, p.faces[f]) == morton;
+          owned[f] = as_loaded ? faces[f].owned : tileIn(r, p.faces[f]) == morton;
           if (owned[f])
             for (uint32_t v : p.faces[f]) near_owned[v] = 1;
         }
@@ -542,7 +543,6 @@ class TileFuser {
       }
       return trusted;
     };
-    FuseReport report;
     auto run = runFusion(sub.scans, c_.options, report, nullptr, checkReduce);
     if (!run.isOk()) return run.status();
     if (!trusted) return Status::ok();
@@ -711,6 +711,7 @@ class TileFuser {
   const TileContext& c_;
   mutable Neighbourhood hood_;
   mutable std::vector<VertexRef> corners_;  // corners of the faces kept, with repeats
+  mutable std::vector<LoadedFace> faces_scratch_;
 };
 
 }  // namespace

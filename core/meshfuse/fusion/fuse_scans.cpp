@@ -230,6 +230,7 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   if (!checks.refusing.empty()) {
     for (uint32_t s : checks.refusing)
       report.inputs[s].repaired_dropped += repairInputMesh(scans[s]).dropped;
+    report.scans_repaired = static_cast<uint32_t>(checks.refusing.size());
     checks = prepare();
     if (!checks.refusing.empty())
       return Status::internal("repaired input refused by the half-edge mesh");

@@ -36,6 +36,9 @@ struct FuseReport {
   uint64_t border_vertices = 0, seed_pairs = 0, seeds = 0, stitched = 0, removed_bow_tie = 0;
   uint64_t border_edges_input = 0, border_edges_before = 0, border_edges_after = 0;
   uint64_t merge_candidates_tested = 0;
+  // Scans the half-edge mesh refused and repairInputMesh repaired (their faces may be in
+  // another order than given, even if none was dropped).
+  uint32_t scans_repaired = 0;
   double seconds_prepare = 0, seconds_reduce = 0, seconds_merge = 0;
   // Parts of prepare: the problem and each input's half-edge mesh (checkScans: input repair,
   // ring-averaged qualities), per-face frames, the face grid.
