@@ -248,22 +248,28 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
 }
 
 size_t LoadedChunk::bytes() const {
-  return input.faces.size() * (sizeof(TileFaceRecord) + sizeof(corners[0]) + sizeof(Aabb)) +
+  return face.size() * (sizeof(face[0]) + sizeof(corners[0])) +
          input.vertices.size() * sizeof(TileVertexRecord) + input.vertex_attributes.size();
 }
 
 Result<LoadedChunk> prepareChunk(TileInput&& input) {
   LoadedChunk c;
   c.input = std::move(input);
+  std::vector<TileFaceRecord> faces;
+  faces.swap(c.input.faces);
   const auto& vs = c.input.vertices;
-  c.corners.resize(c.input.faces.size());
-  c.boxes.resize(c.input.faces.size());
+  c.face.resize(faces.size());
+  c.corners.resize(faces.size());
   // Faces come by index, so each corner is near the same corner of the face before: searched
   // from there (gallopLowerBound), not over all the vertices.
   size_t hint[3] = {0, 0, 0};
   auto gidLess = [](const TileVertexRecord& v, uint64_t g) { return v.gid < g; };
-  for (size_t f = 0; f < c.input.faces.size(); ++f) {
-    const TileFaceRecord& face = c.input.faces[f];
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const TileFaceRecord& face = faces[f];
+    if (face.scan != c.input.scan)
+      return Status::invalid("tile input of scan " + std::to_string(c.input.scan) + ": face " +
+                             std::to_string(face.face) + " is of scan " +
+                             std::to_string(face.scan));
     for (int k = 0; k < 3; ++k) {
       const size_t i = gallopLowerBound(vs.data(), vs.size(), hint[k], face.v[k], gidLess);
       if (i == vs.size() || vs[i].gid != face.v[k])
@@ -271,8 +277,8 @@ Result<LoadedChunk> prepareChunk(TileInput&& input) {
                                std::to_string(face.face) + " uses a vertex it does not hold");
       hint[k] = i;
       c.corners[f][k] = static_cast<uint32_t>(i);
-      c.boxes[f].extend({vs[i].x, vs[i].y, vs[i].z});
     }
+    c.face[f] = face.face;
   }
   return c;
 }
@@ -460,11 +466,12 @@ class TileFuser {
         return VertexRef{&in.vertices[i], in.vertex_attributes.data() + i * in.attribute_stride};
       };
       const bool owned = tile == morton;
-      for (size_t f = 0; f < in.faces.size(); ++f) {
-        if (!chunk->boxes[f].overlaps(region)) continue;
+      for (size_t f = 0; f < chunk->face.size(); ++f) {
         const auto& c = chunk->corners[f];
-        faces.push_back(
-            {in.faces[f].scan, in.faces[f].face, {ref(c[0]), ref(c[1]), ref(c[2])}, owned});
+        Aabb box;
+        for (uint32_t i : c) box.extend(position(in.vertices[i]));
+        if (!box.overlaps(region)) continue;
+        faces.push_back({in.scan, chunk->face[f], {ref(c[0]), ref(c[1]), ref(c[2])}, owned});
         out.owned_inputs += owned;
       }
     }

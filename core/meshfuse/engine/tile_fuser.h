@@ -56,15 +56,16 @@ Status bucketScan(const ScanMesh& scan, uint32_t scan_id, const TileLattice& lat
                   const std::function<Status(uint64_t morton, TileInput&& input)>& emit,
                   uint32_t max_chunk_faces = 1u << 20);
 
-// A tile input made ready for fusing: each face's corners as indices into the chunk's
-// vertices, and each face's box.
+// A tile input made ready for fusing, as small as it goes (a cache holds many): the input
+// without its face records (input.faces is empty), each face's number in its scan and its
+// corners as indices into the chunk's vertices.
 struct LoadedChunk {
   TileInput input;
+  std::vector<uint32_t> face;
   std::vector<std::array<uint32_t, 3>> corners;
-  std::vector<Aabb> boxes;
   size_t bytes() const;  // about what it holds in memory
 };
-// Fails on a face whose corner the chunk does not hold.
+// Fails on a face of another scan than the chunk's, or whose corner the chunk does not hold.
 Result<LoadedChunk> prepareChunk(TileInput&& input);
 // A tile's inputs (all chunks), shared so a cache can hand the same ones to several workers.
 using TileChunks = std::shared_ptr<const std::vector<LoadedChunk>>;

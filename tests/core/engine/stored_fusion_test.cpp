@@ -123,6 +123,43 @@ TEST(BucketScan, EveryFaceOnceInItsOwnersChunkWithItsVerticesDegreesAndFirstTile
   EXPECT_GT(chunks_of.size(), 4u);
 }
 
+TEST(PrepareChunk, CornersIndexTheChunksVerticesAndBadChunksAreRefused) {
+  ScanMesh s = grid(6, 5, 0.1, "g.ply");
+  const TileLattice lattice(0.25);
+  std::vector<TileInput> inputs;
+  ASSERT_TRUE(engine::bucketScan(s, 2, lattice, [&](uint64_t, TileInput&& in) {
+                inputs.push_back(std::move(in));
+                return Status::ok();
+              }).isOk());
+  ASSERT_GT(inputs.size(), 2u);
+  for (const TileInput& in : inputs) {
+    auto c = engine::prepareChunk(TileInput(in));
+    ASSERT_TRUE(c.isOk()) << c.status().message();
+    EXPECT_TRUE(c->input.faces.empty()) << "face records are dropped once prepared";
+    EXPECT_EQ(c->input.vertices, in.vertices);
+    ASSERT_EQ(c->face.size(), in.faces.size());
+    ASSERT_EQ(c->corners.size(), in.faces.size());
+    for (size_t f = 0; f < in.faces.size(); ++f) {
+      EXPECT_EQ(c->face[f], in.faces[f].face);
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_LT(c->corners[f][k], in.vertices.size());
+        EXPECT_EQ(in.vertices[c->corners[f][k]].gid, in.faces[f].v[k]);
+      }
+    }
+  }
+  TileInput missing = inputs[1];
+  missing.faces.back().v[2] = globalVertexId(2, 9999);
+  auto m = engine::prepareChunk(std::move(missing));
+  ASSERT_FALSE(m.isOk());
+  EXPECT_NE(m.status().message().find("uses a vertex it does not hold"), std::string::npos)
+      << m.status().message();
+  TileInput other = inputs[1];
+  other.faces.front().scan = 5;
+  auto o = engine::prepareChunk(std::move(other));
+  ASSERT_FALSE(o.isOk());
+  EXPECT_NE(o.status().message().find("is of scan 5"), std::string::npos) << o.status().message();
+}
+
 // sum of squared tile counts over the sum of counts: the tile size a typical triangle sees.
 double typicalTileCount(const ScanMesh& s, double size, double weight) {
   std::map<uint64_t, double> count;
