@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <future>
 #include <list>
 #include <mutex>
 #include <unordered_map>
@@ -250,6 +251,34 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   TiledProgress state;
   state.phase = "ingest";
   state.total = inputs.files;
+  // A file loaded and repaired, ready to bucket.
+  struct LoadedFile {
+    Status status;
+    std::vector<ScanMesh> scans;
+    std::vector<ScanInfo> infos;
+  };
+  auto loadFile = [&inputs](size_t i) {
+    LoadedFile f;
+    auto scans = inputs.load(i);
+    if (!scans.isOk()) {
+      f.status = scans.status();
+      return f;
+    }
+    f.scans = std::move(*scans);
+    for (ScanMesh& s : f.scans) {
+      const uint64_t dropped = engine::repairForFusion(s);
+      if (s.triangles.empty()) {
+        f.status = Status::invalid(s.file + ": no triangles");
+        return f;
+      }
+      f.infos.push_back(engine::scanInfo(s, dropped));
+    }
+    return f;
+  };
+  // With more than one thread, the next file to ingest is loaded on a second thread while
+  // this one is bucketed (two files in memory at a time instead of one).
+  std::future<LoadedFile> ahead;
+  size_t ahead_file = inputs.files;
   for (size_t i = 0; i < inputs.files; ++i) {
     if (auto done = store.meta(ingestedKey(i)); done.isOk()) {
       // "<max reach>\n<scan table of this file>"
@@ -265,14 +294,18 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       ++report.files_resumed;
     } else {
       if (done.status().code() != StatusCode::kNotFound) return done.status();
-      auto scans = inputs.load(i);
-      if (!scans.isOk()) return scans.status();
-      std::vector<ScanInfo> infos;
-      for (ScanMesh& s : *scans) {
-        const uint64_t dropped = engine::repairForFusion(s);
-        if (s.triangles.empty()) return Status::invalid(s.file + ": no triangles");
-        infos.push_back(engine::scanInfo(s, dropped));
+      LoadedFile file = ahead_file == i ? ahead.get() : loadFile(i);
+      if (!file.status.isOk()) return file.status;
+      if (tiled.threads > 1 && i + 1 < inputs.files) {
+        auto next = store.meta(ingestedKey(i + 1));
+        if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
+        if (!next.isOk()) {
+          ahead = std::async(std::launch::async, loadFile, i + 1);
+          ahead_file = i + 1;
+        }
       }
+      std::vector<ScanMesh>* scans = &file.scans;
+      const std::vector<ScanInfo>& infos = file.infos;
       if (!have_tiling) {
         // From the first file: other files are taken to cover about the same ground.
         const auto [size, halo] =

@@ -10,8 +10,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "experiments/bunny_split.h"
 #include "meshfuse/engine/stored_fusion.h"
@@ -343,6 +345,61 @@ TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
   ASSERT_TRUE(fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r4).isOk());
   EXPECT_EQ(r4.tiles_fused, 0u);
   EXPECT_TRUE(slurp(out.path) == slurp(whole.path));
+}
+
+TEST(StoredFusion, FilesLoadedAheadOnTwoThreadsAreIngestedInOrderAndOnce) {
+  // Four files; the third fails to load. With 2 threads file i + 1 loads while file i is
+  // bucketed: the first two are ingested (and marked) before the failure is reported, each
+  // file is loaded once, and the run resumed with the bad file mended loads only the rest and
+  // writes what a 1-thread run writes.
+  std::vector<ScanMesh> scans;
+  for (int k = 0; k < 4; ++k) {
+    scans.push_back(grid(12, 12, 0.01, "s" + std::to_string(k) + ".ply"));
+    for (auto& p : scans.back().positions) p.z += 0.0003 * k;
+  }
+  const std::string dir = testing::scratchDir();
+  FusionOptions o;
+  TiledOptions t;
+  t.tile_size = 0.03;
+  t.threads = 2;
+  std::mutex mutex;
+  std::vector<int> loads(4, 0);
+  std::vector<std::thread::id> loader(4);
+  bool broken = true;
+  StoredInputs in;
+  in.files = scans.size();
+  in.fingerprint = "four";
+  in.load = [&](size_t i) -> Result<std::vector<ScanMesh>> {
+    std::lock_guard<std::mutex> lock(mutex);
+    ++loads[i];
+    loader[i] = std::this_thread::get_id();
+    if (i == 2 && broken) return Status::invalid("s2.ply: truncated");
+    return std::vector<ScanMesh>{scans[i]};
+  };
+  StoredOutput out;
+  out.path = dir + "/out.ply";
+  StoredReport r1;
+  const Status st = fuseStored(in, o, t, dir + "/store", out, r1);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("s2.ply: truncated"), std::string::npos) << st.message();
+  EXPECT_EQ(r1.files_ingested, 2u);
+  EXPECT_EQ(loads, (std::vector<int>{1, 1, 1, 0})) << "a file is loaded once, none past a failure";
+  EXPECT_EQ(loader[0], std::this_thread::get_id());
+  EXPECT_NE(loader[1], std::this_thread::get_id()) << "file 1 is loaded ahead, on another thread";
+  EXPECT_FALSE(fs::exists(out.path));
+  broken = false;
+  StoredReport r2;
+  ASSERT_TRUE(fuseStored(in, o, t, dir + "/store", out, r2).isOk());
+  EXPECT_EQ(r2.files_resumed, 2u);
+  EXPECT_EQ(r2.files_ingested, 2u);
+  EXPECT_EQ(loads, (std::vector<int>{1, 1, 2, 1}));
+  TiledOptions one = t;
+  one.threads = 1;
+  StoredOutput single;
+  single.path = dir + "/single.ply";
+  StoredReport r3;
+  ASSERT_TRUE(fuseStored(inputsOf(scans, "four"), o, one, dir + "/single", single, r3).isOk());
+  EXPECT_TRUE(slurp(out.path) == slurp(single.path));
 }
 
 TEST(StoredFusion, AStoreOfOtherInputsOrOptionsIsRefused) {
