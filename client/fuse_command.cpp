@@ -488,8 +488,8 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "ingested one file at a time, tiles fused from the store, the output streamed "
                   "from it; the same command on the same store resumes a stopped run");
   cmd->add_option("--store-compression", args->store_compression,
-                  "how the tile store compresses what it writes: lz4 (fast), zstd (about a "
-                  "fifth smaller, slower) or none")
+                  "how the tile store compresses what it writes: lz4 (fast), zstd (a store "
+                  "about a third smaller, ingest slower) or none")
       ->capture_default_str();
   cmd->add_option("--store-above", args->store_above_gb,
                   "GB; inputs larger than this in total are fused out of core without --store, "

@@ -147,8 +147,8 @@ Result<uint32_t> decodeU32(std::string_view value);
 
 // How RocksDB compresses what the store writes from now on (what it wrote before stays
 // readable whatever the setting). lz4, the default: on the 10 M hall (scripts/scale-bench.sh
-// 10m, 2 threads) the run took 40.4 s against 48.1 s with zstd, whose store was 19% smaller
-// (840 against 1,037 MiB); none saved another second for a store 40% larger again.
+// 10m, 2 threads) ingest takes 4.5-6.0 s against 8.1-9.1 s with zstd, whose store ends a
+// third smaller (412 against 617 MiB once closed); none is faster still, its store larger.
 enum class StoreCompression : uint8_t { kLz4, kZstd, kNone };
 const char* storeCompressionName(StoreCompression c);  // "lz4", "zstd", "none"
 std::optional<StoreCompression> parseStoreCompression(std::string_view name);
