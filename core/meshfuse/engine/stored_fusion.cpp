@@ -276,7 +276,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     return f;
   };
   // With more than one thread, the next file to ingest is loaded on a second thread while
-  // this one is bucketed (two files in memory at a time instead of one).
+  // this one is bucketed, if this one is small (TiledOptions::load_ahead_triangles): two files
+  // in memory at a time instead of one.
   std::future<LoadedFile> ahead;
   size_t ahead_file = inputs.files;
   for (size_t i = 0; i < inputs.files; ++i) {
@@ -296,7 +297,9 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       if (done.status().code() != StatusCode::kNotFound) return done.status();
       LoadedFile file = ahead_file == i ? ahead.get() : loadFile(i);
       if (!file.status.isOk()) return file.status;
-      if (tiled.threads > 1 && i + 1 < inputs.files) {
+      uint64_t triangles = 0;
+      for (const ScanMesh& scan : file.scans) triangles += scan.triangles.size();
+      if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles) {
         auto next = store.meta(ingestedKey(i + 1));
         if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
         if (!next.isOk()) {

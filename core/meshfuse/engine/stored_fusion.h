@@ -2,9 +2,9 @@
 // streamed into the RocksDB tile store (triangles bucketed by owner tile), tiles are fused by
 // workers that read their core + halo from the store and write back what they own (result,
 // done mark and the vertices used, one atomic batch per tile), and the fused PLY is streamed
-// out of the store. Memory is bounded by the largest input file (the two largest with more
-// than one thread: the next file loads while one is bucketed) plus the tiles in flight, never
-// the whole job.
+// out of the store. Memory is bounded by the largest input file (or two small ones with more
+// than one thread: the next file loads while one is bucketed, TiledOptions::
+// load_ahead_triangles) plus the tiles in flight, never the whole job.
 //
 // Resume: the same call on the same store skips inputs already ingested and tiles already
 // done, and writes byte for byte the output an uninterrupted run writes. A store made for other

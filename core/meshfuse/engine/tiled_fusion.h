@@ -34,6 +34,11 @@ struct TiledOptions {
   double halo = 0;  // metres; 0: haloWidth()
   int threads = 1;
   int max_halo_doublings = 6;
+  // Out of core with threads > 1: the next input file is loaded while one is bucketed if this
+  // one has at most this many triangles (the next is taken to be about as large). A file takes
+  // some 140 bytes a triangle while it is ingested: with two 10 M-triangle files at once the
+  // 100 M hall's ingest went from 1.4 to 2.2 GB. 0: never.
+  uint64_t load_ahead_triangles = uint64_t{4} << 20;
 };
 
 struct TiledReport {

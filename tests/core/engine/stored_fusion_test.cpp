@@ -393,6 +393,17 @@ TEST(StoredFusion, FilesLoadedAheadOnTwoThreadsAreIngestedInOrderAndOnce) {
   EXPECT_EQ(r2.files_resumed, 2u);
   EXPECT_EQ(r2.files_ingested, 2u);
   EXPECT_EQ(loads, (std::vector<int>{1, 1, 2, 1}));
+  EXPECT_NE(loader[3], std::this_thread::get_id()) << "file 3 is loaded ahead of file 2";
+  // Files above load_ahead_triangles are not loaded ahead (each grid has 288 triangles).
+  TiledOptions big = t;
+  big.load_ahead_triangles = 287;
+  StoredOutput big_out;
+  big_out.path = dir + "/big.ply";
+  StoredReport r4;
+  ASSERT_TRUE(fuseStored(in, o, big, dir + "/big", big_out, r4).isOk());
+  EXPECT_EQ(loads, (std::vector<int>{2, 2, 3, 2}));
+  for (const auto& id : loader) EXPECT_EQ(id, std::this_thread::get_id());
+  EXPECT_TRUE(slurp(big_out.path) == slurp(out.path));
   TiledOptions one = t;
   one.threads = 1;
   StoredOutput single;
