@@ -307,12 +307,12 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
           ahead_file = i + 1;
         }
       }
-      std::vector<ScanMesh>* scans = &file.scans;
+      std::vector<ScanMesh>& scans = file.scans;
       const std::vector<ScanInfo>& infos = file.infos;
       if (!have_tiling) {
         // From the first file: other files are taken to cover about the same ground.
         const auto [size, halo] =
-            engine::chooseTiling(*scans, options, tiled, static_cast<double>(inputs.files - i));
+            engine::chooseTiling(scans, options, tiled, static_cast<double>(inputs.files - i));
         MESHFUSE_RETURN_IF_ERROR(store.putMeta(kTilingKey, hexDouble(size) + " " + hexDouble(halo)));
         c.lattice = TileLattice(size);
         c.halo = halo;
@@ -320,10 +320,10 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       }
       double reach = 0;
       auto batch = store.ingest();
-      for (size_t k = 0; k < scans->size(); ++k) {
+      for (size_t k = 0; k < scans.size(); ++k) {
         const auto scan_id = static_cast<uint32_t>(c.scans.size() + k);
-        MESHFUSE_RETURN_IF_ERROR(engine::bucketScan(
-            (*scans)[k], scan_id, c.lattice, [&](uint64_t m, TileInput&& in) {
+        MESHFUSE_RETURN_IF_ERROR(
+            engine::bucketScan(scans[k], scan_id, c.lattice, [&](uint64_t m, TileInput&& in) {
               reach = std::max(reach, in.reach);
               state.bytes += in.faces.size() * tile_store::kFaceRecordBytes +
                              in.vertices.size() * tile_store::kVertexRecordBytes +
