@@ -290,35 +290,29 @@ Status rocksError(const std::string& dir, const std::string& operation, const ro
 
 std::string_view view(const rocksdb::Slice& s) { return {s.data(), s.size()}; }
 
-rocksdb::CompressionType rocksCompression(StoreCompression c) {
-  switch (c) {
-    case StoreCompression::kZstd:
-      return rocksdb::kZSTD;
-    case StoreCompression::kNone:
-      return rocksdb::kNoCompression;
-    case StoreCompression::kLz4:
-      break;
-  }
-  return rocksdb::kLZ4Compression;
-}
+// Each StoreCompression with its name and RocksDB's type, in enum order.
+struct Codec {
+  StoreCompression codec;
+  const char* name;
+  rocksdb::CompressionType rocks;
+};
+constexpr Codec kCodecs[] = {{StoreCompression::kLz4, "lz4", rocksdb::kLZ4Compression},
+                             {StoreCompression::kZstd, "zstd", rocksdb::kZSTD},
+                             {StoreCompression::kNone, "none", rocksdb::kNoCompression}};
+static_assert(kCodecs[0].codec == StoreCompression::kLz4 &&
+              kCodecs[1].codec == StoreCompression::kZstd &&
+              kCodecs[2].codec == StoreCompression::kNone);
+const Codec& codec(StoreCompression c) { return kCodecs[static_cast<size_t>(c)]; }
+
+rocksdb::CompressionType rocksCompression(StoreCompression c) { return codec(c).rocks; }
 
 }  // namespace
 
-const char* storeCompressionName(StoreCompression c) {
-  switch (c) {
-    case StoreCompression::kZstd:
-      return "zstd";
-    case StoreCompression::kNone:
-      return "none";
-    case StoreCompression::kLz4:
-      break;
-  }
-  return "lz4";
-}
+const char* storeCompressionName(StoreCompression c) { return codec(c).name; }
 
 std::optional<StoreCompression> parseStoreCompression(std::string_view name) {
-  for (auto c : {StoreCompression::kLz4, StoreCompression::kZstd, StoreCompression::kNone})
-    if (name == storeCompressionName(c)) return c;
+  for (const Codec& c : kCodecs)
+    if (name == c.name) return c.codec;
   return std::nullopt;
 }
 
