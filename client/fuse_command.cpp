@@ -67,9 +67,19 @@ std::string inputFingerprint(const InputFiles& files, const FuseArgs& a) {
 
 // The "tiles" section of --stats-json, in memory or out of core.
 nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
-  return {{"tile_size", t.tile_size}, {"halo", t.halo},       {"tiles", t.tiles},
-          {"runs", t.tile_runs},      {"widened", t.widened}, {"max_loaded", t.max_loaded},
-          {"loaded", t.loaded},       {"created", t.created}, {"threads", threads}};
+  return {{"tile_size", t.tile_size},
+          {"halo", t.halo},
+          {"tiles", t.tiles},
+          {"runs", t.tile_runs},
+          {"widened", t.widened},
+          {"max_loaded", t.max_loaded},
+          {"loaded", t.loaded},
+          {"created", t.created},
+          {"threads", threads},
+          {"widened_by",
+           {{"reduce", t.widened_by.reduce},
+            {"merge_edge", t.widened_by.merge_edge},
+            {"blind_gap", t.widened_by.blind_gap}}}};
 }
 
 // Out of core: ingest into the store, fuse tile by tile, stream the output from the store.

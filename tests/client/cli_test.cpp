@@ -320,6 +320,10 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
   ASSERT_TRUE(tiled.stats.contains("tiles"));
   EXPECT_GT(tiled.stats["tiles"]["tiles"].get<int>(), 1);
   EXPECT_EQ(tiled.stats["tiles"]["threads"].get<int>(), 2);
+  // Each run after a tile's first, by its reason.
+  const nlohmann::json& by = tiled.stats["tiles"]["widened_by"];
+  EXPECT_EQ(by["reduce"].get<int>() + by["merge_edge"].get<int>() + by["blind_gap"].get<int>(),
+            tiled.stats["tiles"]["runs"].get<int>() - tiled.stats["tiles"]["tiles"].get<int>());
   EXPECT_EQ(tiled.stats["output"]["faces"], whole.stats["output"]["faces"]);
   EXPECT_FALSE(whole.stats.contains("tiles"));
   // Tiles of 0.5 mm: some hold no input triangle, only part of the gap merge closes.

@@ -121,6 +121,14 @@ TEST(Resume, SigkilledRunsResumeWithoutRedoingTilesAndWriteTheSameBytes) {
   EXPECT_EQ(r["store"]["files_resumed"].get<int>(), 2);
   EXPECT_TRUE(slurp(out) == slurp(dir + "/whole.ply")) << "resumed output differs";
   EXPECT_EQ(r["tiles"]["runs"], w["tiles"]["runs"]);
+  // The reasons for extra runs count the tiles a process fused: all of them without a kill.
+  auto extra = [](const nlohmann::json& j) {
+    const nlohmann::json& by = j["tiles"]["widened_by"];
+    return by["reduce"].get<uint64_t>() + by["merge_edge"].get<uint64_t>() +
+           by["blind_gap"].get<uint64_t>();
+  };
+  EXPECT_EQ(extra(w), w["tiles"]["runs"].get<uint64_t>() - tiles);
+  EXPECT_LE(extra(r), extra(w));
 }
 
 TEST(Resume, StoredRunWritesTheInCoreMeshAndRefusesAStoreOfOtherOptions) {

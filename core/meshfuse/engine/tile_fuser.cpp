@@ -404,22 +404,27 @@ class TileFuser {
     const TileCoord coord = tileOfMorton(morton);
     double halo = c_.halo;
     for (int attempt = 0;; ++attempt) {
-      bool trusted = false;
+      Distrust why = Distrust::kNone;
       out.hold.clear();
-      out.status = fuseOnce(coord, halo, out, trusted);
+      out.status = fuseOnce(coord, halo, out, why);
       ++out.runs;
       out.halo = halo;
       if (!out.status.isOk()) return out;
-      if (trusted) break;
+      if (why == Distrust::kNone) break;
       if (attempt >= c_.tiled.max_halo_doublings) {
+        const char* what = why == Distrust::kReduce      ? "a reduce decision depends on faces"
+                           : why == Distrust::kMergeEdge ? "a merge walk runs"
+                                                         : "an unstitched border gap comes from";
         out.status = Status::internal(
             "tile " + std::to_string(coord.x) + "," + std::to_string(coord.y) + "," +
-            std::to_string(coord.z) +
-            ": a reduce or merge decision depends on faces farther than " +
+            std::to_string(coord.z) + ": " + what + " farther than the halo of " +
             std::to_string(halo) + " m; allow more halo doublings or give a wider --halo");
         return out;
       }
       out.widened = true;
+      ++(why == Distrust::kReduce      ? out.widened_by.reduce
+         : why == Distrust::kMergeEdge ? out.widened_by.merge_edge
+                                       : out.widened_by.blind_gap);
       halo *= 2;
     }
     if (want_vertices) collectVertices(out);
@@ -445,7 +450,12 @@ class TileFuser {
     }
   }
 
-  Status fuseOnce(const TileCoord& coord, double halo, TileOutcome& out, bool& trusted) const {
+  // Why a run's result may differ from the in-core one (kNone: it does not).
+  enum class Distrust { kNone, kReduce, kMergeEdge, kBlindGap };
+
+  Status fuseOnce(const TileCoord& coord, double halo, TileOutcome& out, Distrust& why) const {
+    why = Distrust::kNone;
+    bool trusted = false;  // reduce's decisions (set by the check runFusion calls)
     const uint64_t morton = mortonCode(coord);
     const Aabb core = c_.lattice.box(coord);
     // The halo counts from the owned faces' boxes, which reach beyond the core.
@@ -552,7 +562,10 @@ class TileFuser {
     };
     auto run = runFusion(sub.scans, c_.options, report, nullptr, checkReduce);
     if (!run.isOk()) return run.status();
-    if (!trusted) return Status::ok();
+    if (!trusted) {
+      why = Distrust::kReduce;
+      return Status::ok();
+    }
     const FusionProblem& p = run->problem;
     auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(*run, v); };
     auto gid = [&](uint32_t v) { return ref(v).rec->gid; };
@@ -572,13 +585,13 @@ class TileFuser {
     // loaded faces (MergeBounds): the walk may have needed more than the halo holds.
     for (size_t i = 0; i < run->merge.created.size(); ++i)
       if (run->merge.near_edge[i] && ownedCreated(run->merge.created[i])) {
-        trusted = false;
+        why = Distrust::kMergeEdge;
         return Status::ok();
       }
     // A gap left unstitched here that runs from beyond the loaded faces into the core: a walk
     // from a seed this tile does not see may stitch it (MergeResult::blind_gap).
     if (run->merge.blind_gap) {
-      trusted = false;
+      why = Distrust::kBlindGap;
       return Status::ok();
     }
 

@@ -92,6 +92,7 @@ struct TileOutcome {
   double halo = 0;  // of the last run
   uint64_t loaded = 0, loaded_sum = 0, created = 0, owned_inputs = 0;
   bool widened = false;
+  WideningCounts widened_by;  // why each run after the first was needed
 };
 
 // Fuses one tile: loads the inputs of the tiles around it, fuses core + halo, checks that the

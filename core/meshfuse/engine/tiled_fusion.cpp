@@ -71,6 +71,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
       engine::runTiles(c, c.tiles, tiled.threads, false, [&](uint64_t m, engine::TileOutcome& o) {
         report.tile_runs += o.runs;
         report.widened += o.widened;
+        report.widened_by += o.widened_by;
         report.max_loaded = std::max(report.max_loaded, o.loaded);
         report.loaded += o.loaded_sum;
         report.created += o.created;

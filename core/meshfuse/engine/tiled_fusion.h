@@ -41,11 +41,26 @@ struct TiledOptions {
   uint64_t load_ahead_triangles = uint64_t{4} << 20;
 };
 
+// Why tiles were fused again with a wider halo: one count per extra run.
+struct WideningCounts {
+  uint64_t reduce = 0;      // a decision of reduce kept may lean on faces the halo cut off
+  uint64_t merge_edge = 0;  // a created triangle kept came of a seed or walk near the edge
+  uint64_t blind_gap = 0;   // a gap into the core, from beyond the loaded faces, unstitched
+  uint64_t total() const { return reduce + merge_edge + blind_gap; }
+  WideningCounts& operator+=(const WideningCounts& o) {
+    reduce += o.reduce;
+    merge_edge += o.merge_edge;
+    blind_gap += o.blind_gap;
+    return *this;
+  }
+};
+
 struct TiledReport {
   double tile_size = 0, halo = 0;
   uint64_t tiles = 0;       // tiles holding triangles
   uint64_t tile_runs = 0;   // fusions run (a widened tile runs again)
   uint64_t widened = 0;     // tiles fused again with a wider halo
+  WideningCounts widened_by;  // the extra runs by reason (out of core: of the tiles fused here)
   uint64_t max_loaded = 0;  // most triangles one tile run loaded (core + halo)
   uint64_t loaded = 0;      // triangles loaded, summed over all tile runs (this call's)
   uint64_t created = 0;     // created triangles kept

@@ -73,13 +73,20 @@ Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOp
             created_tolerance * static_cast<double>(c.created_in_core))
       << c.created_diff << " of " << c.created_in_core << " created triangles differ";
   EXPECT_GT(trep.tiles, 1u);
+  // Every run after a tile's first has one reason.
+  EXPECT_EQ(trep.widened_by.total(), trep.tile_runs - trep.tiles);
+  EXPECT_LE(trep.widened, trep.widened_by.total());
   c.report = trep;
   std::printf(
-      "    tile %.4g m, halo %.4g m, %llu tiles (%llu runs, %llu widened), %d threads: "
-      "created %zu in core, %zu differ\n",
+      "    tile %.4g m, halo %.4g m, %llu tiles (%llu runs, %llu widened: reduce %llu, merge "
+      "edge %llu, blind gap %llu), %d threads: created %zu in core, %zu differ\n",
       trep.tile_size, trep.halo, static_cast<unsigned long long>(trep.tiles),
       static_cast<unsigned long long>(trep.tile_runs),
-      static_cast<unsigned long long>(trep.widened), t.threads, c.created_in_core, c.created_diff);
+      static_cast<unsigned long long>(trep.widened),
+      static_cast<unsigned long long>(trep.widened_by.reduce),
+      static_cast<unsigned long long>(trep.widened_by.merge_edge),
+      static_cast<unsigned long long>(trep.widened_by.blind_gap), t.threads, c.created_in_core,
+      c.created_diff);
   return c;
 }
 
@@ -153,6 +160,7 @@ TEST(TiledFusion, TenBunnyScansMatchInCore) {
   t.threads = 2;
   const Comparison c = expectSameAsInCore(scans, cli, t, 0);
   EXPECT_GT(c.report.widened, 0u);
+  EXPECT_GT(c.report.widened_by.merge_edge, 0u);
 }
 
 // Two scans of one long strip, 1 mm apart, quality (intensity) falling along it: every
@@ -197,6 +205,9 @@ TEST(TiledFusion, ALongChainOfDecisionsWidensTheHalo) {
   t.threads = 2;
   const Comparison c = expectSameAsInCore(scans, o, t, 0);
   EXPECT_GT(c.report.widened, 0u);
+  // Merge creates nothing here, so only reduce's check can have widened.
+  EXPECT_EQ(c.created_in_core, 0u);
+  EXPECT_EQ(c.report.widened_by.reduce, c.report.widened_by.total());
   // With the halo it starts from and no widening allowed, a tile says so instead of guessing.
   std::vector<ScanMesh> copy = scans;
   TiledReport r;
@@ -286,6 +297,7 @@ TEST(TiledFusion, WalksFromSeedsBeyondTheHaloAreSeen) {
   t.threads = 2;
   const Comparison c = expectSameAsInCore(scans, o, t, 0);
   EXPECT_GT(c.created_in_core, 5000u);
+  EXPECT_GT(c.report.widened_by.blind_gap, 0u);
 }
 
 }  // namespace
