@@ -9,6 +9,11 @@
 #   scripts/scale-bench.sh            # the sizes below: 1m 10m 100m
 #   scripts/scale-bench.sh 1m 10m     # some of them
 #   THREADS="2" scripts/scale-bench.sh 100m
+#   PAIRS=5 scripts/scale-bench.sh 10m   # 1 and 2 threads alternated 5 times: speedup per pair
+#
+# The machine's speed drifts (by up to 2x over hours), so a speedup is only read from runs made
+# next to each other: with PAIRS > 1 the thread counts take turns and the script prints, per
+# size, each turn's 1-thread time over its other times, and their median.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
@@ -21,6 +26,9 @@ mkdir -p "$out"
 sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(1m 10m 100m)
 threads_list=(${THREADS:-1 2})
+pairs="${PAIRS:-1}"
+this_run=$(mktemp)
+trap 'rm -f "$this_run"' EXIT
 
 # name -> "step_deg station station ...": stations spread over the 30 x 16 m hall.
 declare -A hall=(
@@ -47,6 +55,7 @@ for name in "${sizes[@]}"; do
     k=$((k + 1))
   done
   ptx_mib=$(du -sm "$dir"/station*.ptx | awk '{s += $1} END {print s}')
+  for ((turn = 1; turn <= pairs; turn++)); do
   for threads in "${threads_list[@]}"; do
     store="$dir/store$threads"
     rm -rf "$store" "$dir/fused$threads.ply"
@@ -65,14 +74,34 @@ print(f'{name},{threads},{tri},{s["output"]["faces"]},{s["tiles"]["tiles"]},{s["
       f'{sec["ingest"]:.2f},{sec["tiles"]:.2f},{sec["write"]:.2f},{sec["total"]:.2f},'
       f'{tri / sec["total"] / threads:.0f},{rss_kib / 1024:.0f},{store_mib},{ptx_mib}')
 EOF
-    tail -1 "$csv"
+    tail -1 "$csv" | tee -a "$this_run"
     rm -rf "$store" "$dir/fused$threads.ply"
+  done
   done
 done
 
+# Speedups, from this invocation's runs only: turn k's 1-thread run against its other runs.
+python3 - "$this_run" "${#threads_list[@]}" <<'EOF'
+import statistics, sys
+rows = [l.strip().split(",") for l in open(sys.argv[1]) if l.strip()]
+per_turn = int(sys.argv[2])
+by_name = {}
+for r in rows: by_name.setdefault(r[0], []).append(r)
+for name, rs in by_name.items():
+    ratios = {}
+    for k in range(0, len(rs), per_turn):
+        turn = {int(r[1]): float(r[9]) for r in rs[k:k + per_turn]}
+        if 1 not in turn: continue
+        for t, s in turn.items():
+            if t != 1: ratios.setdefault(t, []).append(turn[1] / s)
+    for t, v in sorted(ratios.items()):
+        print(f"{name}: {t} threads against 1, end to end: " + " ".join(f"{x:.2f}x" for x in v) +
+              f" (median {statistics.median(v):.2f}x of {len(v)} turns)")
+EOF
+
 # The plot: total seconds against input triangles, one line per thread count (log-log SVG).
 python3 - "$csv" "$out/scale.svg" <<'EOF'
-import csv, math, sys
+import csv, math, statistics, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 W, H, L, B = 560, 380, 70, 50
 xs = [int(r["input_triangles"]) for r in rows]; ys = [float(r["total_s"]) for r in rows]
@@ -91,7 +120,10 @@ for e in range(math.ceil(y0), math.floor(y1) + 1):
 svg.append(f'<text x="{(L+W)/2}" y="{H-12}" text-anchor="middle">input triangles</text>')
 colors = {"1": "#1f77b4", "2": "#d62728"}
 for t in sorted({r["threads"] for r in rows}):
-    pts = sorted((int(r["input_triangles"]), float(r["total_s"])) for r in rows if r["threads"] == t)
+    runs = {}  # (several turns of one size: their median)
+    for r in rows:
+        if r["threads"] == t: runs.setdefault(int(r["input_triangles"]), []).append(float(r["total_s"]))
+    pts = sorted((x, statistics.median(v)) for x, v in runs.items())
     c = colors.get(t, "gray")
     svg.append('<polyline fill="none" stroke="%s" stroke-width="2" points="%s"/>' % (c, " ".join(f"{X(x):.1f},{Y(y):.1f}" for x, y in pts)))
     for x, y in pts: svg.append(f'<circle cx="{X(x):.1f}" cy="{Y(y):.1f}" r="3" fill="{c}"/>')
