@@ -249,15 +249,18 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
 
 size_t LoadedChunk::bytes() const {
   return face.size() * (sizeof(face[0]) + sizeof(corners[0])) +
-         input.vertices.size() * sizeof(TileVertexRecord) + input.vertex_attributes.size();
+         vertices.size() * sizeof(TileVertexRecord) + vertex_attributes.size();
 }
 
 Result<LoadedChunk> prepareChunk(TileInput&& input) {
   LoadedChunk c;
-  c.input = std::move(input);
-  std::vector<TileFaceRecord> faces;
-  faces.swap(c.input.faces);
-  const auto& vs = c.input.vertices;
+  c.scan = input.scan;
+  c.reach = input.reach;
+  c.vertices = std::move(input.vertices);
+  c.vertex_attributes = std::move(input.vertex_attributes);
+  c.attribute_stride = input.attribute_stride;
+  const std::vector<TileFaceRecord> faces = std::move(input.faces);
+  const auto& vs = c.vertices;
   c.face.resize(faces.size());
   c.corners.resize(faces.size());
   // Faces come by index, so each corner is near the same corner of the face before: searched
@@ -266,8 +269,8 @@ Result<LoadedChunk> prepareChunk(TileInput&& input) {
   auto gidLess = [](const TileVertexRecord& v, uint64_t g) { return v.gid < g; };
   for (size_t f = 0; f < faces.size(); ++f) {
     const TileFaceRecord& face = faces[f];
-    if (face.scan != c.input.scan)
-      return Status::invalid("tile input of scan " + std::to_string(c.input.scan) + ": face " +
+    if (face.scan != c.scan)
+      return Status::invalid("tile input of scan " + std::to_string(c.scan) + ": face " +
                              std::to_string(face.face) + " is of scan " +
                              std::to_string(face.scan));
     for (int k = 0; k < 3; ++k) {
@@ -316,7 +319,7 @@ class Neighbourhood {
           if (!loaded.isOk()) return loaded.status();
           bool any = false;
           for (const LoadedChunk& in : **loaded) {
-            if (!box.inflated(in.input.reach).overlaps(region)) continue;
+            if (!box.inflated(in.reach).overlaps(region)) continue;
             chunks_.push_back({&in, m});
             any = true;
           }
@@ -463,7 +466,7 @@ class TileFuser {
     {
       auto own = c_.load(morton);
       if (!own.isOk()) return own.status();
-      for (const LoadedChunk& in : **own) own_reach = std::max(own_reach, in.input.reach);
+      for (const LoadedChunk& in : **own) own_reach = std::max(own_reach, in.reach);
     }
     const Aabb region = core.inflated(halo + own_reach);
     MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, halo + own_reach, region, out.hold));
@@ -471,7 +474,7 @@ class TileFuser {
     out.owned_inputs = 0;
     corners_.clear();
     for (const auto& [chunk, tile] : hood_.chunks()) {
-      const TileInput& in = chunk->input;
+      const LoadedChunk& in = *chunk;
       auto ref = [&](uint32_t i) {
         return VertexRef{&in.vertices[i], in.vertex_attributes.data() + i * in.attribute_stride};
       };

@@ -56,11 +56,15 @@ Status bucketScan(const ScanMesh& scan, uint32_t scan_id, const TileLattice& lat
                   const std::function<Status(uint64_t morton, TileInput&& input)>& emit,
                   uint32_t max_chunk_faces = 1u << 20);
 
-// A tile input made ready for fusing, as small as it goes (a cache holds many): the input
-// without its face records (input.faces is empty), each face's number in its scan and its
-// corners as indices into the chunk's vertices.
+// A tile input made ready for fusing, as small as it goes (a cache holds many): the input's
+// scan, reach and vertices, and instead of its face records each face's number in its scan
+// and its corners as indices into `vertices`.
 struct LoadedChunk {
-  TileInput input;
+  uint32_t scan = 0;
+  double reach = 0;  // TileInput::reach
+  std::vector<TileVertexRecord> vertices;
+  std::vector<uint8_t> vertex_attributes;  // attribute_stride bytes per vertex
+  uint32_t attribute_stride = 0;
   std::vector<uint32_t> face;
   std::vector<std::array<uint32_t, 3>> corners;
   size_t bytes() const;  // about what it holds in memory

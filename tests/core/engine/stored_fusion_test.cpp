@@ -137,8 +137,11 @@ TEST(PrepareChunk, CornersIndexTheChunksVerticesAndBadChunksAreRefused) {
   for (const TileInput& in : inputs) {
     auto c = engine::prepareChunk(TileInput(in));
     ASSERT_TRUE(c.isOk()) << c.status().message();
-    EXPECT_TRUE(c->input.faces.empty()) << "face records are dropped once prepared";
-    EXPECT_EQ(c->input.vertices, in.vertices);
+    EXPECT_EQ(c->scan, in.scan);
+    EXPECT_EQ(c->reach, in.reach);
+    EXPECT_EQ(c->vertices, in.vertices);
+    EXPECT_EQ(c->vertex_attributes, in.vertex_attributes);
+    EXPECT_EQ(c->attribute_stride, in.attribute_stride);
     ASSERT_EQ(c->face.size(), in.faces.size());
     ASSERT_EQ(c->corners.size(), in.faces.size());
     for (size_t f = 0; f < in.faces.size(); ++f) {
