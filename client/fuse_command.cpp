@@ -74,6 +74,7 @@ nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
           {"widened", t.widened},
           {"max_loaded", t.max_loaded},
           {"loaded", t.loaded},
+          {"loaded_discarded", t.loaded_discarded},
           {"created", t.created},
           {"threads", threads},
           {"widened_by",

@@ -324,6 +324,8 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
   const nlohmann::json& by = tiled.stats["tiles"]["widened_by"];
   EXPECT_EQ(by["reduce"].get<int>() + by["merge_edge"].get<int>() + by["blind_gap"].get<int>(),
             tiled.stats["tiles"]["runs"].get<int>() - tiled.stats["tiles"]["tiles"].get<int>());
+  EXPECT_LE(tiled.stats["tiles"]["loaded_discarded"].get<int>(),
+            tiled.stats["tiles"]["loaded"].get<int>());
   EXPECT_EQ(tiled.stats["output"]["faces"], whole.stats["output"]["faces"]);
   EXPECT_FALSE(whole.stats.contains("tiles"));
   // Tiles of 0.5 mm: some hold no input triangle, only part of the gap merge closes.

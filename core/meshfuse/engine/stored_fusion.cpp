@@ -381,6 +381,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         if (!write_failure.isOk()) return false;
         report.tiles.max_loaded = std::max(report.tiles.max_loaded, o.loaded);
         report.tiles.loaded += o.loaded_sum;
+        report.tiles.loaded_discarded += o.loaded_sum - o.loaded_last;
         report.tiles.widened_by += o.widened_by;
         ++report.tiles_fused;
         ++state.done;

@@ -492,6 +492,7 @@ class TileFuser {
               [](const LoadedFace& f) { return uint64_t{f.scan} << 32 | f.face; });
     out.loaded = std::max<uint64_t>(out.loaded, faces.size());
     out.loaded_sum += faces.size();
+    out.loaded_last = faces.size();
     out.faces.clear();
     out.created = 0;
     auto gidOf = [](const VertexRef& v) { return v.rec->gid; };

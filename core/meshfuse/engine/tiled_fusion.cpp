@@ -74,6 +74,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
         report.widened_by += o.widened_by;
         report.max_loaded = std::max(report.max_loaded, o.loaded);
         report.loaded += o.loaded_sum;
+        report.loaded_discarded += o.loaded_sum - o.loaded_last;
         report.created += o.created;
         ++state.done;
         state.triangles_in += o.owned_inputs;

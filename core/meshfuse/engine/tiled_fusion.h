@@ -63,6 +63,8 @@ struct TiledReport {
   WideningCounts widened_by;  // the extra runs by reason (out of core: of the tiles fused here)
   uint64_t max_loaded = 0;  // most triangles one tile run loaded (core + halo)
   uint64_t loaded = 0;      // triangles loaded, summed over all tile runs (this call's)
+  // Of those, by runs whose result was dropped (a widened tile's runs before its last).
+  uint64_t loaded_discarded = 0;
   uint64_t created = 0;     // created triangles kept
 };
 

@@ -76,6 +76,13 @@ Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOp
   // Every run after a tile's first has one reason.
   EXPECT_EQ(trep.widened_by.total(), trep.tile_runs - trep.tiles);
   EXPECT_LE(trep.widened, trep.widened_by.total());
+  // Only a widened tile drops runs, and it keeps its last one.
+  if (trep.widened == 0) {
+    EXPECT_EQ(trep.loaded_discarded, 0u);
+  } else {
+    EXPECT_GT(trep.loaded_discarded, 0u);
+    EXPECT_LT(trep.loaded_discarded, trep.loaded);
+  }
   c.report = trep;
   std::printf(
       "    tile %.4g m, halo %.4g m, %llu tiles (%llu runs, %llu widened: reduce %llu, merge "
