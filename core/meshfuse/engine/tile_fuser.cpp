@@ -424,7 +424,6 @@ class TileFuser {
             std::to_string(halo) + " m; allow more halo doublings or give a wider --halo");
         return out;
       }
-      out.widened = true;
       ++(why == Distrust::kReduce      ? out.widened_by.reduce
          : why == Distrust::kMergeEdge ? out.widened_by.merge_edge
                                        : out.widened_by.blind_gap);

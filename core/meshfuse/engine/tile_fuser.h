@@ -95,8 +95,7 @@ struct TileOutcome {
   uint32_t runs = 0;
   double halo = 0;  // of the last run
   uint64_t loaded = 0, loaded_sum = 0, created = 0, owned_inputs = 0;
-  uint64_t loaded_last = 0;  // by the last run (the one whose result is kept)
-  bool widened = false;
+  uint64_t loaded_last = 0;   // by the last run (the one whose result is kept)
   WideningCounts widened_by;  // why each run after the first was needed
 };
 

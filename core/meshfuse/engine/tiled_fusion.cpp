@@ -70,7 +70,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   MESHFUSE_RETURN_IF_ERROR(
       engine::runTiles(c, c.tiles, tiled.threads, false, [&](uint64_t m, engine::TileOutcome& o) {
         report.tile_runs += o.runs;
-        report.widened += o.widened;
+        report.widened += o.runs > 1;
         report.widened_by += o.widened_by;
         report.max_loaded = std::max(report.max_loaded, o.loaded);
         report.loaded += o.loaded_sum;
