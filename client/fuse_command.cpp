@@ -92,9 +92,12 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& fil
   in.files = files.files.size();
   in.fingerprint = inputFingerprint(files, a);
   double read_s = 0, tri_s = 0;
+  // Triangulated on --threads threads (the same triangles on any number).
+  InputFiles loading = files;
+  loading.load.grid.parallel = tbbParallelFor(a.threads);
   in.load = [&](size_t i) {
     std::vector<LoadReport> reports;
-    auto scans = loadInputFile(files, i, &reports);
+    auto scans = loadInputFile(loading, i, &reports);
     for (const auto& r : reports) {
       read_s += r.seconds_read;
       tri_s += r.seconds_triangulate;

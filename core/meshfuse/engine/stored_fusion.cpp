@@ -278,6 +278,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   // With more than one thread, the next file to ingest is loaded on a second thread while
   // this one is bucketed, if this one is small (TiledOptions::load_ahead_triangles): two files
   // in memory at a time instead of one.
+  const ParallelFor parallel = tbbParallelFor(tiled.threads);  // for bucketing
   std::future<LoadedFile> ahead;
   size_t ahead_file = inputs.files;
   for (size_t i = 0; i < inputs.files; ++i) {
@@ -322,14 +323,16 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       auto batch = store.ingest();
       for (size_t k = 0; k < scans.size(); ++k) {
         const auto scan_id = static_cast<uint32_t>(c.scans.size() + k);
-        MESHFUSE_RETURN_IF_ERROR(
-            engine::bucketScan(scans[k], scan_id, c.lattice, [&](uint64_t m, TileInput&& in) {
+        MESHFUSE_RETURN_IF_ERROR(engine::bucketScan(
+            scans[k], scan_id, c.lattice,
+            [&](uint64_t m, TileInput&& in) {
               reach = std::max(reach, in.reach);
               state.bytes += in.faces.size() * tile_store::kFaceRecordBytes +
                              in.vertices.size() * tile_store::kVertexRecordBytes +
                              in.vertex_attributes.size();
               return batch.add(m, in);
-            }));
+            },
+            1u << 20, parallel));
       }
       MESHFUSE_RETURN_IF_ERROR(batch.flush());
       MESHFUSE_RETURN_IF_ERROR(

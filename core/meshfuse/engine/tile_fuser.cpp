@@ -88,8 +88,11 @@ Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text) {
 }
 
 uint64_t repairForFusion(ScanMesh& scan) {
-  uint64_t dropped = dropZeroAreaFaces(scan);
-  dropped += repairInputMesh(scan).dropped;
+  // A range grid's own triangulation (ScanMesh::grid_manifold) is edge-manifold and wound alike
+  // whatever is dropped from it: of the repair only the zero-area faces can go, and the
+  // half-edge mesh that checks the rest (a tenth of a stored run's ingest) is not built.
+  const uint64_t dropped =
+      scan.grid_manifold ? dropZeroAreaFaces(scan) : repairInputMesh(scan).dropped;
   return dropped + scan.dropped_degenerate_faces;
 }
 
@@ -169,21 +172,29 @@ Vec3 position(const TileVertexRecord& v) { return {v.x, v.y, v.z}; }
 
 Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattice,
                   const std::function<Status(uint64_t, TileInput&&)>& emit,
-                  uint32_t max_chunk_faces) {
+                  uint32_t max_chunk_faces, const ParallelFor& parallel) {
   const uint32_t nf = static_cast<uint32_t>(s.triangles.size());
   std::vector<std::pair<uint64_t, uint32_t>> order(nf);  // (owner tile, face)
-  for (uint32_t f = 0; f < nf; ++f) {
-    const Triangle& t = s.triangles[f];
-    const Vec3 c = ownerPoint({std::pair{globalVertexId(scan_id, t[0]), s.positions[t[0]]},
-                               std::pair{globalVertexId(scan_id, t[1]), s.positions[t[1]]},
-                               std::pair{globalVertexId(scan_id, t[2]), s.positions[t[2]]}});
-    if (!lattice.inRange(c))
-      return Status::invalid(s.file + ": coordinates beyond " +
-                             std::to_string(lattice.size() * kTileCoordLimit) +
-                             " m from the origin for tiles of " + std::to_string(lattice.size()) +
-                             " m");
-    order[f] = {mortonCode(lattice.tileOf(c)), f};
-  }
+  const size_t face_pieces = piecesFor(parallel, nf, 1 << 16);
+  std::vector<uint8_t> beyond(face_pieces, 0);
+  forPieces(parallel, face_pieces, [&](size_t k) {
+    const auto [b, e] = pieceRange(nf, face_pieces, k);
+    for (auto f = static_cast<uint32_t>(b); f < e; ++f) {
+      const Triangle& t = s.triangles[f];
+      const Vec3 c = ownerPoint({std::pair{globalVertexId(scan_id, t[0]), s.positions[t[0]]},
+                                 std::pair{globalVertexId(scan_id, t[1]), s.positions[t[1]]},
+                                 std::pair{globalVertexId(scan_id, t[2]), s.positions[t[2]]}});
+      if (!lattice.inRange(c)) {
+        beyond[k] = 1;
+        return;
+      }
+      order[f] = {mortonCode(lattice.tileOf(c)), f};
+    }
+  });
+  if (std::find(beyond.begin(), beyond.end(), 1) != beyond.end())
+    return Status::invalid(
+        s.file + ": coordinates beyond " + std::to_string(lattice.size() * kTileCoordLimit) +
+        " m from the origin for tiles of " + std::to_string(lattice.size()) + " m");
   std::vector<uint32_t> degree(s.vertexCount(), 0), first(s.vertexCount(), kNoIndex);
   for (uint32_t f = 0; f < nf; ++f)
     for (uint32_t v : s.triangles[f]) {
@@ -193,56 +204,87 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
   std::vector<uint64_t> first_tile(s.vertexCount(), 0);
   for (uint32_t v = 0; v < s.vertexCount(); ++v)
     if (first[v] != kNoIndex) first_tile[v] = order[first[v]].first;
+  std::vector<uint32_t>().swap(first);
   {
     // By tile, then face (the faces come in order and the sort is stable).
     std::vector<std::pair<uint64_t, uint32_t>> scratch;
     radixSort(order, scratch, [](const std::pair<uint64_t, uint32_t>& x) { return x.first; });
   }
 
-  const auto stride = static_cast<uint32_t>(attributeStride(scanColumns(s)));
-  std::vector<uint32_t> used, scratch;
+  // The inputs to emit: faces [begin, end) of `order`, all of one tile.
+  struct Part {
+    uint64_t morton;
+    uint32_t chunk;
+    size_t begin, end;
+  };
+  std::vector<Part> parts;
   for (size_t i = 0; i < order.size();) {
     const uint64_t morton = order[i].first;
     size_t end = i;
     while (end < order.size() && order[end].first == morton) ++end;
-    const Aabb tile = lattice.box(tileOfMorton(morton));
     for (uint32_t chunk = 0; i < end; ++chunk) {
-      const size_t stop = std::min(end, i + max_chunk_faces);
-      TileInput in;
-      in.scan = scan_id;
-      in.chunk = chunk;
-      in.attribute_stride = stride;
-      used.clear();
-      in.faces.reserve(stop - i);
-      for (size_t k = i; k < stop; ++k) {
-        const uint32_t f = order[k].second;
-        const Triangle& t = s.triangles[f];
-        in.faces.push_back({scan_id,
-                            f,
-                            {globalVertexId(scan_id, t[0]), globalVertexId(scan_id, t[1]),
-                             globalVertexId(scan_id, t[2])}});
-        for (uint32_t v : t) {
-          used.push_back(v);
-          const Vec3& p = s.positions[v];
-          for (int a = 0; a < 3; ++a)
-            in.reach = std::max({in.reach, tile.lo[a] - p[a], p[a] - tile.hi[a]});
-        }
-      }
-      radixSort(used, scratch, [](uint32_t v) { return uint64_t{v}; });
-      used.erase(std::unique(used.begin(), used.end()), used.end());
-      in.vertices.reserve(used.size());
-      in.vertex_attributes.reserve(used.size() * stride);
-      for (uint32_t v : used) {
-        const Vec3& p = s.positions[v];
-        in.vertices.push_back(
-            {globalVertexId(scan_id, v), p.x, p.y, p.z, s.sourceIndex(v), degree[v], first_tile[v]});
-        for (const AttributeColumn& a : s.attributes)
-          in.vertex_attributes.insert(in.vertex_attributes.end(), a.at(v),
-                                      a.at(v) + scalarSize(a.type));
-      }
-      MESHFUSE_RETURN_IF_ERROR(emit(morton, std::move(in)));
+      const size_t stop = std::min<size_t>(end, i + max_chunk_faces);
+      parts.push_back({morton, chunk, i, stop});
       i = stop;
     }
+  }
+  const auto stride = static_cast<uint32_t>(attributeStride(scanColumns(s)));
+  auto make = [&](const Part& part, std::vector<uint32_t>& used, std::vector<uint32_t>& scratch) {
+    const Aabb tile = lattice.box(tileOfMorton(part.morton));
+    TileInput in;
+    in.scan = scan_id;
+    in.chunk = part.chunk;
+    in.attribute_stride = stride;
+    used.clear();
+    in.faces.reserve(part.end - part.begin);
+    for (size_t k = part.begin; k < part.end; ++k) {
+      const uint32_t f = order[k].second;
+      const Triangle& t = s.triangles[f];
+      in.faces.push_back({scan_id,
+                          f,
+                          {globalVertexId(scan_id, t[0]), globalVertexId(scan_id, t[1]),
+                           globalVertexId(scan_id, t[2])}});
+      for (uint32_t v : t) {
+        used.push_back(v);
+        const Vec3& p = s.positions[v];
+        for (int a = 0; a < 3; ++a)
+          in.reach = std::max({in.reach, tile.lo[a] - p[a], p[a] - tile.hi[a]});
+      }
+    }
+    radixSort(used, scratch, [](uint32_t v) { return uint64_t{v}; });
+    used.erase(std::unique(used.begin(), used.end()), used.end());
+    in.vertices.reserve(used.size());
+    in.vertex_attributes.reserve(used.size() * stride);
+    for (uint32_t v : used) {
+      const Vec3& p = s.positions[v];
+      in.vertices.push_back(
+          {globalVertexId(scan_id, v), p.x, p.y, p.z, s.sourceIndex(v), degree[v], first_tile[v]});
+      for (const AttributeColumn& a : s.attributes)
+        in.vertex_attributes.insert(in.vertex_attributes.end(), a.at(v),
+                                    a.at(v) + scalarSize(a.type));
+    }
+    return in;
+  };
+  if (!parallel) {
+    std::vector<uint32_t> used, scratch;
+    for (const Part& part : parts)
+      MESHFUSE_RETURN_IF_ERROR(emit(part.morton, make(part, used, scratch)));
+    return Status::ok();
+  }
+  // In windows of about a chunk's faces (memory: the window's inputs), emitted in order.
+  std::vector<TileInput> made;
+  for (size_t w = 0; w < parts.size();) {
+    size_t w_end = w, faces = 0;
+    while (w_end < parts.size() && (w_end == w || faces < max_chunk_faces))
+      faces += parts[w_end].end - parts[w_end].begin, ++w_end;
+    made.assign(w_end - w, TileInput{});
+    forPieces(parallel, w_end - w, [&](size_t k) {
+      std::vector<uint32_t> used, scratch;
+      made[k] = make(parts[w + k], used, scratch);
+    });
+    for (size_t k = 0; k < made.size(); ++k)
+      MESHFUSE_RETURN_IF_ERROR(emit(parts[w + k].morton, std::move(made[k])));
+    w = w_end;
   }
   return Status::ok();
 }

@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "meshfuse/common/parallel_for.h"
 #include "meshfuse/common/status.h"
 #include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
@@ -51,10 +52,11 @@ std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
 
 // Buckets a repaired scan's triangles by owner tile: one TileInput per tile (several for a tile
 // with more than max_chunk_faces), emitted in Morton order, faces in scan order, vertices by
-// id. Fails on a triangle beyond the lattice's coordinate limit.
+// id. Fails on a triangle beyond the lattice's coordinate limit. `parallel` makes the inputs
+// in pieces, maybe in parallel; they are emitted in the same order, on the calling thread.
 Status bucketScan(const ScanMesh& scan, uint32_t scan_id, const TileLattice& lattice,
                   const std::function<Status(uint64_t morton, TileInput&& input)>& emit,
-                  uint32_t max_chunk_faces = 1u << 20);
+                  uint32_t max_chunk_faces = 1u << 20, const ParallelFor& parallel = {});
 
 // A tile input made ready for fusing, as small as it goes (a cache holds many): the input's
 // scan, reach and vertices, and instead of its face records each face's number in its scan

@@ -1,7 +1,11 @@
 #include "meshfuse/engine/tiled_fusion.h"
 
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <map>
+#include <memory>
 
 #include "meshfuse/engine/tile_fuser.h"
 
@@ -87,6 +91,14 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   std::vector<FusedFace> out;
   for (auto& [m, faces] : kept) out.insert(out.end(), faces.begin(), faces.end());
   return out;
+}
+
+ParallelFor tbbParallelFor(int threads) {
+  if (threads <= 1) return {};
+  auto arena = std::make_shared<tbb::task_arena>(threads);
+  return [arena](size_t pieces, const std::function<void(size_t)>& piece) {
+    arena->execute([&] { tbb::parallel_for(size_t{0}, pieces, [&](size_t k) { piece(k); }); });
+  };
 }
 
 }  // namespace meshfuse

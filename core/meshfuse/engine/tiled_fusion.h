@@ -20,6 +20,7 @@
 #include <functional>
 #include <vector>
 
+#include "meshfuse/common/parallel_for.h"
 #include "meshfuse/common/status.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/fusion/fusion_problem.h"
@@ -96,5 +97,8 @@ Status checkTiledOptions(const FusionOptions& options, const TiledOptions& tiled
 Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const FusionOptions& options,
                                          const TiledOptions& tiled, TiledReport& report,
                                          const TileProgress& progress = {});
+
+// Pieces of work run on `threads` TBB threads, in an arena of their own (empty for one thread).
+ParallelFor tbbParallelFor(int threads);
 
 }  // namespace meshfuse

@@ -77,42 +77,59 @@ void fansAround(uint32_t v, std::span<const Triangle> faces, std::span<const uin
 
 uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
                         std::span<uint8_t> alive, std::span<const uint32_t> rank,
-                        std::span<const uint8_t> only_at) {
+                        std::span<const uint8_t> only_at, const ParallelFor& parallel) {
   uint64_t dropped = 0;
   std::vector<uint8_t> examine(vertex_count, 1);
-  VertexFans fans;
-  std::vector<uint32_t> scratch;
   if (!only_at.empty()) std::copy(only_at.begin(), only_at.end(), examine.begin());
+  // The faces alive at the start, per vertex; later rounds skip those dropped since.
+  const Incidence inc = buildIncidence(vertex_count, faces, alive);
+  const size_t pieces = piecesFor(parallel, vertex_count, 1 << 16);
+  struct Piece {
+    std::vector<uint32_t> to_drop, incident, scratch;
+    VertexFans fans;
+  };
+  std::vector<Piece> part(pieces);
   while (true) {
-    const Incidence inc = buildIncidence(vertex_count, faces, alive);
-    std::vector<uint32_t> to_drop;
-    for (uint32_t v = 0; v < vertex_count; ++v) {
-      if (!examine[v]) continue;
-      const uint32_t b = inc.offset[v], e = inc.offset[v + 1];
-      if (e - b < 2) continue;
-      fansAround(v, faces, std::span<const uint32_t>(inc.faces.data() + b, e - b), fans, scratch);
-      if (fans.fan_count < 2) continue;
-      std::vector<uint32_t> size(fans.fan_count, 0), best_rank(fans.fan_count, kNoIndex);
-      for (size_t i = 0; i < fans.faces.size(); ++i) {
-        ++size[fans.fan[i]];
-        best_rank[fans.fan[i]] = std::min(best_rank[fans.fan[i]], rank[fans.faces[i]]);
+    forPieces(parallel, pieces, [&](size_t k) {
+      Piece& p = part[k];
+      p.to_drop.clear();
+      const auto [v0, v1] = pieceRange(vertex_count, pieces, k);
+      for (auto v = static_cast<uint32_t>(v0); v < v1; ++v) {
+        if (!examine[v]) continue;
+        const uint32_t b = inc.offset[v], e = inc.offset[v + 1];
+        if (e - b < 2) continue;
+        p.incident.clear();
+        for (uint32_t i = b; i < e; ++i)
+          if (alive[inc.faces[i]]) p.incident.push_back(inc.faces[i]);
+        if (p.incident.size() < 2) continue;
+        fansAround(v, faces, p.incident, p.fans, p.scratch);
+        const VertexFans& fans = p.fans;
+        if (fans.fan_count < 2) continue;
+        std::vector<uint32_t> size(fans.fan_count, 0), best_rank(fans.fan_count, kNoIndex);
+        for (size_t i = 0; i < fans.faces.size(); ++i) {
+          ++size[fans.fan[i]];
+          best_rank[fans.fan[i]] = std::min(best_rank[fans.fan[i]], rank[fans.faces[i]]);
+        }
+        uint32_t keep = 0;
+        for (uint32_t f = 1; f < fans.fan_count; ++f)
+          if (size[f] > size[keep] || (size[f] == size[keep] && best_rank[f] < best_rank[keep]))
+            keep = f;
+        for (size_t i = 0; i < fans.faces.size(); ++i)
+          if (fans.fan[i] != keep) p.to_drop.push_back(fans.faces[i]);
       }
-      uint32_t keep = 0;
-      for (uint32_t k = 1; k < fans.fan_count; ++k)
-        if (size[k] > size[keep] || (size[k] == size[keep] && best_rank[k] < best_rank[keep]))
-          keep = k;
-      for (size_t i = 0; i < fans.faces.size(); ++i)
-        if (fans.fan[i] != keep) to_drop.push_back(fans.faces[i]);
-    }
-    if (to_drop.empty()) break;
+    });
+    bool any = false;
+    for (const Piece& p : part) any = any || !p.to_drop.empty();
+    if (!any) break;
     // Dropping a face changes the fans of its own three vertices only.
     std::fill(examine.begin(), examine.end(), 0);
-    for (uint32_t f : to_drop) {
-      if (!alive[f]) continue;
-      alive[f] = 0;
-      ++dropped;
-      for (uint32_t v : faces[f]) examine[v] = 1;
-    }
+    for (const Piece& p : part)
+      for (uint32_t f : p.to_drop) {
+        if (!alive[f]) continue;
+        alive[f] = 0;
+        ++dropped;
+        for (uint32_t v : faces[f]) examine[v] = 1;
+      }
   }
   return dropped;
 }

@@ -10,6 +10,7 @@
 #include <span>
 #include <vector>
 
+#include "meshfuse/common/parallel_for.h"
 #include "meshfuse/mesh/halfedge_mesh.h"
 #include "meshfuse/mesh/scan_mesh.h"
 
@@ -19,9 +20,10 @@ namespace meshfuse {
 // are set to 0); rank[f]: tie-break (lower wins), e.g. the face's index in a canonical order.
 // only_at: if non-empty, only vertices with only_at[v] != 0 are examined in the first round.
 // Returns the number of faces dropped.
+// parallel: runs each round's vertices in pieces, maybe in parallel (the same result).
 uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
                         std::span<uint8_t> alive, std::span<const uint32_t> rank,
-                        std::span<const uint8_t> only_at = {});
+                        std::span<const uint8_t> only_at = {}, const ParallelFor& parallel = {});
 
 // The fans around each vertex: for a vertex with incident alive faces, which fan each
 // incident face belongs to. Used by dropBowTieFans and by tests.

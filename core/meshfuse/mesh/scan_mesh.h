@@ -77,6 +77,10 @@ struct ScanMesh {
   // (a polygon's value repeated for each triangle of its fan).
   std::vector<AttributeColumn> face_attributes;
   std::optional<RangeGrid> grid;  // as read (loadScan drops it once it has triangulated it)
+  // Set by triangulateRangeGrid when every grid cell held a vertex of its own: then the
+  // triangles, and any subset of them, are edge-manifold and consistently wound, and a half-edge
+  // mesh accepts them in any order (engine::repairForFusion relies on it, tests check it).
+  bool grid_manifold = false;
   Sensor sensor;
   // The point each vertex is in the source file, when that is not its index: a PTX scan keeps
   // only points with a return, and source_index[v] is v's position among the scan's

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "meshfuse/common/parallel_for.h"
 #include "meshfuse/common/status.h"
 #include "meshfuse/mesh/scan_mesh.h"
 
@@ -28,6 +29,9 @@ struct RangeGridOptions {
   double max_edge_factor = 4;
   double max_beam_angle_deg = 85;  // angle between the normal and the direction to the sensor
   bool wrap = true;                // close a full 360 degree scan (point sensors only)
+  // Runs the work in pieces, maybe in parallel (the result is the same either way); empty:
+  // one piece on the calling thread.
+  ParallelFor parallel;
 };
 
 struct RangeGridStats {

@@ -23,6 +23,7 @@
 #include "meshfuse/io/ply_reader.h"
 #include "support/cli_expectations.h"
 #include "support/test_paths.h"
+#include "support/threaded_pieces.h"
 
 namespace meshfuse {
 namespace {
@@ -123,6 +124,54 @@ TEST(BucketScan, EveryFaceOnceInItsOwnersChunkWithItsVerticesDegreesAndFirstTile
   }
   EXPECT_TRUE(std::all_of(seen.begin(), seen.end(), [](int n) { return n == 1; }));
   EXPECT_GT(chunks_of.size(), 4u);
+}
+
+TEST(BucketScan, PiecesInParallelEmitTheSameInputsInTheSameOrder) {
+  // 240 k faces: several pieces of faces; chunks of 700 faces: many windows of inputs.
+  const ScanMesh s = grid(400, 300, 0.01, "big.ply");
+  const TileLattice lattice(0.3);
+  auto bucket = [&](const ParallelFor& parallel) {
+    std::vector<std::pair<uint64_t, TileInput>> got;
+    const Status st = engine::bucketScan(
+        s, 1, lattice,
+        [&](uint64_t m, TileInput&& in) {
+          got.emplace_back(m, std::move(in));
+          return Status::ok();
+        },
+        700, parallel);
+    EXPECT_TRUE(st.isOk()) << st.message();
+    return got;
+  };
+  const auto serial = bucket({});
+  ASSERT_GT(serial.size(), 300u);
+  for (const ParallelFor& parallel : {tbbParallelFor(2), testing::threadedPieces(3)}) {
+    const auto got = bucket(parallel);
+    ASSERT_EQ(got.size(), serial.size());
+    for (size_t i = 0; i < got.size(); ++i) {
+      const TileInput &a = got[i].second, &b = serial[i].second;
+      ASSERT_EQ(got[i].first, serial[i].first) << i;
+      EXPECT_EQ(a.scan, b.scan);
+      EXPECT_EQ(a.chunk, b.chunk);
+      EXPECT_EQ(a.reach, b.reach);
+      EXPECT_EQ(a.attribute_stride, b.attribute_stride);
+      ASSERT_EQ(a.faces.size(), b.faces.size());
+      for (size_t f = 0; f < a.faces.size(); ++f) {
+        EXPECT_EQ(a.faces[f].face, b.faces[f].face);
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(a.faces[f].v[k], b.faces[f].v[k]);
+      }
+      EXPECT_EQ(a.vertices, b.vertices);
+      EXPECT_EQ(a.vertex_attributes, b.vertex_attributes);
+    }
+  }
+  // A face beyond the lattice's range fails the same way from any piece.
+  ScanMesh far = s;
+  far.positions[far.triangles.back()[0]].x = 1e30;
+  for (const ParallelFor& parallel : {ParallelFor{}, tbbParallelFor(2)}) {
+    const Status st = engine::bucketScan(
+        far, 1, lattice, [](uint64_t, TileInput&&) { return Status::ok(); }, 700, parallel);
+    ASSERT_FALSE(st.isOk());
+    EXPECT_NE(st.message().find("big.ply: coordinates beyond"), std::string::npos) << st.message();
+  }
 }
 
 TEST(PrepareChunk, CornersIndexTheChunksVerticesAndBadChunksAreRefused) {

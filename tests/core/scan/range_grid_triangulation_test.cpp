@@ -9,11 +9,13 @@
 #include <random>
 #include <set>
 
+#include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/conf_reader.h"
 #include "meshfuse/scan/load_scan.h"
 #include "meshfuse/scan/registration.h"
 #include "support/mesh_oracles.h"
 #include "support/test_paths.h"
+#include "support/threaded_pieces.h"
 
 namespace meshfuse {
 namespace {
@@ -273,6 +275,147 @@ TEST(RangeGridTriangulation, BunnyScansAreManifoldAndFaceTheirSensor) {
     }
     EXPECT_EQ(facing, scan->triangles.size()) << e.file << ": every kept triangle faces the sensor";
   }
+}
+
+// --- Pieces (RangeGridOptions::parallel) and the repair the grid makes unneeded -------------
+
+// A full-circle TLS-like scan of `cols` x `rows` at 360 / cols degrees: walls at 4-6 m with
+// random range noise, depth jumps, a sector seen at a grazing angle, and random cells without
+// a return (so blocks of three cells, corner-touching triangles and bow-ties occur).
+ScanMesh noisyPanorama(uint32_t cols, uint32_t rows, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  ScanMesh s;
+  s.file = "noisy";
+  s.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  RangeGrid g;
+  g.cols = cols;
+  g.rows = rows;
+  g.cell_vertex.assign(size_t(cols) * rows, kNoIndex);
+  const double step = 2 * std::numbers::pi / cols;
+  for (uint32_t r = 0; r < rows; ++r)
+    for (uint32_t c = 0; c < cols; ++c) {
+      if (u(rng) < 0.08) continue;  // no return
+      const double az = c * step, el = (static_cast<double>(r) - rows / 2.0) * step;
+      double range = 4 + std::sin(3 * az) + 0.01 * u(rng);
+      if ((c / 37) % 5 == 0) range += 1.5;  // depth jumps
+      if (c > cols / 2 && c < cols / 2 + cols / 20) range *= 1 + 4 * (c - cols / 2.0) / cols;
+      g.cell_vertex[size_t(r) * cols + c] = s.vertexCount();
+      s.positions.push_back({range * std::cos(el) * std::cos(az),
+                             range * std::cos(el) * std::sin(az), range * std::sin(el)});
+    }
+  s.grid = g;
+  s.sensor.kind = SensorKind::kViewpoint;
+  s.sensor.position = {0, 0, 0};
+  return s;
+}
+
+void expectSameTriangulation(const ScanMesh& base, const RangeGridOptions& serial_options) {
+  ScanMesh serial = base;
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(serial, serial_options, &st).isOk());
+  const std::vector<ParallelFor> ways = {testing::threadedPieces(3), testing::reversedPieces()};
+  for (size_t w = 0; w < ways.size(); ++w) {
+    SCOPED_TRACE(w == 0 ? "three threads" : "pieces in reverse order");
+    ScanMesh s = base;
+    RangeGridOptions o = serial_options;
+    o.parallel = ways[w];
+    RangeGridStats sp;
+    ASSERT_TRUE(triangulateRangeGrid(s, o, &sp).isOk());
+    EXPECT_EQ(s.triangles, serial.triangles);
+    EXPECT_EQ(sp.median_spacing, st.median_spacing);
+    EXPECT_EQ(sp.angular_step, st.angular_step);
+    EXPECT_EQ(sp.max_edge, st.max_edge);
+    EXPECT_EQ(sp.wrapped, st.wrapped);
+    EXPECT_EQ(sp.flipped, st.flipped);
+    EXPECT_EQ(sp.candidates, st.candidates);
+    EXPECT_EQ(sp.rejected_long, st.rejected_long);
+    EXPECT_EQ(sp.rejected_oblique, st.rejected_oblique);
+    EXPECT_EQ(sp.dropped_bow_tie, st.dropped_bow_tie);
+    EXPECT_EQ(s.grid_manifold, serial.grid_manifold);
+  }
+}
+
+TEST(RangeGridTriangulation, PiecesInParallelGiveTheSameTriangles) {
+  // 720 x 400 cells: several pieces of block rows, of triangles and of vertices.
+  for (uint64_t seed : {1, 2}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const ScanMesh base = noisyPanorama(720, 400, seed);
+    ScanMesh probe = base;
+    RangeGridStats st;
+    ASSERT_TRUE(triangulateRangeGrid(probe, {}, &st).isOk());
+    // Every step has work to do.
+    EXPECT_TRUE(st.wrapped);
+    EXPECT_GT(st.rejected_long, 0u);
+    EXPECT_GT(st.rejected_oblique, 0u);
+    EXPECT_GT(st.dropped_bow_tie, 0u);
+    expectSameTriangulation(base, {});
+  }
+  // A grid seen along a direction (the Stanford scans: median spacing, no angular step), flipped.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> h(400 * 400);
+  for (double& x : h) x = u(rng) < 0.1 ? kNo : 0.0002 * u(rng);
+  ScanMesh flat = gridScan(400, 400, h);
+  flat.sensor.toward_sensor = -flat.sensor.toward_sensor;
+  expectSameTriangulation(flat, {});
+}
+
+TEST(RangeGridTriangulation, GridTrianglesNeedNoHalfedgeRepair) {
+  // ScanMesh::grid_manifold: the triangles of a grid whose cells hold vertices of their own are
+  // accepted by a half-edge mesh in file order, as are any subset of them: the repair of
+  // engine::repairForFusion needs to drop only the zero-area faces. Zero-area faces (a point
+  // repeated in the next cell) are made on purpose, with no sensor so no beam test removes
+  // them; dropping them leaves bow-ties, which the half-edge mesh must accept too.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  uint64_t zero_area = 0, bow_ties = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const uint32_t n = 30 + 7 * trial;
+    std::vector<double> h(size_t(n) * n);
+    for (double& x : h) x = u(rng) < 0.15 ? kNo : 0.0003 * u(rng);
+    ScanMesh s = gridScan(n, n, h);
+    s.sensor = Sensor{};
+    const RangeGrid& g = *s.grid;
+    for (uint32_t r = 0; r < n; ++r)
+      for (uint32_t c = 1; c < n; ++c) {
+        const uint32_t v = g.at(r, c), left = g.at(r, c - 1);
+        if (v != kNoIndex && left != kNoIndex && u(rng) < 0.05) s.positions[v] = s.positions[left];
+      }
+    ASSERT_TRUE(triangulateRangeGrid(s, {}).isOk());
+    EXPECT_TRUE(s.grid_manifold);
+    ScanMesh by_area = s, by_mesh = s;
+    const uint64_t dropped = dropZeroAreaFaces(by_area);
+    zero_area += dropped;
+    const InputRepair rep = repairInputMesh(by_mesh);
+    EXPECT_EQ(rep.dropped, dropped);
+    EXPECT_EQ(by_mesh.triangles, by_area.triangles);
+    const testing::ManifoldReport om = testing::openMeshCheck(by_area.positions, by_area.triangles);
+    EXPECT_EQ(om.refused_faces, 0u);
+    bow_ties += om.nonmanifold_vertices;
+    // Any subset: a random 40% of the faces removed.
+    ScanMesh subset = by_area;
+    std::erase_if(subset.triangles, [&](const Triangle&) { return u(rng) < 0.4; });
+    const size_t kept = subset.triangles.size();
+    EXPECT_EQ(repairInputMesh(subset).dropped, 0u);
+    EXPECT_EQ(subset.triangles.size(), kept);
+  }
+  EXPECT_GT(zero_area, 0u);
+  EXPECT_GT(bow_ties, 0u) << "dropping the zero-area faces was to leave bow-ties";
+  // The wrapped full circle too (its last column joined to its first).
+  ScanMesh pano = noisyPanorama(360, 60, 3);
+  RangeGridStats st;
+  ASSERT_TRUE(triangulateRangeGrid(pano, {}, &st).isOk());
+  ASSERT_TRUE(st.wrapped);
+  EXPECT_TRUE(pano.grid_manifold);
+  EXPECT_EQ(repairInputMesh(pano).dropped, 0u);
+
+  // A cell sharing its vertex with another: no such promise.
+  ScanMesh shared = gridScan(3, 3, std::vector<double>(9, 0.0));
+  shared.grid->cell_vertex[1] = shared.grid->cell_vertex[0];
+  ASSERT_TRUE(triangulateRangeGrid(shared, {}).isOk());
+  EXPECT_FALSE(shared.grid_manifold);
 }
 
 }  // namespace
