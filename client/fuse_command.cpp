@@ -1,11 +1,14 @@
 #include "fuse_command.h"
 
+#include <charconv>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "cli_common.h"
 #include "meshfuse/engine/stored_fusion.h"
@@ -35,11 +38,32 @@ struct FuseArgs {
   std::string stats_json;
   bool ascii = false, quiet = false;
   double tile_size = 0, halo = 0;
+  std::string tile_origin;  // "X,Y,Z"; empty: chosen from the data
   int threads = 1;
   std::string store, tiles_dir;
   std::string store_compression = "lz4";
   double store_above_gb = 0.5;
 };
+
+// --tile-origin: three finite numbers separated by commas, or nothing (chosen from the data).
+Result<std::optional<Vec3>> tileOrigin(const FuseArgs& a) {
+  if (a.tile_origin.empty()) return std::optional<Vec3>();
+  Vec3 o;
+  const char* p = a.tile_origin.c_str();
+  const char* end = p + a.tile_origin.size();
+  for (int k = 0; k < 3; ++k) {
+    double v = 0;
+    const auto [next, ec] = std::from_chars(p, end, v);
+    const bool last = k == 2;
+    if (ec != std::errc() || !std::isfinite(v) ||
+        (last ? next != end : next == end || *next != ','))
+      return Status::invalid("--tile-origin must be X,Y,Z (three finite numbers, metres), not '" +
+                             a.tile_origin + "'");
+    o[k] = v;
+    p = next + 1;
+  }
+  return std::optional<Vec3>(o);
+}
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -69,6 +93,7 @@ std::string inputFingerprint(const InputFiles& files, const FuseArgs& a) {
 nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
   return {{"tile_size", t.tile_size},
           {"halo", t.halo},
+          {"origin", {t.tile_origin.x, t.tile_origin.y, t.tile_origin.z}},
           {"tiles", t.tiles},
           {"runs", t.tile_runs},
           {"widened", t.widened},
@@ -107,6 +132,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& fil
   TiledOptions to;
   to.tile_size = a.tile_size;
   to.halo = a.halo;
+  to.origin = tileOrigin(a).value();  // checked
   to.threads = a.threads;
   StoredOutput out;
   out.path = a.output;
@@ -216,6 +242,7 @@ int runFuse(const FuseArgs& a) {
     opt.reduce_rule = ReduceRule::kHoleFree;
   else
     return fail(2, "--reduce-rule must be 'paper' or 'hole-free', not '" + a.reduce_rule + "'");
+  if (auto origin = tileOrigin(a); !origin.isOk()) return fail(2, origin.status().message());
   if (!parseStoreCompression(a.store_compression)) {
     return fail(2, "--store-compression must be 'lz4', 'zstd' or 'none', not '" +
                        a.store_compression + "'");
@@ -307,6 +334,7 @@ int runFuse(const FuseArgs& a) {
     TiledOptions to;
     to.tile_size = a.tile_size;
     to.halo = a.halo;
+    to.origin = tileOrigin(a).value();  // checked
     to.threads = a.threads;
     progress.beginPhase("tiles", 0);
     fused = fuseTiled(scans, opt, to, tiled_report, [&](const TiledProgress& p) {
@@ -489,6 +517,9 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "tiles with --threads > 1 or --store)")
       ->capture_default_str()
       ->check(kNonNegative);
+  cmd->add_option("--tile-origin", args->tile_origin,
+                  "X,Y,Z metres; where the tile lattice is anchored (default: chosen from the "
+                  "first input so that few triangles lie within a halo of a tile's side)");
   cmd->add_option("--halo", args->halo,
                   "metres; halo around each tile (0: from minGap, maxGap and the median edge; "
                   "a tile widens it where a decision needs more)")

@@ -41,8 +41,8 @@ TEST(Cli, HelpListsEveryOption) {
   EXPECT_EQ(fuse.exit_code, 0) << fuse.err;
   for (const char* option :
        {"--output", "--conf", "--min-gap", "--max-gap", "--preset", "--weights", "--reduce-rule",
-        "--stats-json", "--ascii", "--quiet", "--tile-size", "--halo", "--threads", "--store",
-        "--store-above", "--store-compression", "--tiles-dir"})
+        "--stats-json", "--ascii", "--quiet", "--tile-size", "--tile-origin", "--halo", "--threads",
+        "--store", "--store-above", "--store-compression", "--tiles-dir"})
     EXPECT_NE(fuse.out.find(option), std::string::npos) << option << " missing from\n" << fuse.out;
   EXPECT_TRUE(fuse.err.empty()) << fuse.err;
 
@@ -123,6 +123,9 @@ TEST(Cli, BadOptionsFailWithOneLine) {
       {{"--threads", "0"}, {"--threads", "0"}},
       {{"--tile-size", "-1"}, {"--tile-size", "-1"}},
       {{"--halo", "-0.5"}, {"--halo", "-0.5"}},
+      {{"--tile-origin", "1,2"}, {"--tile-origin", "'1,2'"}},
+      {{"--tile-origin", "1,2,nan"}, {"--tile-origin", "'1,2,nan'"}},
+      {{"--tile-origin", "1,2,3,4"}, {"--tile-origin", "'1,2,3,4'"}},
       {{"--store-compression", "snappy"}, {"--store-compression", "'snappy'"}},
   };
   for (const auto& [extra, mention] : cases) {
@@ -331,6 +334,15 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
   // Tiles of 0.5 mm: some hold no input triangle, only part of the gap merge closes.
   const RunOutput tiny = runOnGrids(dir, "tiny", false, {"--tile-size", "0.0005"});
   EXPECT_EQ(provenanceFaces(tiny.mesh), provenanceFaces(whole.mesh));
+  // The lattice's origin: chosen (a multiple of a sixteenth of the tile), or given.
+  for (int a = 0; a < 3; ++a) {
+    const double k = tiled.stats["tiles"]["origin"][a].get<double>() / 0.005 * 16;
+    EXPECT_NEAR(k, std::round(k), 1e-9) << a;
+  }
+  const RunOutput shifted = runOnGrids(
+      dir, "shifted", false, {"--tile-size", "0.005", "--tile-origin", "0.001,-2,0.0037"});
+  EXPECT_EQ(provenanceFaces(shifted.mesh), provenanceFaces(whole.mesh));
+  EXPECT_EQ(shifted.stats["tiles"]["origin"], nlohmann::json::parse("[0.001, -2, 0.0037]"));
 }
 
 TEST(Cli, AsciiOutputIsTheSameMesh) {

@@ -200,8 +200,9 @@ std::string storedJobFingerprint(const std::string& inputs, const FusionOptions&
                                  const TiledOptions& t) {
   const QualityOptions& q = o.quality;
   // The number after "job" is the engine's: a store is resumed only by the engine whose tile
-  // results it holds (2: merge's blind-gap check, MergeResult::blind_gap).
-  std::string s = "meshfuse stored job 2\n";
+  // results it holds (2: merge's blind-gap check, MergeResult::blind_gap; 3: the lattice origin
+  // chosen from the data, in meta/tiling).
+  std::string s = "meshfuse stored job 3\n";
   s += inputs;
   s += "\nmin_gap " + hexDouble(o.min_gap) + " max_gap " + hexDouble(o.max_gap) + " normal " +
        hexDouble(o.normal_angle_deg) + " opposite " + hexDouble(o.opposite_angle_deg) +
@@ -213,7 +214,11 @@ std::string storedJobFingerprint(const std::string& inputs, const FusionOptions&
        hexDouble(q.weights.pointedness) + " distance_max " + hexDouble(q.distance_max) +
        " intensity_max " + hexDouble(q.intensity_max) + " area_edge " + hexDouble(q.area_edge);
   s += "\ntile " + hexDouble(t.tile_size) + " target " + std::to_string(t.target_triangles) +
-       " halo " + hexDouble(t.halo) + "\n";
+       " halo " + hexDouble(t.halo) + " origin " +
+       (t.origin
+            ? hexDouble(t.origin->x) + " " + hexDouble(t.origin->y) + " " + hexDouble(t.origin->z)
+            : std::string("auto")) +
+       "\n";
   return s;
 }
 
@@ -240,9 +245,10 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   c.tiled = tiled;
   bool have_tiling = false;
   if (auto t = store.meta(kTilingKey); t.isOk()) {
-    auto d = parseDoubles(*t, 2, store_dir + ": meta/tiling");
+    // "<size> <halo> <origin x> <origin y> <origin z>"
+    auto d = parseDoubles(*t, 5, store_dir + ": meta/tiling");
     if (!d.isOk()) return d.status();
-    c.lattice = TileLattice((*d)[0]);
+    c.lattice = TileLattice((*d)[0], {(*d)[2], (*d)[3], (*d)[4]});
     c.halo = (*d)[1];
     have_tiling = true;
   } else if (t.status().code() != StatusCode::kNotFound) {
@@ -312,11 +318,13 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       const std::vector<ScanInfo>& infos = file.infos;
       if (!have_tiling) {
         // From the first file: other files are taken to cover about the same ground.
-        const auto [size, halo] =
+        const engine::Tiling t =
             engine::chooseTiling(scans, options, tiled, static_cast<double>(inputs.files - i));
-        MESHFUSE_RETURN_IF_ERROR(store.putMeta(kTilingKey, hexDouble(size) + " " + hexDouble(halo)));
-        c.lattice = TileLattice(size);
-        c.halo = halo;
+        MESHFUSE_RETURN_IF_ERROR(store.putMeta(
+            kTilingKey, hexDouble(t.size) + " " + hexDouble(t.halo) + " " + hexDouble(t.origin.x) +
+                            " " + hexDouble(t.origin.y) + " " + hexDouble(t.origin.z)));
+        c.lattice = TileLattice(t.size, t.origin);
+        c.halo = t.halo;
         have_tiling = true;
       }
       double reach = 0;
@@ -357,6 +365,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   }
   report.seconds_ingest = since(t_ingest);
   report.tiles.tile_size = c.lattice.size();
+  report.tiles.tile_origin = c.lattice.origin();
   report.tiles.halo = c.halo;
   report.tiles.tiles = c.tiles.size();
   for (const ScanInfo& s : c.scans) report.input_triangles += s.triangles;

@@ -96,9 +96,35 @@ uint64_t repairForFusion(ScanMesh& scan) {
   return dropped + scan.dropped_degenerate_faces;
 }
 
-std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
-                                       const FusionOptions& options, const TiledOptions& tiled,
-                                       double weight) {
+namespace {
+
+// The lattice origin for tiles of `size` (see chooseTiling).
+Vec3 chooseOrigin(const std::vector<Vec3>& centroids, double size, double halo) {
+  constexpr int kSteps = 16;
+  Vec3 origin;
+  for (int a = 0; a < 3; ++a) {
+    uint64_t best_count = 0;
+    for (int k = 0; k < kSteps; ++k) {
+      const double o = size * k / kSteps;
+      uint64_t count = 0;
+      for (const Vec3& c : centroids) {
+        const double t = (c[a] - o) / size;
+        const double from_side = (t - std::floor(t)) * size;  // [0, size)
+        count += std::min(from_side, size - from_side) < halo;
+      }
+      if (k == 0 || count < best_count) {
+        best_count = count;
+        origin[a] = o;
+      }
+    }
+  }
+  return origin;
+}
+
+}  // namespace
+
+Tiling chooseTiling(const std::vector<ScanMesh>& scans, const FusionOptions& options,
+                    const TiledOptions& tiled, double weight) {
   std::vector<double> edges;  // a sample, for the typical edge
   std::vector<Vec3> centroids;  // a sample, for the tile size
   uint64_t triangles = 0;
@@ -117,7 +143,10 @@ std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
     typical_edge = edges[edges.size() / 2];
   }
   const double halo = tiled.halo > 0 ? tiled.halo : haloWidth(options, typical_edge);
-  if (tiled.tile_size > 0) return {tiled.tile_size, halo};
+  auto withOrigin = [&](double size) {
+    return Tiling{size, halo, tiled.origin ? *tiled.origin : chooseOrigin(centroids, size, halo)};
+  };
+  if (tiled.tile_size > 0) return withOrigin(tiled.tile_size);
   // The largest size (the halo times a power of two) whose tiles hold about target_triangles
   // as a typical triangle sees it: sum of squared counts over the sum of counts, estimated
   // from the sample (each sample face standing for stride x weight faces).
@@ -149,7 +178,7 @@ std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
     size = next;
     tiles_now = tiles;
   }
-  return {size, halo};
+  return withOrigin(size);
 }
 
 namespace {

@@ -42,13 +42,21 @@ Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text);
 // many faces went.
 uint64_t repairForFusion(ScanMesh& scan);
 
-// Tile size and halo for these scans (a sample of the job, each of whose triangles stands for
-// `weight` of the job's): TiledOptions' values, or the defaults: the halo from the median edge
-// (haloWidth), the tile size the largest halo x 2^k for which a typical triangle's tile holds
-// at most about target_triangles.
-std::pair<double, double> chooseTiling(const std::vector<ScanMesh>& scans,
-                                       const FusionOptions& options, const TiledOptions& tiled,
-                                       double weight = 1);
+// Tile size, halo and lattice origin for these scans (a sample of the job, each of whose
+// triangles stands for `weight` of the job's): TiledOptions' values, or the defaults: the halo
+// from the median edge (haloWidth), the tile size the largest halo x 2^k for which a typical
+// triangle's tile holds at most about target_triangles (on the lattice at the origin), and the
+// origin, per axis one of k x size / 16 (k = 0..15), the one with the fewest sampled centroids
+// within a halo of a tile's side (ties: the smallest k). A tile loads the triangles within a
+// halo of its core, so a triangle that near a side is loaded by the tile next to it too; a
+// building's floor, walls and ceiling at round coordinates (a floor at z = 0) lie on the sides
+// of tiles anchored at the origin and would all be loaded twice.
+struct Tiling {
+  double size = 0, halo = 0;
+  Vec3 origin;
+};
+Tiling chooseTiling(const std::vector<ScanMesh>& scans, const FusionOptions& options,
+                    const TiledOptions& tiled, double weight = 1);
 
 // Buckets a repaired scan's triangles by owner tile: one TileInput per tile (several for a tile
 // with more than max_chunk_faces), emitted in Morton order, faces in scan order, vertices by

@@ -41,10 +41,12 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
     if (s.triangles.empty()) return Status::invalid(s.file + ": no triangles");
     c.scans.push_back(engine::scanInfo(s, dropped));
   }
-  const auto [size, halo] = engine::chooseTiling(scans, options, tiled);
-  report.tile_size = size;
+  const engine::Tiling tiling = engine::chooseTiling(scans, options, tiled);
+  const double halo = tiling.halo;
+  report.tile_size = tiling.size;
   report.halo = halo;
-  c.lattice = TileLattice(size);
+  report.tile_origin = tiling.origin;
+  c.lattice = TileLattice(tiling.size, tiling.origin);
   c.options = options;
   c.tiled = tiled;
   c.halo = halo;

@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "meshfuse/common/parallel_for.h"
@@ -33,6 +34,9 @@ struct TiledOptions {
   double tile_size = 0;  // metres; 0: about target_triangles input triangles per tile
   uint64_t target_triangles = 1000000;
   double halo = 0;  // metres; 0: haloWidth()
+  // Where the tile lattice is anchored; unset: chosen from the data (engine::chooseTiling), so
+  // that few triangles lie within a halo of a tile's side.
+  std::optional<Vec3> origin;
   int threads = 1;
   int max_halo_doublings = 6;
   // Out of core with threads > 1: the next input file is loaded while one is bucketed if this
@@ -58,6 +62,7 @@ struct WideningCounts {
 
 struct TiledReport {
   double tile_size = 0, halo = 0;
+  Vec3 tile_origin;
   uint64_t tiles = 0;       // tiles holding triangles
   uint64_t tile_runs = 0;   // fusions run (a widened tile runs again)
   uint64_t widened = 0;     // tiles fused again with a wider halo

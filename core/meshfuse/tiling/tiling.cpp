@@ -43,7 +43,7 @@ TileCoord tileOfMorton(uint64_t code) {
 
 bool TileLattice::inRange(const Vec3& p) const {
   for (int a = 0; a < 3; ++a) {
-    const double c = std::floor(p[a] / size_);
+    const double c = std::floor((p[a] - origin_[a]) / size_);
     if (!(c >= -kTileCoordLimit && c < kTileCoordLimit)) return false;
   }
   return true;
@@ -51,13 +51,13 @@ bool TileLattice::inRange(const Vec3& p) const {
 
 TileCoord TileLattice::tileOf(const Vec3& p) const {
   auto c = [&](double v) { return static_cast<int32_t>(floorToInt(v / size_)); };
-  return {c(p.x), c(p.y), c(p.z)};
+  return {c(p.x - origin_.x), c(p.y - origin_.y), c(p.z - origin_.z)};
 }
 
 Aabb TileLattice::box(const TileCoord& t) const {
   Aabb b;
-  b.lo = {t.x * size_, t.y * size_, t.z * size_};
-  b.hi = {(t.x + 1) * size_, (t.y + 1) * size_, (t.z + 1) * size_};
+  b.lo = origin_ + Vec3{t.x * size_, t.y * size_, t.z * size_};
+  b.hi = origin_ + Vec3{(t.x + 1) * size_, (t.y + 1) * size_, (t.z + 1) * size_};
   return b;
 }
 

@@ -1,7 +1,8 @@
-// Spatial tiles (DESIGN "Tiling rules"): cubes of a fixed size on a lattice anchored at the
-// origin, so a triangle's tile depends only on its centroid and the tile size, never on what
-// else is in the job. Tiles are named by the Morton code of their integer coordinates, the
-// order keys and work follow (neighbouring tiles are mostly near each other in it).
+// Spatial tiles (DESIGN "Tiling rules"): cubes of a fixed size on a lattice anchored at a fixed
+// origin (a job's, chosen once: engine::chooseTiling), so a triangle's tile depends only on its
+// centroid and the lattice, never on what else is in the job. Tiles are named by the Morton code of
+// their integer coordinates, the order keys and work follow (neighbouring tiles are mostly near
+// each other in it).
 #pragma once
 
 #include <compare>
@@ -25,8 +26,10 @@ TileCoord tileOfMorton(uint64_t code);
 
 class TileLattice {
  public:
-  explicit TileLattice(double size) : size_(size) {}
+  explicit TileLattice(double size, const Vec3& origin = {}) : size_(size), origin_(origin) {}
   double size() const { return size_; }
+  // Tile (0, 0, 0) spans [origin, origin + size) on every axis.
+  const Vec3& origin() const { return origin_; }
   // The tile holding p (a point on a boundary belongs to the tile above it). ok() is false if
   // p lies outside the coordinate limit.
   TileCoord tileOf(const Vec3& p) const;
@@ -35,6 +38,7 @@ class TileLattice {
 
  private:
   double size_;
+  Vec3 origin_;
 };
 
 // Distance from p to the outside of box b (0 if p is outside or on the boundary).

@@ -237,9 +237,10 @@ TEST(ChooseTiling, TheLargestPowerOfTwoTimesTheHaloWithinTheTarget) {
   for (uint64_t target : {500u, 2000u, 9000u}) {
     for (double weight : {1.0, 3.0}) {
       t.target_triangles = target;
-      const auto [size, halo] = engine::chooseTiling({s}, o, t, weight);
-      EXPECT_EQ(halo, 0.01);
-      const double k = std::log2(size / halo);
+      const engine::Tiling tiling = engine::chooseTiling({s}, o, t, weight);
+      const double size = tiling.size;
+      EXPECT_EQ(tiling.halo, 0.01);
+      const double k = std::log2(size / tiling.halo);
       EXPECT_EQ(k, std::round(k)) << size;
       EXPECT_LE(typicalTileCount(s, size, weight), static_cast<double>(target));
       EXPECT_GT(typicalTileCount(s, 2 * size, weight), static_cast<double>(target))
@@ -249,16 +250,58 @@ TEST(ChooseTiling, TheLargestPowerOfTwoTimesTheHaloWithinTheTarget) {
   // Everything fits one tile: no larger than needed for that, also when the data straddles
   // the origin (some tiles stay apart whatever their size).
   t.target_triangles = 1000000;
-  const double size = engine::chooseTiling({s}, o, t).first;
+  const double size = engine::chooseTiling({s}, o, t).size;
   EXPECT_LE(size, 2.56);
   EXPECT_EQ(typicalTileCount(s, size, 1), 20000);
   ScanMesh centred = s;
   for (Vec3& p : centred.positions) p = p - Vec3{0.5, 0.5, 0.0005};
-  const double straddling = engine::chooseTiling({centred}, o, t).first;
+  const double straddling = engine::chooseTiling({centred}, o, t).size;
   EXPECT_LE(straddling, 2.56);
   // Given sizes are kept.
   t.tile_size = 0.3;
-  EXPECT_EQ(engine::chooseTiling({s}, o, t).first, 0.3);
+  EXPECT_EQ(engine::chooseTiling({s}, o, t).size, 0.3);
+}
+
+TEST(ChooseTiling, TheOriginKeepsTileSidesAwayFromTheSurfaces) {
+  // A floor at z = 0 to 0.004 m and a wall at x = 0 to 0.004 (the grid turned up), both on
+  // the sides of tiles anchored at the origin.
+  ScanMesh floor = grid(100, 100, 0.01, "floor.ply");
+  ScanMesh wall = floor;
+  for (Vec3& p : wall.positions) p = {p.z, p.y, p.x};
+  for (Triangle& t : wall.triangles) std::swap(t[1], t[2]);
+  FusionOptions o;
+  TiledOptions t;
+  t.halo = 0.01;
+  t.tile_size = 0.32;
+  const engine::Tiling tiling = engine::chooseTiling({floor, wall}, o, t);
+  EXPECT_EQ(tiling.size, 0.32);
+  // Per axis: the centroids within a halo of a side, for origin k x size / 16.
+  auto near = [&](int a, double origin) {
+    uint64_t n = 0;
+    for (const ScanMesh* s : {&floor, &wall})
+      for (const Triangle& f : s->triangles) {
+        const Vec3 c = (s->positions[f[0]] + s->positions[f[1]] + s->positions[f[2]]) / 3.0;
+        const double u = (c[a] - origin) / tiling.size;
+        const double d = (u - std::floor(u)) * tiling.size;
+        n += std::min(d, tiling.size - d) < tiling.halo;
+      }
+    return n;
+  };
+  for (int a = 0; a < 3; ++a) {
+    const double k = tiling.origin[a] / tiling.size * 16;
+    EXPECT_EQ(k, std::round(k)) << a;
+    for (int j = 0; j < 16; ++j)
+      EXPECT_LE(near(a, tiling.origin[a]), near(a, tiling.size * j / 16));
+  }
+  // The floor lies inside a layer of tiles, the wall inside a column: on the lattice at the
+  // origin both lay on tile sides.
+  EXPECT_EQ(near(2, 0), near(0, 0));
+  EXPECT_GT(near(2, 0), floor.triangles.size() - 1);
+  EXPECT_LT(near(2, tiling.origin.z), wall.triangles.size() / 10 + 1);
+  EXPECT_LT(near(0, tiling.origin.x), wall.triangles.size() / 10 + 1);
+  // A given origin is kept.
+  t.origin = Vec3{0.1, -0.2, 0};
+  EXPECT_EQ(engine::chooseTiling({floor, wall}, o, t).origin, (Vec3{0.1, -0.2, 0}));
 }
 
 // The bunny split's two scans, each its own input file.

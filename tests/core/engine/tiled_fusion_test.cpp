@@ -164,6 +164,7 @@ TEST(TiledFusion, TenBunnyScansMatchInCore) {
   TiledOptions t;
   t.tile_size = 0.03;
   t.halo = 0.004;
+  t.origin = Vec3{};  // the lattice this case was found on
   t.threads = 2;
   const Comparison c = expectSameAsInCore(scans, cli, t, 0);
   EXPECT_GT(c.report.widened, 0u);
@@ -268,7 +269,8 @@ TEST(TiledFusion, WalksFromSeedsBeyondTheHaloAreSeen) {
   // far away: one walk from it stitches the whole gap, triangles that tiles which never see
   // the seed own. Those tiles find the gap unstitched from the edge of their faces into their
   // core (MergeResult::blind_gap) and are fused again with more halo. Without that, 2.8 m
-  // tiles lose 13 of the in-core run's created triangles (a crack along such a gap).
+  // tiles anchored at the origin lose 13 of the in-core run's created triangles (a crack along
+  // such a gap).
   auto scene = Scene::tryHall(HallOptions{});
   ASSERT_TRUE(scene.isOk());
   const Vec3 stations[] = {{5, 4, 1.5}, {25, 12, 1.5}, {15, 8, 1.5}, {10, 12, 1.5}};
@@ -301,6 +303,7 @@ TEST(TiledFusion, WalksFromSeedsBeyondTheHaloAreSeen) {
   o.quality.area_edge = o.max_gap;
   TiledOptions t;
   t.tile_size = 2.8;
+  t.origin = Vec3{};  // the lattice this case was found on
   t.threads = 2;
   const Comparison c = expectSameAsInCore(scans, o, t, 0);
   EXPECT_GT(c.created_in_core, 5000u);
