@@ -186,6 +186,23 @@ TEST(RangeGridTriangulation, RandomGridsWithHolesAndRejectionsAreVertexManifold)
 // A terrestrial panorama: scanner at the origin, columns = azimuth in 1 degree steps, rows =
 // elevation from -10 degrees in 1 degree steps; every point at range 5 m except columns
 // [first_near, last_near], at 2 m (an object in front of the wall).
+// Cell (r, c) of g: the point at azimuth az, elevation el and `range` from a scanner at the
+// origin.
+void addBeamPoint(ScanMesh& s, RangeGrid& g, uint32_t r, uint32_t c, double az, double el,
+                  double range) {
+  g.cell_vertex[size_t(r) * g.cols + c] = s.vertexCount();
+  s.positions.push_back({range * std::cos(el) * std::cos(az), range * std::cos(el) * std::sin(az),
+                         range * std::sin(el)});
+}
+
+// s with grid g, scanned by a scanner at the origin.
+ScanMesh seenFromOrigin(ScanMesh s, RangeGrid g) {
+  s.grid = std::move(g);
+  s.sensor.kind = SensorKind::kViewpoint;
+  s.sensor.position = {0, 0, 0};
+  return s;
+}
+
 ScanMesh panorama(uint32_t cols, uint32_t first_near, uint32_t last_near) {
   ScanMesh s;
   s.file = "panorama";
@@ -200,14 +217,9 @@ ScanMesh panorama(uint32_t cols, uint32_t first_near, uint32_t last_near) {
     for (uint32_t c = 0; c < cols; ++c) {
       const double az = c * deg, el = (static_cast<double>(r) - 10) * deg;
       const double range = c >= first_near && c <= last_near ? 2.0 : 5.0;
-      g.cell_vertex[size_t(r) * cols + c] = s.vertexCount();
-      s.positions.push_back({range * std::cos(el) * std::cos(az),
-                             range * std::cos(el) * std::sin(az), range * std::sin(el)});
+      addBeamPoint(s, g, r, c, az, el, range);
     }
-  s.grid = g;
-  s.sensor.kind = SensorKind::kViewpoint;
-  s.sensor.position = {0, 0, 0};
-  return s;
+  return seenFromOrigin(std::move(s), std::move(g));
 }
 
 TEST(RangeGridTriangulation, FullCirclePanoramaWrapsAndDepthJumpsAreCut) {
@@ -300,14 +312,9 @@ ScanMesh noisyPanorama(uint32_t cols, uint32_t rows, uint64_t seed) {
       double range = 4 + std::sin(3 * az) + 0.01 * u(rng);
       if ((c / 37) % 5 == 0) range += 1.5;  // depth jumps
       if (c > cols / 2 && c < cols / 2 + cols / 20) range *= 1 + 4 * (c - cols / 2.0) / cols;
-      g.cell_vertex[size_t(r) * cols + c] = s.vertexCount();
-      s.positions.push_back({range * std::cos(el) * std::cos(az),
-                             range * std::cos(el) * std::sin(az), range * std::sin(el)});
+      addBeamPoint(s, g, r, c, az, el, range);
     }
-  s.grid = g;
-  s.sensor.kind = SensorKind::kViewpoint;
-  s.sensor.position = {0, 0, 0};
-  return s;
+  return seenFromOrigin(std::move(s), std::move(g));
 }
 
 void expectSameTriangulation(const ScanMesh& base, const RangeGridOptions& serial_options) {
