@@ -294,17 +294,12 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     }
     return in;
   };
-  if (!parallel) {
-    std::vector<uint32_t> used, scratch;
-    for (const Part& part : parts)
-      MESHFUSE_RETURN_IF_ERROR(emit(part.morton, make(part, used, scratch)));
-    return Status::ok();
-  }
-  // In windows of about a chunk's faces (memory: the window's inputs), emitted in order.
+  // In windows of about a chunk's faces (memory: the window's inputs), emitted in order;
+  // without parallelism one input at a time.
   std::vector<TileInput> made;
   for (size_t w = 0; w < parts.size();) {
     size_t w_end = w, faces = 0;
-    while (w_end < parts.size() && (w_end == w || faces < max_chunk_faces))
+    while (w_end < parts.size() && (w_end == w || (parallel && faces < max_chunk_faces)))
       faces += parts[w_end].end - parts[w_end].begin, ++w_end;
     made.assign(w_end - w, TileInput{});
     forPieces(parallel, w_end - w, [&](size_t k) {
