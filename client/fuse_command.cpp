@@ -109,18 +109,18 @@ nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
 }
 
 // Out of core: ingest into the store, fuse tile by tile, stream the output from the store.
-int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& files,
-              const std::string& store, bool own_store, TerminalProgress& progress,
-              std::chrono::steady_clock::time_point t_start) {
+int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& to,
+              const InputFiles& files, const std::string& store, bool own_store,
+              TerminalProgress& progress, std::chrono::steady_clock::time_point t_start) {
   if (sameFile(store, a.output)) return fail(2, store + ": --store and -o name the same path");
   StoredInputs in;
   in.files = files.files.size();
   in.fingerprint = inputFingerprint(files, a);
   double read_s = 0, tri_s = 0;
-  // Triangulated on --threads threads (the same triangles on any number).
-  InputFiles loading = files;
-  loading.load.grid.parallel = tbbParallelFor(a.threads);
-  in.load = [&](size_t i) {
+  // Triangulated on the engine's threads (the same triangles on any number).
+  in.load = [&](size_t i, const ParallelFor& parallel) {
+    InputFiles loading = files;
+    loading.load.grid.parallel = parallel;
     std::vector<LoadReport> reports;
     auto scans = loadInputFile(loading, i, &reports);
     for (const auto& r : reports) {
@@ -129,11 +129,6 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const InputFiles& fil
     }
     return scans;
   };
-  TiledOptions to;
-  to.tile_size = a.tile_size;
-  to.halo = a.halo;
-  to.origin = tileOrigin(a).value();  // checked
-  to.threads = a.threads;
   StoredOutput out;
   out.path = a.output;
   out.tiles_dir = a.tiles_dir;
@@ -242,7 +237,14 @@ int runFuse(const FuseArgs& a) {
     opt.reduce_rule = ReduceRule::kHoleFree;
   else
     return fail(2, "--reduce-rule must be 'paper' or 'hole-free', not '" + a.reduce_rule + "'");
-  if (auto origin = tileOrigin(a); !origin.isOk()) return fail(2, origin.status().message());
+  TiledOptions to;
+  to.tile_size = a.tile_size;
+  to.halo = a.halo;
+  to.threads = a.threads;
+  if (auto origin = tileOrigin(a); origin.isOk())
+    to.origin = *origin;
+  else
+    return fail(2, origin.status().message());
   if (!parseStoreCompression(a.store_compression)) {
     return fail(2, "--store-compression must be 'lz4', 'zstd' or 'none', not '" +
                        a.store_compression + "'");
@@ -313,7 +315,7 @@ int runFuse(const FuseArgs& a) {
     }
     if (!a.tiles_dir.empty() && store.empty())
       return fail(2, "--tiles-dir needs --store (per-tile output is written from the store)");
-    if (!store.empty()) return runStored(a, opt, *files, store, own_store, progress, t_start);
+    if (!store.empty()) return runStored(a, opt, to, *files, store, own_store, progress, t_start);
   }
   LoadedInputs loaded;
   if (int rc = loadInputFiles("fuse", *files, progress, loaded)) return rc;
@@ -331,11 +333,6 @@ int runFuse(const FuseArgs& a) {
   if (!tiled) {
     fused = fuseScans(scans, opt, report, &progress);
   } else {
-    TiledOptions to;
-    to.tile_size = a.tile_size;
-    to.halo = a.halo;
-    to.origin = tileOrigin(a).value();  // checked
-    to.threads = a.threads;
     progress.beginPhase("tiles", 0);
     fused = fuseTiled(scans, opt, to, tiled_report, [&](const TiledProgress& p) {
       if (p.done == 1) progress.beginPhase("tiles", p.total);

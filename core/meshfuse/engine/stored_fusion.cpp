@@ -263,9 +263,11 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     std::vector<ScanMesh> scans;
     std::vector<ScanInfo> infos;
   };
-  auto loadFile = [&inputs](size_t i) {
+  // For triangulating (in inputs.load) and bucketing: one arena of tiled.threads threads.
+  const ParallelFor parallel = tbbParallelFor(tiled.threads);
+  auto loadFile = [&inputs, &parallel](size_t i) {
     LoadedFile f;
-    auto scans = inputs.load(i);
+    auto scans = inputs.load(i, parallel);
     if (!scans.isOk()) {
       f.status = scans.status();
       return f;
@@ -284,7 +286,6 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   // With more than one thread, the next file to ingest is loaded on a second thread while
   // this one is bucketed, if this one is small (TiledOptions::load_ahead_triangles): two files
   // in memory at a time instead of one.
-  const ParallelFor parallel = tbbParallelFor(tiled.threads);  // for bucketing
   std::future<LoadedFile> ahead;
   size_t ahead_file = inputs.files;
   for (size_t i = 0; i < inputs.files; ++i) {

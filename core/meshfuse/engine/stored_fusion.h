@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "meshfuse/common/parallel_for.h"
 #include "meshfuse/common/status.h"
 #include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
@@ -27,8 +28,12 @@ namespace meshfuse {
 
 struct StoredInputs {
   size_t files = 0;
-  // Loads input file i (every scan it holds, registered). Called once per file not yet ingested.
-  std::function<Result<std::vector<ScanMesh>>(size_t file)> load;
+  // Loads input file i (every scan it holds, registered). Called once per file not yet ingested,
+  // one file at a time (with load-ahead on another thread than the bucketing). `parallel` runs
+  // on the engine's threads (TiledOptions::threads), for work within the file such as
+  // triangulating a range grid, so loading and bucketing share one thread budget; it is empty
+  // on one thread.
+  std::function<Result<std::vector<ScanMesh>>(size_t file, const ParallelFor& parallel)> load;
   // Identifies the inputs (names, sizes, modification times, registration, load options); the
   // engine adds the fusion and tiling options.
   std::string fingerprint;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -328,7 +329,7 @@ StoredInputs inputsOf(const std::vector<ScanMesh>& scans, const std::string& fin
   StoredInputs in;
   in.files = scans.size();
   in.fingerprint = fingerprint;
-  in.load = [&scans](size_t i) -> Result<std::vector<ScanMesh>> {
+  in.load = [&scans](size_t i, const ParallelFor&) -> Result<std::vector<ScanMesh>> {
     return std::vector<ScanMesh>{scans[i]};
   };
   return in;
@@ -460,12 +461,17 @@ TEST(StoredFusion, FilesLoadedAheadOnTwoThreadsAreIngestedInOrderAndOnce) {
   std::mutex mutex;
   std::vector<int> loads(4, 0);
   std::vector<std::thread::id> loader(4);
+  std::vector<size_t> pieces_run(4, 0);
   bool broken = true;
   StoredInputs in;
   in.files = scans.size();
   in.fingerprint = "four";
-  in.load = [&](size_t i) -> Result<std::vector<ScanMesh>> {
+  in.load = [&](size_t i, const ParallelFor& parallel) -> Result<std::vector<ScanMesh>> {
+    // The engine's threads are offered for work within the file: 2 threads, so not empty.
+    std::atomic<size_t> ran{0};
+    if (parallel) parallel(5, [&](size_t) { ++ran; });
     std::lock_guard<std::mutex> lock(mutex);
+    pieces_run[i] = ran;
     ++loads[i];
     loader[i] = std::this_thread::get_id();
     if (i == 2 && broken) return Status::invalid("s2.ply: truncated");
@@ -481,6 +487,7 @@ TEST(StoredFusion, FilesLoadedAheadOnTwoThreadsAreIngestedInOrderAndOnce) {
   EXPECT_EQ(loads, (std::vector<int>{1, 1, 1, 0})) << "a file is loaded once, none past a failure";
   EXPECT_EQ(loader[0], std::this_thread::get_id());
   EXPECT_NE(loader[1], std::this_thread::get_id()) << "file 1 is loaded ahead, on another thread";
+  EXPECT_EQ(pieces_run, (std::vector<size_t>{5, 5, 5, 0}));
   EXPECT_FALSE(fs::exists(out.path));
   broken = false;
   StoredReport r2;
@@ -504,7 +511,15 @@ TEST(StoredFusion, FilesLoadedAheadOnTwoThreadsAreIngestedInOrderAndOnce) {
   StoredOutput single;
   single.path = dir + "/single.ply";
   StoredReport r3;
-  ASSERT_TRUE(fuseStored(inputsOf(scans, "four"), o, one, dir + "/single", single, r3).isOk());
+  StoredInputs serial = inputsOf(scans, "four");
+  bool offered = false;
+  const auto load = serial.load;
+  serial.load = [&](size_t i, const ParallelFor& parallel) {
+    offered = offered || static_cast<bool>(parallel);
+    return load(i, parallel);
+  };
+  ASSERT_TRUE(fuseStored(serial, o, one, dir + "/single", single, r3).isOk());
+  EXPECT_FALSE(offered) << "one thread: no parallelism offered";
   EXPECT_TRUE(slurp(out.path) == slurp(single.path));
 }
 
