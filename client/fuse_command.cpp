@@ -200,7 +200,8 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
                 {"files_ingested", report.files_ingested},
                 {"files_resumed", report.files_resumed},
                 {"tiles_fused", report.tiles_fused},
-                {"tiles_resumed", report.tiles_resumed}};
+                {"tiles_resumed", report.tiles_resumed},
+                {"memory_releases", report.memory_releases}};
   if (!a.stats_json.empty()) {
     Status js = writeFileAtomically(a.stats_json, j.dump(2) + "\n");
     if (!js.isOk()) return fail(exitCodeFor(js), js.message());

@@ -1,4 +1,5 @@
 add_library(meshfuse_core STATIC
+  meshfuse/common/allocator.cpp
   meshfuse/common/huge_pages.cpp
   meshfuse/mesh/scalar_type.cpp
   meshfuse/mesh/halfedge_mesh.cpp

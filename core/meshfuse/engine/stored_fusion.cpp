@@ -12,6 +12,7 @@
 #include <mutex>
 #include <unordered_map>
 
+#include "meshfuse/common/allocator.h"
 #include "meshfuse/engine/tile_fuser.h"
 #include "meshfuse/store/tile_store.h"
 
@@ -254,6 +255,11 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   } else if (t.status().code() != StatusCode::kNotFound) {
     return t.status();
   }
+  // Called between files and between tiles (on one thread at a time).
+  auto releaseIfAbove = [&] {
+    if (tiled.release_memory_above == 0 || residentBytes() <= tiled.release_memory_above) return;
+    if (releaseFreeMemory()) ++report.memory_releases;
+  };
   TiledProgress state;
   state.phase = "ingest";
   state.total = inputs.files;
@@ -349,6 +355,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       c.max_reach = std::max(c.max_reach, reach);
       c.scans.insert(c.scans.end(), infos.begin(), infos.end());
       ++report.files_ingested;
+      releaseIfAbove();
     }
     state.done = i + 1;
     if (!tell(state)) return Status::cancelled("cancelled during ingest");
@@ -397,6 +404,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         report.tiles.loaded_discarded += o.loaded_sum - o.loaded_last;
         report.tiles.widened_by += o.widened_by;
         ++report.tiles_fused;
+        releaseIfAbove();
         ++state.done;
         state.triangles_in += o.owned_inputs;
         state.triangles_out += r.faces.size();

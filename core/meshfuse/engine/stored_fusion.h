@@ -55,6 +55,8 @@ struct StoredReport {
   uint64_t output_vertices = 0, output_faces = 0, tile_files = 0;
   double seconds_ingest = 0, seconds_tiles = 0, seconds_write = 0;
   uint64_t store_bytes = 0;  // size of the store folder at the end
+  // Times the allocator was made to give back free pages (TiledOptions::release_memory_above).
+  uint64_t memory_releases = 0;
   const char* compression = "";
 };
 

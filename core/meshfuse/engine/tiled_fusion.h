@@ -44,6 +44,10 @@ struct TiledOptions {
   // some 140 bytes a triangle while it is ingested: with two 10 M-triangle files at once the
   // 100 M hall's ingest went from 1.4 to 2.2 GB. 0: never.
   uint64_t load_ahead_triangles = uint64_t{4} << 20;
+  // Out of core: after a file is ingested or a tile fused, if the process's resident set is
+  // above this many bytes, the allocator gives its free pages back (common/allocator.h). Below
+  // the 2 GiB that a run is to stay under, with room for a tile's working set. 0: never.
+  uint64_t release_memory_above = uint64_t{3} << 29;  // 1.5 GiB
 };
 
 // Why tiles were fused again with a wider halo: one count per extra run.

@@ -361,6 +361,9 @@ TEST(StoredFusion, WritesTheInCoreMeshFromTheStore) {
     TiledOptions t;
     t.tile_size = 0.02;  // cuts the overlap
     t.threads = threads;
+    // On 2 threads, free memory is given back after every file and tile (on 1, never): the
+    // output is the same.
+    t.release_memory_above = threads == 2 ? 1 : 0;
     StoredOutput out;
     out.path = dir + "/stored" + std::to_string(threads) + ".ply";
     StoredReport report;
@@ -372,6 +375,7 @@ TEST(StoredFusion, WritesTheInCoreMeshFromTheStore) {
     EXPECT_EQ(report.tiles_fused, report.tiles.tiles);
     EXPECT_GT(report.tiles.tiles, 10u);
     EXPECT_GT(report.store_bytes, 0u);
+    EXPECT_EQ(report.memory_releases, threads == 2 ? 2 + report.tiles_fused : 0u);
     auto a = readPly(dir + "/in_core.ply");
     auto s = readPly(out.path);
     ASSERT_TRUE(a.isOk() && s.isOk());
