@@ -5,7 +5,8 @@
 // hundred MB spends a sixth of its time in the kernel. jemalloc with transparent huge pages on all
 // of its memory takes one fault per 2 MiB instead, and it keeps freed memory for the next
 // allocation rather than unmapping it (glibc unmaps every large block on free, and the next one
-// faults again). Freed memory is never given back (no decay): by default jemalloc returns freed
+// faults again). Freed memory is not given back by time (no decay; the out-of-core engine asks
+// for it past a resident threshold, common/allocator.h): by default jemalloc returns freed
 // pages over 10 s, and the tiled engine, which frees and allocates a tile's worth of memory per
 // tile, then faulted them in again (twice glibc's system time, 10-14% slower on the 10 M hall). One
 // arena for all threads: with no decay, an arena per thread kept each thread's freed memory apart
