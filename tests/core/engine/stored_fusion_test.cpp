@@ -375,7 +375,11 @@ TEST(StoredFusion, WritesTheInCoreMeshFromTheStore) {
     EXPECT_EQ(report.tiles_fused, report.tiles.tiles);
     EXPECT_GT(report.tiles.tiles, 10u);
     EXPECT_GT(report.store_bytes, 0u);
+#if defined(__SANITIZE_ADDRESS__)
+    EXPECT_EQ(report.memory_releases, 0u) << "the sanitizer's allocator gives nothing back";
+#else
     EXPECT_EQ(report.memory_releases, threads == 2 ? 2 + report.tiles_fused : 0u);
+#endif
     auto a = readPly(dir + "/in_core.ply");
     auto s = readPly(out.path);
     ASSERT_TRUE(a.isOk() && s.isOk());
