@@ -90,7 +90,19 @@ std::string inputFingerprint(const InputFiles& files, const FuseArgs& a) {
 }
 
 // The "tiles" section of --stats-json, in memory or out of core.
+nlohmann::ordered_json widenedJson(const WideningCounts& w) {
+  return {{"reduce", w.reduce}, {"merge_edge", w.merge_edge}, {"blind_gap", w.blind_gap}};
+}
+
 nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
+  nlohmann::ordered_json largest = nlohmann::ordered_json::array();
+  for (const TileRunSummary& s : t.largest)
+    largest.push_back({{"tile", {s.tile.x, s.tile.y, s.tile.z}},
+                       {"runs", s.runs},
+                       {"halo", s.halo},
+                       {"loaded", s.loaded},
+                       {"owned", s.owned_inputs},
+                       {"widened_by", widenedJson(s.widened_by)}});
   return {{"tile_size", t.tile_size},
           {"halo", t.halo},
           {"origin", {t.tile_origin.x, t.tile_origin.y, t.tile_origin.z}},
@@ -102,10 +114,8 @@ nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
           {"loaded_discarded", t.loaded_discarded},
           {"created", t.created},
           {"threads", threads},
-          {"widened_by",
-           {{"reduce", t.widened_by.reduce},
-            {"merge_edge", t.widened_by.merge_edge},
-            {"blind_gap", t.widened_by.blind_gap}}}};
+          {"widened_by", widenedJson(t.widened_by)},
+          {"largest", largest}};
 }
 
 // Out of core: ingest into the store, fuse tile by tile, stream the output from the store.

@@ -329,6 +329,26 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
             tiled.stats["tiles"]["runs"].get<int>() - tiled.stats["tiles"]["tiles"].get<int>());
   EXPECT_LE(tiled.stats["tiles"]["loaded_discarded"].get<int>(),
             tiled.stats["tiles"]["loaded"].get<int>());
+  // The tiles that loaded the most: five (or every tile), most first, the first one's load
+  // the largest of any run, each run after a tile's first with its reason.
+  const nlohmann::json& largest = tiled.stats["tiles"]["largest"];
+  ASSERT_TRUE(largest.is_array());
+  EXPECT_EQ(largest.size(), std::min<size_t>(5, tiled.stats["tiles"]["tiles"].get<size_t>()));
+  ASSERT_FALSE(largest.empty());
+  EXPECT_EQ(largest[0]["loaded"], tiled.stats["tiles"]["max_loaded"]);
+  for (size_t k = 0; k < largest.size(); ++k) {
+    const nlohmann::json& t = largest[k];
+    if (k > 0) {
+      EXPECT_LE(t["loaded"].get<uint64_t>(), largest[k - 1]["loaded"].get<uint64_t>());
+    }
+    EXPECT_EQ(t["tile"].size(), 3u);
+    EXPECT_GE(t["runs"].get<int>(), 1);
+    EXPECT_GE(t["halo"].get<double>(), tiled.stats["tiles"]["halo"].get<double>());
+    EXPECT_LE(t["owned"].get<uint64_t>(), t["loaded"].get<uint64_t>());
+    const nlohmann::json& w = t["widened_by"];
+    EXPECT_EQ(w["reduce"].get<int>() + w["merge_edge"].get<int>() + w["blind_gap"].get<int>(),
+              t["runs"].get<int>() - 1);
+  }
   EXPECT_EQ(tiled.stats["output"]["faces"], whole.stats["output"]["faces"]);
   EXPECT_FALSE(whole.stats.contains("tiles"));
   // Tiles of 0.5 mm: some hold no input triangle, only part of the gap merge closes.

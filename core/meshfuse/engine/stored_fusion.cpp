@@ -403,6 +403,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         report.tiles.loaded += o.loaded_sum;
         report.tiles.loaded_discarded += o.loaded_sum - o.loaded_last;
         report.tiles.widened_by += o.widened_by;
+        report.tiles.noteLargest(engine::summary(m, o));
         ++report.tiles_fused;
         releaseIfAbove();
         ++state.done;

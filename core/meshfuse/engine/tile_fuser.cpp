@@ -805,6 +805,10 @@ class TileFuser {
 
 }  // namespace
 
+TileRunSummary summary(uint64_t morton, const TileOutcome& o) {
+  return {tileOfMorton(morton), o.runs, o.halo, o.loaded, o.owned_inputs, o.widened_by};
+}
+
 TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices) {
   return TileFuser(context).fuse(morton, want_vertices);
 }

@@ -79,6 +79,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
         report.widened += o.runs > 1;
         report.widened_by += o.widened_by;
         report.max_loaded = std::max(report.max_loaded, o.loaded);
+        report.noteLargest(engine::summary(m, o));
         report.loaded += o.loaded_sum;
         report.loaded_discarded += o.loaded_sum - o.loaded_last;
         report.created += o.created;
@@ -93,6 +94,15 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   std::vector<FusedFace> out;
   for (auto& [m, faces] : kept) out.insert(out.end(), faces.begin(), faces.end());
   return out;
+}
+
+void TiledReport::noteLargest(const TileRunSummary& t) {
+  auto before = [](const TileRunSummary& a, const TileRunSummary& b) {
+    if (a.loaded != b.loaded) return a.loaded > b.loaded;
+    return mortonCode(a.tile) < mortonCode(b.tile);
+  };
+  largest.insert(std::upper_bound(largest.begin(), largest.end(), t, before), t);
+  if (largest.size() > kLargestTiles) largest.pop_back();
 }
 
 ParallelFor tbbParallelFor(int threads) {

@@ -64,6 +64,17 @@ struct WideningCounts {
   }
 };
 
+// One tile's runs, for the report of the tiles that loaded the most: where memory peaks and
+// why (a tile widened far, for a walk or a chain it had to see, loads the most).
+struct TileRunSummary {
+  TileCoord tile;
+  uint32_t runs = 0;
+  double halo = 0;            // of its last run
+  uint64_t loaded = 0;        // most triangles one of its runs loaded
+  uint64_t owned_inputs = 0;  // input triangles it owns
+  WideningCounts widened_by;
+};
+
 struct TiledReport {
   double tile_size = 0, halo = 0;
   Vec3 tile_origin;
@@ -76,6 +87,11 @@ struct TiledReport {
   // Of those, by runs whose result was dropped (a widened tile's runs before its last).
   uint64_t loaded_discarded = 0;
   uint64_t created = 0;     // created triangles kept
+  // The kLargestTiles tiles whose runs loaded the most, most first (ties: Morton order); out
+  // of core: of the tiles fused here.
+  static constexpr size_t kLargestTiles = 5;
+  std::vector<TileRunSummary> largest;
+  void noteLargest(const TileRunSummary& t);
 };
 
 // The default halo, from the typical (median) edge: room for minGap + maxGap, the partners and

@@ -76,6 +76,21 @@ Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOp
   // Every run after a tile's first has one reason.
   EXPECT_EQ(trep.widened_by.total(), trep.tile_runs - trep.tiles);
   EXPECT_LE(trep.widened, trep.widened_by.total());
+  // The tiles that loaded the most, most first, the first one the largest run; a tile's halo
+  // doubled once per extra run.
+  EXPECT_EQ(trep.largest.size(), std::min<size_t>(TiledReport::kLargestTiles, trep.tiles));
+  if (!trep.largest.empty()) {
+    EXPECT_EQ(trep.largest[0].loaded, trep.max_loaded);
+  }
+  for (size_t k = 0; k < trep.largest.size(); ++k) {
+    const TileRunSummary& s = trep.largest[k];
+    if (k > 0) {
+      EXPECT_LE(s.loaded, trep.largest[k - 1].loaded);
+    }
+    EXPECT_EQ(s.widened_by.total() + 1, s.runs);
+    EXPECT_DOUBLE_EQ(s.halo, std::ldexp(trep.halo, static_cast<int>(s.runs) - 1));
+    EXPECT_LE(s.owned_inputs, s.loaded);
+  }
   // Only a widened tile drops runs, and it keeps its last one.
   if (trep.widened == 0) {
     EXPECT_EQ(trep.loaded_discarded, 0u);
