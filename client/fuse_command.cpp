@@ -89,11 +89,11 @@ std::string inputFingerprint(const InputFiles& files, const FuseArgs& a) {
   return s + buf;
 }
 
-// The "tiles" section of --stats-json, in memory or out of core.
 nlohmann::ordered_json widenedJson(const WideningCounts& w) {
   return {{"reduce", w.reduce}, {"merge_edge", w.merge_edge}, {"blind_gap", w.blind_gap}};
 }
 
+// The "tiles" section of --stats-json, in memory or out of core.
 nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
   nlohmann::ordered_json largest = nlohmann::ordered_json::array();
   for (const TileRunSummary& s : t.largest)

@@ -399,11 +399,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         TileResult r{std::move(o.faces), o.runs, o.halo};
         write_failure = store.putResult(m, r, o.vertices);
         if (!write_failure.isOk()) return false;
-        report.tiles.max_loaded = std::max(report.tiles.max_loaded, o.loaded);
-        report.tiles.loaded += o.loaded_sum;
-        report.tiles.loaded_discarded += o.loaded_sum - o.loaded_last;
-        report.tiles.widened_by += o.widened_by;
-        report.tiles.noteLargest(engine::summary(m, o));
+        engine::addTileRuns(report.tiles, m, o);
         ++report.tiles_fused;
         releaseIfAbove();
         ++state.done;

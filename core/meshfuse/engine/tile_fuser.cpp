@@ -805,8 +805,13 @@ class TileFuser {
 
 }  // namespace
 
-TileRunSummary summary(uint64_t morton, const TileOutcome& o) {
-  return {tileOfMorton(morton), o.runs, o.halo, o.loaded, o.owned_inputs, o.widened_by};
+void addTileRuns(TiledReport& report, uint64_t morton, const TileOutcome& o) {
+  report.max_loaded = std::max(report.max_loaded, o.loaded);
+  report.loaded += o.loaded_sum;
+  report.loaded_discarded += o.loaded_sum - o.loaded_last;
+  report.widened_by += o.widened_by;
+  report.noteLargest(
+      {tileOfMorton(morton), o.runs, o.halo, o.loaded, o.owned_inputs, o.widened_by});
 }
 
 TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices) {

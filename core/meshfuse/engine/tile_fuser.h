@@ -109,8 +109,9 @@ struct TileOutcome {
   WideningCounts widened_by;  // why each run after the first was needed
 };
 
-// What the report keeps of a tile's outcome (TiledReport::largest).
-TileRunSummary summary(uint64_t morton, const TileOutcome& o);
+// What a fused tile adds to the report, in memory or out of core: its loads, the reasons for its
+// extra runs, and its place among the tiles that loaded the most (TiledReport::largest).
+void addTileRuns(TiledReport& report, uint64_t morton, const TileOutcome& o);
 
 // Fuses one tile: loads the inputs of the tiles around it, fuses core + halo, checks that the
 // decisions it keeps are those of the in-core fusion (widening the halo if not) and keeps what

@@ -77,11 +77,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
       engine::runTiles(c, c.tiles, tiled.threads, false, [&](uint64_t m, engine::TileOutcome& o) {
         report.tile_runs += o.runs;
         report.widened += o.runs > 1;
-        report.widened_by += o.widened_by;
-        report.max_loaded = std::max(report.max_loaded, o.loaded);
-        report.noteLargest(engine::summary(m, o));
-        report.loaded += o.loaded_sum;
-        report.loaded_discarded += o.loaded_sum - o.loaded_last;
+        engine::addTileRuns(report, m, o);
         report.created += o.created;
         ++state.done;
         state.triangles_in += o.owned_inputs;
