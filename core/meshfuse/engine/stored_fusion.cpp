@@ -202,8 +202,8 @@ std::string storedJobFingerprint(const std::string& inputs, const FusionOptions&
   const QualityOptions& q = o.quality;
   // The number after "job" is the engine's: a store is resumed only by the engine whose tile
   // results it holds (2: merge's blind-gap check, MergeResult::blind_gap; 3: the lattice origin
-  // chosen from the data, in meta/tiling).
-  std::string s = "meshfuse stored job 3\n";
+  // chosen from the data, in meta/tiling; 4: halos widened per side).
+  std::string s = "meshfuse stored job 4\n";
   s += inputs;
   s += "\nmin_gap " + hexDouble(o.min_gap) + " max_gap " + hexDouble(o.max_gap) + " normal " +
        hexDouble(o.normal_angle_deg) + " opposite " + hexDouble(o.opposite_angle_deg) +

@@ -367,14 +367,17 @@ struct VertexRef {
 // The loaded inputs around a tile.
 class Neighbourhood {
  public:
-  // Inputs of every tile whose faces may reach `region`.
-  Status load(const TileContext& c, const TileCoord& center, double halo, const Aabb& region,
-              std::vector<TileChunks>& hold) {
-    const auto r = static_cast<int32_t>(std::ceil((halo + c.max_reach) / c.lattice.size()));
+  // Inputs of every tile whose faces may reach `region`: the core of `center` grown by
+  // reach[side] on each side (MergeBounds' side bits).
+  Status load(const TileContext& c, const TileCoord& center, const std::array<double, 6>& reach,
+              const Aabb& region, std::vector<TileChunks>& hold) {
+    std::array<int32_t, 6> r;
+    for (int side = 0; side < 6; ++side)
+      r[side] = static_cast<int32_t>(std::ceil((reach[side] + c.max_reach) / c.lattice.size()));
     chunks_.clear();
-    for (int32_t dx = -r; dx <= r; ++dx)
-      for (int32_t dy = -r; dy <= r; ++dy)
-        for (int32_t dz = -r; dz <= r; ++dz) {
+    for (int32_t dx = -r[0]; dx <= r[3]; ++dx)
+      for (int32_t dy = -r[1]; dy <= r[4]; ++dy)
+        for (int32_t dz = -r[2]; dz <= r[5]; ++dz) {
           const TileCoord n{center.x + dx, center.y + dy, center.z + dz};
           auto outside = [](int32_t a) { return a < -kTileCoordLimit || a >= kTileCoordLimit; };
           if (outside(n.x) || outside(n.y) || outside(n.z)) continue;
@@ -471,29 +474,42 @@ class TileFuser {
   TileOutcome fuse(uint64_t morton, bool want_vertices) const {
     TileOutcome out;
     const TileCoord coord = tileOfMorton(morton);
-    double halo = c_.halo;
-    for (int attempt = 0;; ++attempt) {
+    // The halo per side of the core (MergeBounds' side bits), each doubled when a run finds
+    // that it may have needed more on that side: a merge walk leaves (or an unstitched gap
+    // comes in) on one or two sides, and widening only those loads far less than the cube.
+    // Reduce's check does not say where a chain of decisions leaves: all sides widen.
+    std::array<double, 6> halo;
+    halo.fill(c_.halo);
+    std::array<int, 6> doublings{};
+    for (;;) {
       Distrust why = Distrust::kNone;
+      uint8_t sides = 0;
       out.hold.clear();
-      out.status = fuseOnce(coord, halo, out, why);
+      out.status = fuseOnce(coord, halo, out, why, sides);
       ++out.runs;
-      out.halo = halo;
+      out.halo = *std::max_element(halo.begin(), halo.end());
       if (!out.status.isOk()) return out;
       if (why == Distrust::kNone) break;
-      if (attempt >= c_.tiled.max_halo_doublings) {
+      if (why == Distrust::kReduce || sides == 0) sides = MergeBounds::kAllSides;
+      for (int side = 0; side < 6; ++side) {
+        if (!(sides >> side & 1) || doublings[side] < c_.tiled.max_halo_doublings) continue;
         const char* what = why == Distrust::kReduce      ? "a reduce decision depends on faces"
                            : why == Distrust::kMergeEdge ? "a merge walk runs"
                                                          : "an unstitched border gap comes from";
         out.status = Status::internal(
             "tile " + std::to_string(coord.x) + "," + std::to_string(coord.y) + "," +
             std::to_string(coord.z) + ": " + what + " farther than the halo of " +
-            std::to_string(halo) + " m; allow more halo doublings or give a wider --halo");
+            std::to_string(halo[side]) + " m; allow more halo doublings or give a wider --halo");
         return out;
       }
       ++(why == Distrust::kReduce      ? out.widened_by.reduce
          : why == Distrust::kMergeEdge ? out.widened_by.merge_edge
                                        : out.widened_by.blind_gap);
-      halo *= 2;
+      for (int side = 0; side < 6; ++side)
+        if (sides >> side & 1) {
+          halo[side] *= 2;
+          ++doublings[side];
+        }
     }
     if (want_vertices) collectVertices(out);
     return out;
@@ -521,8 +537,12 @@ class TileFuser {
   // Why a run's result may differ from the in-core one (kNone: it does not).
   enum class Distrust { kNone, kReduce, kMergeEdge, kBlindGap };
 
-  Status fuseOnce(const TileCoord& coord, double halo, TileOutcome& out, Distrust& why) const {
+  // sides: for kMergeEdge and kBlindGap, the sides of the loaded region the walk or gap
+  // reached past (MergeBounds' side bits).
+  Status fuseOnce(const TileCoord& coord, const std::array<double, 6>& halo, TileOutcome& out,
+                  Distrust& why, uint8_t& sides) const {
     why = Distrust::kNone;
+    sides = 0;
     bool trusted = false;  // reduce's decisions (set by the check runFusion calls)
     const uint64_t morton = mortonCode(coord);
     const Aabb core = c_.lattice.box(coord);
@@ -533,8 +553,11 @@ class TileFuser {
       if (!own.isOk()) return own.status();
       for (const LoadedChunk& in : **own) own_reach = std::max(own_reach, in.reach);
     }
-    const Aabb region = core.inflated(halo + own_reach);
-    MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, halo + own_reach, region, out.hold));
+    std::array<double, 6> reach;
+    for (int side = 0; side < 6; ++side) reach[side] = halo[side] + own_reach;
+    const Aabb region{core.lo - Vec3{reach[0], reach[1], reach[2]},
+                      core.hi + Vec3{reach[3], reach[4], reach[5]}};
+    MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, reach, region, out.hold));
     std::vector<LoadedFace> faces;
     out.owned_inputs = 0;
     corners_.clear();
@@ -655,12 +678,14 @@ class TileFuser {
     for (size_t i = 0; i < run->merge.created.size(); ++i)
       if (run->merge.near_edge[i] && ownedCreated(run->merge.created[i])) {
         why = Distrust::kMergeEdge;
-        return Status::ok();
+        sides |= run->merge.near_edge[i];
       }
+    if (why != Distrust::kNone) return Status::ok();
     // A gap left unstitched here that runs from beyond the loaded faces into the core: a walk
     // from a seed this tile does not see may stitch it (MergeResult::blind_gap).
     if (run->merge.blind_gap) {
       why = Distrust::kBlindGap;
+      sides = run->merge.blind_gap;
       return Status::ok();
     }
 

@@ -103,7 +103,7 @@ struct TileOutcome {
   std::vector<StoredVertex> vertices;  // the vertices `faces` use, by gid (views into `hold`)
   std::vector<TileChunks> hold;
   uint32_t runs = 0;
-  double halo = 0;  // of the last run
+  double halo = 0;  // the last run's widest side
   uint64_t loaded = 0, loaded_sum = 0, created = 0, owned_inputs = 0;
   uint64_t loaded_last = 0;   // by the last run (the one whose result is kept)
   WideningCounts widened_by;  // why each run after the first was needed

@@ -69,7 +69,7 @@ struct WideningCounts {
 struct TileRunSummary {
   TileCoord tile;
   uint32_t runs = 0;
-  double halo = 0;            // of its last run
+  double halo = 0;            // its last run's widest side (halos widen per side)
   uint64_t loaded = 0;        // most triangles one of its runs loaded
   uint64_t owned_inputs = 0;  // input triangles it owns
   WideningCounts widened_by;

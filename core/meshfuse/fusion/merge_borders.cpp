@@ -66,7 +66,7 @@ class Merger {
       HalfedgeId hs[3] = {h0, mesh_.next(h0), mesh_.next(mesh_.next(h0))};
       for (HalfedgeId h : hs) {
         const HalfedgeId out = HalfedgeMesh::twin(h);
-        if (mesh_.isBorder(out)) walk(out, bounds_ && created_edge_[f.index - n_input_]);
+        if (mesh_.isBorder(out)) walk(out, bounds_ ? created_edge_[f.index - n_input_] : 0);
       }
     }
     lap(r_.seconds_stitch);
@@ -342,17 +342,17 @@ class Merger {
     return f;
   }
 
-  // near_edge: the walk's seed triangle used a vertex near the bounds' edge (then so does
-  // every triangle of the walk).
-  void walk(HalfedgeId h, bool near_edge) {
+  // near_edge: the sides of the bounds' region that the vertices of the walk's seed triangle
+  // reach past (every triangle of the walk counts them too).
+  void walk(HalfedgeId h, uint8_t near_edge) {
     while (mesh_.isBorder(h)) {
       const VertexId s = mesh_.tail(h), t = mesh_.head(h);
       if (scan(s) == scan(t)) return;
       const HalfedgeId hn = mesh_.next(h), hp = mesh_.prev(h);
       const VertexId w = mesh_.head(hn), w2 = mesh_.tail(hp);
       if (bounds_)
-        near_edge =
-            near_edge || edge_[s.index] || edge_[t.index] || edge_[w.index] || edge_[w2.index];
+        near_edge = static_cast<uint8_t>(near_edge | edge_[s.index] | edge_[t.index] |
+                                         edge_[w.index] | edge_[w2.index]);
       double qa = -1, qb = -1;
       const bool a_ok = w != s && evaluate(s, t, w, qa);
       const bool b_ok = w2 != t && w2 != w && evaluate(w2, s, t, qb);
@@ -364,7 +364,7 @@ class Merger {
         if (!addCreated(w2, s, t, CreatedKind::kStitch).valid()) return;
         h = mesh_.findHalfedge(w2, t);
       }
-      if (near_edge) created_edge_.back() = 1;
+      if (near_edge) created_edge_.back() |= near_edge;
       if (!h.valid()) return;
     }
   }
@@ -429,7 +429,7 @@ class Merger {
   }
 
   // See MergeBounds: union-find over the open gap vertices (indices into border_).
-  bool findBlindGap(const Aabb& core) {
+  uint8_t findBlindGap(const Aabb& core) {
     const size_t n = border_.size();
     std::vector<uint8_t> used(n, 0);
     for (size_t i = 0; i < created_.size(); ++i)
@@ -468,29 +468,34 @@ class Merger {
       if (open(loop_next_[k])) unite(k, loop_next_[k]);
       if (open(gap_partner_[k])) unite(k, gap_partner_[k]);
     }
-    std::vector<uint8_t> reaches(n, 0);  // per root: 1 the edge, 2 the core
+    // Per root: the sides its vertices reach past, and whether one lies near the core.
+    std::vector<uint8_t> sides(n, 0), near(n, 0);
     const double g = o_.max_gap;
     const Aabb near_core = core.inflated(g);
     for (uint32_t k = 0; k < n; ++k) {
       if (!open(k)) continue;
-      const uint32_t v = border_[k];
-      uint8_t& r = reaches[find(k)];
-      if (edge_[v]) r |= 1;
-      if (near_core.overlaps(Aabb{p_.positions[v], p_.positions[v]})) r |= 2;
-      if (r == 3) return true;
+      const uint32_t v = border_[k], root = find(k);
+      sides[root] |= edge_[v];
+      if (near_core.overlaps(Aabb{p_.positions[v], p_.positions[v]})) near[root] = 1;
     }
-    return false;
+    uint8_t blind = 0;
+    for (uint32_t k = 0; k < n; ++k)
+      if (near[k]) blind |= sides[k];
+    return blind;
   }
 
-  // edge_[v]: v's reach leaves the bounds' region.
+  // edge_[v]: the sides of the bounds' region that v's reach leaves it by (MergeBounds::kLow,
+  // kHigh).
   void findEdgeVertices() {
     edge_.assign(p_.vertexCount(), 0);
     const Aabb& region = bounds_->region;
     for (uint32_t v = 0; v < p_.vertexCount(); ++v) {
       const Vec3& q = p_.positions[v];
       const double r = bounds_->reach[v];
-      for (int a = 0; a < 3; ++a)
-        if (q[a] - r < region.lo[a] || q[a] + r > region.hi[a]) edge_[v] = 1;
+      for (int a = 0; a < 3; ++a) {
+        if (q[a] - r < region.lo[a]) edge_[v] |= MergeBounds::kLow << a;
+        if (q[a] + r > region.hi[a]) edge_[v] |= MergeBounds::kHigh << a;
+      }
     }
   }
 

@@ -45,12 +45,14 @@ struct MergeResult {
   uint64_t removed_bow_tie = 0;      // created triangles removed by the final repair
   uint64_t border_edges_before = 0, border_edges_after = 0;
   uint64_t candidates_tested = 0;
-  // With MergeBounds, per created triangle: whether the seed placement or walk that made it
-  // used, up to and including it, a vertex whose reach leaves the bounds' region.
+  // With MergeBounds, per created triangle: the sides of the bounds' region (MergeBounds::kLow,
+  // kHigh) that the vertices its seed placement or walk used, up to and including it, reach
+  // past; 0 if none does.
   std::vector<uint8_t> near_edge;
-  // With MergeBounds::core: a stretch of gap that this merge left unstitched runs from the
-  // edge of the region to within maxGap of the core (see MergeBounds).
-  bool blind_gap = false;
+  // With MergeBounds::core: the sides of the region past which a stretch of gap that this
+  // merge left unstitched reaches, for the stretches that run to within maxGap of the core
+  // (see MergeBounds); 0 if none does.
+  uint8_t blind_gap = 0;
   // Seconds spent: collecting border vertices, finding seeds, placing seeds and stitching,
   // removing bow-ties.
   double seconds_setup = 0, seconds_seeds = 0, seconds_stitch = 0, seconds_repair = 0;
@@ -71,6 +73,9 @@ struct MergeResult {
 // triangle using it could lie). (Not followed: clash tests between one walk's triangles and
 // another's, and a walk entering along vertices that could not seed: see the README, "Tiles".)
 struct MergeBounds {
+  // A side of the region as a bit: kLow << axis for the side at region.lo[axis], kHigh << axis
+  // for the one at region.hi[axis].
+  static constexpr uint8_t kLow = 1, kHigh = 8, kAllSides = 63;
   Aabb region;
   std::vector<double> reach;  // per vertex
   std::optional<Aabb> core;   // the part the caller keeps, for blind_gap

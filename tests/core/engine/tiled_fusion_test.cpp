@@ -76,8 +76,9 @@ Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOp
   // Every run after a tile's first has one reason.
   EXPECT_EQ(trep.widened_by.total(), trep.tile_runs - trep.tiles);
   EXPECT_LE(trep.widened, trep.widened_by.total());
-  // The tiles that loaded the most, most first, the first one the largest run; a tile's halo
-  // doubled once per extra run.
+  // The tiles that loaded the most, most first, the first one the largest run; each extra run
+  // doubles the halo on one side or more, so a tile's widest side is the halo doubled at most
+  // once per extra run, and at least once if there was one.
   EXPECT_EQ(trep.largest.size(), std::min<size_t>(TiledReport::kLargestTiles, trep.tiles));
   if (!trep.largest.empty()) {
     EXPECT_EQ(trep.largest[0].loaded, trep.max_loaded);
@@ -88,7 +89,10 @@ Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOp
       EXPECT_LE(s.loaded, trep.largest[k - 1].loaded);
     }
     EXPECT_EQ(s.widened_by.total() + 1, s.runs);
-    EXPECT_DOUBLE_EQ(s.halo, std::ldexp(trep.halo, static_cast<int>(s.runs) - 1));
+    const int doublings = std::ilogb(s.halo / trep.halo);
+    EXPECT_EQ(s.halo, std::ldexp(trep.halo, doublings));
+    EXPECT_LE(doublings, static_cast<int>(s.runs) - 1);
+    EXPECT_EQ(doublings > 0, s.runs > 1);
     EXPECT_LE(s.owned_inputs, s.loaded);
   }
   // Only a widened tile drops runs, and it keeps its last one.

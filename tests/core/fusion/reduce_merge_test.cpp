@@ -3,12 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 #include <set>
 #include <string>
+#include <tuple>
 
 #include "core/fusion/tiny_cases.h"
 #include "meshfuse/fusion/fuse_scans.h"
+#include "meshfuse/fusion/merge_borders.h"
 #include "meshfuse/fusion/quality.h"
 #include "meshfuse/fusion/reduce_overlap.h"
 #include "meshfuse/io/fused_ply_writer.h"
@@ -349,6 +352,104 @@ TEST(Merge, DoesNotBridgeSurfacesFacingAway) {
   ASSERT_TRUE(fused.isOk());
   EXPECT_EQ(rep.seed_pairs, 0u);
   EXPECT_EQ(rep.seeds + rep.stitched, 0u);
+}
+
+// Merge on a piece of a larger job (MergeBounds): the piece's faces are all there are, its
+// region [x_lo, x_hi] along x (wide in y and z), and the core the caller keeps.
+MergeResult mergeInPiece(std::vector<ScanMesh>& scans, const FusionOptions& o, double x_lo,
+                         double x_hi, const Aabb& core) {
+  MergeBounds bounds;
+  FuseReport rep;
+  auto run = runFusion(scans, o, rep, nullptr, [&](const FusionRun& r, const MergeBounds*& b) {
+    bounds.region = Aabb{{x_lo, -10, -10}, {x_hi, 10, 10}};
+    bounds.reach = mergeReach(r.problem, o);
+    bounds.core = core;
+    b = &bounds;
+    return true;
+  });
+  EXPECT_TRUE(run.isOk()) << run.status().message();
+  return run.isOk() ? std::move(run->merge) : MergeResult{};
+}
+
+TEST(Merge, NearEdgeNamesTheSideOfThePieceAWalkCameNear) {
+  // The ladder of LadderAcrossAGap... A vertex's reach is maxGap (1.2) or its longest edge
+  // (the diagonal, 1.414, at every gap vertex but the two ends of B's) plus sqrt(3) minGap
+  // (0.173): 1.59. With the region ending at x = 3.5, the gap vertices at x = 2, 3, 4 reach
+  // past its high x side (2 + 1.59 > 3.5), those at x = 0, 1 past none; ending at x = 0.5 on
+  // the low side instead, those at x = 0, 1, 2.
+  const FusionOptions o = unitOptions(0.1, 1.2);
+  const Aabb core{{0, 0, -1}, {4, 2.5, 1}};
+  const uint8_t high_x = MergeBounds::kHigh << 0, low_x = MergeBounds::kLow << 0;
+  for (const auto& [x_lo, x_hi, side, beyond] :
+       {std::tuple{-10.0, 3.5, high_x, 2.0}, std::tuple{0.5, 10.0, low_x, -2.0}}) {
+    std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 0, 1.5, 0, 4)};
+    const MergeResult m = mergeInPiece(scans, o, x_lo, x_hi, core);
+    ASSERT_EQ(m.created.size(), 8u);
+    ASSERT_EQ(m.near_edge.size(), 8u);
+    bool some = false;
+    for (size_t i = 0; i < m.created.size(); ++i) {
+      bool corner_beyond = false;  // a corner at x >= 2 (high side), x <= 2 (low side)
+      for (uint32_t v : m.created[i]) {
+        const double x = v < scans[0].positions.size()
+                             ? scans[0].positions[v].x
+                             : scans[1].positions[v - scans[0].positions.size()].x;
+        corner_beyond |= beyond > 0 ? x >= beyond : x <= -beyond;
+      }
+      EXPECT_TRUE(m.near_edge[i] == 0 || m.near_edge[i] == side) << int{m.near_edge[i]};
+      if (corner_beyond) {
+        EXPECT_EQ(m.near_edge[i], side) << "triangle " << i;
+      }
+      some |= m.near_edge[i] != 0;
+    }
+    EXPECT_TRUE(some);
+    EXPECT_EQ(m.blind_gap, 0) << "the gap is closed";
+  }
+  // The whole ladder inside the region: no side.
+  std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 0, 1.5, 0, 4)};
+  const MergeResult m = mergeInPiece(scans, o, -10, 10, core);
+  ASSERT_EQ(m.near_edge.size(), 8u);
+  for (const uint8_t e : m.near_edge) EXPECT_EQ(e, 0);
+}
+
+TEST(Merge, BlindGapNamesTheSidesAnUnstitchedGapComesInBy) {
+  // The ladder with B turned 70 degrees about its lower edge (y = 1.5, z = 0): its normal and
+  // A's are 70 degrees apart, more than the 60 a seed allows, so merge makes nothing here; but
+  // a flat triangle across the gap bends only 70 degrees against B (at most 90 allowed), so a
+  // walk from a seed elsewhere could zip the gap. Cut by the region's side, that gap is blind
+  // to the piece if it comes within maxGap of the core.
+  auto scans = [] {
+    std::vector<ScanMesh> s = {strip("A", 0, 0, 0, 4), strip("B", 0, 1.5, 0, 4)};
+    const double turn = 70 * std::acos(-1.0) / 180;
+    for (Vec3& p : s[1].positions) {
+      const double r = p.y - 1.5;
+      p = {p.x, 1.5 + r * std::cos(turn), r * std::sin(turn)};
+    }
+    return s;
+  };
+  const FusionOptions o = unitOptions(0.1, 1.2);
+  {
+    std::vector<ScanMesh> whole = scans();
+    FuseReport rep;
+    ASSERT_TRUE(fuseScans(whole, o, rep).isOk());
+    ASSERT_EQ(rep.seed_pairs, 0u);
+    ASSERT_EQ(rep.seeds + rep.stitched, 0u);
+  }
+  const Aabb at_left{{0, 0, -1}, {1, 1, 1}}, at_right{{3, 0, -1}, {4, 1, 1}};
+  const Aabb far{{0, -5, -1}, {4, -4, 1}};  // 5 from the gap: farther than maxGap
+  const uint8_t low_x = MergeBounds::kLow << 0, high_x = MergeBounds::kHigh << 0;
+  struct Case {
+    double x_lo, x_hi;
+    Aabb core;
+    uint8_t blind;
+  };
+  for (const Case& c : {Case{-10, 3.5, at_left, high_x}, Case{0.5, 10, at_right, low_x},
+                        Case{1.5, 2.5, at_left, uint8_t(low_x | high_x)}, Case{-10, 3.5, far, 0},
+                        Case{-10, 10, at_left, 0}}) {
+    std::vector<ScanMesh> s = scans();
+    const MergeResult m = mergeInPiece(s, o, c.x_lo, c.x_hi, c.core);
+    EXPECT_TRUE(m.created.empty());
+    EXPECT_EQ(m.blind_gap, c.blind) << "region x in [" << c.x_lo << ", " << c.x_hi << "]";
+  }
 }
 
 // A noisy height field patch: (nx + 1) x (ny + 1) vertices `step` apart from (x0, y0), every
