@@ -197,6 +197,12 @@ Status writeTileFile(TileStore& store, const std::vector<ScanInfo>& scans, uint6
 
 }  // namespace
 
+// Faces per tile input record at ingest, and per window of records bucketScan makes at a time:
+// the window, its WriteBatch and the memtables it fills are what ingest holds beyond the file.
+// With 1 M (the in-memory engine's) a file of 10 M triangles peaked at 1,120 MiB on 1 thread,
+// with 256 k at 792 MiB, as fast (2026-12-21).
+constexpr uint32_t kIngestChunkFaces = 1u << 18;
+
 std::string storedJobFingerprint(const std::string& inputs, const FusionOptions& o,
                                  const TiledOptions& t) {
   const QualityOptions& q = o.quality;
@@ -347,7 +353,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
                              in.vertex_attributes.size();
               return batch.add(m, in);
             },
-            1u << 20, parallel));
+            kIngestChunkFaces, parallel));
       }
       MESHFUSE_RETURN_IF_ERROR(batch.flush());
       MESHFUSE_RETURN_IF_ERROR(

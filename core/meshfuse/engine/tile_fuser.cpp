@@ -203,8 +203,13 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
                   const std::function<Status(uint64_t, TileInput&&)>& emit,
                   uint32_t max_chunk_faces, const ParallelFor& parallel) {
   const uint32_t nf = static_cast<uint32_t>(s.triangles.size());
-  std::vector<std::pair<uint64_t, uint32_t>> order(nf);  // (owner tile, face)
+  // Memory: at most 12 bytes a face and 8 a vertex besides the scan (a file of 10 M triangles
+  // is held whole while it is bucketed). A face's owner tile is kept as an index into the
+  // scan's tiles (Morton codes, ascending): the codes where the tile changes from one face to
+  // the next give the list (faces come in scan order, so neighbours mostly share a tile).
+  std::vector<uint64_t> code(nf);  // per face: its owner tile's Morton code
   const size_t face_pieces = piecesFor(parallel, nf, 1 << 16);
+  std::vector<std::vector<uint64_t>> changes(face_pieces);
   std::vector<uint8_t> beyond(face_pieces, 0);
   forPieces(parallel, face_pieces, [&](size_t k) {
     const auto [b, e] = pieceRange(nf, face_pieces, k);
@@ -217,28 +222,58 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
         beyond[k] = 1;
         return;
       }
-      order[f] = {mortonCode(lattice.tileOf(c)), f};
+      code[f] = mortonCode(lattice.tileOf(c));
+      if (changes[k].empty() || changes[k].back() != code[f]) changes[k].push_back(code[f]);
     }
+    std::sort(changes[k].begin(), changes[k].end());
+    changes[k].erase(std::unique(changes[k].begin(), changes[k].end()), changes[k].end());
   });
   if (std::find(beyond.begin(), beyond.end(), 1) != beyond.end())
     return Status::invalid(
         s.file + ": coordinates beyond " + std::to_string(lattice.size() * kTileCoordLimit) +
         " m from the origin for tiles of " + std::to_string(lattice.size()) + " m");
-  std::vector<uint32_t> degree(s.vertexCount(), 0), first(s.vertexCount(), kNoIndex);
+  std::vector<uint64_t> tiles;  // the scan's tiles, ascending
+  for (auto& c : changes) {
+    tiles.insert(tiles.end(), c.begin(), c.end());
+    std::vector<uint64_t>().swap(c);
+  }
+  std::sort(tiles.begin(), tiles.end());
+  tiles.erase(std::unique(tiles.begin(), tiles.end()), tiles.end());
+  std::vector<uint32_t> tile_of(nf);  // per face: index into tiles
+  forPieces(parallel, face_pieces, [&](size_t k) {
+    const auto [b, e] = pieceRange(nf, face_pieces, k);
+    uint64_t last = 0;
+    uint32_t last_index = kNoIndex;
+    for (auto f = static_cast<uint32_t>(b); f < e; ++f) {
+      if (last_index == kNoIndex || code[f] != last) {
+        last = code[f];
+        last_index = static_cast<uint32_t>(std::lower_bound(tiles.begin(), tiles.end(), last) -
+                                           tiles.begin());
+      }
+      tile_of[f] = last_index;
+    }
+  });
+  std::vector<uint64_t>().swap(code);
+  std::vector<uint32_t> degree(s.vertexCount(), 0);
+  // Per vertex: its first face, then that face's tile (an index into tiles).
+  std::vector<uint32_t> first_tile(s.vertexCount(), kNoIndex);
   for (uint32_t f = 0; f < nf; ++f)
     for (uint32_t v : s.triangles[f]) {
       ++degree[v];
-      first[v] = std::min(first[v], f);
+      first_tile[v] = std::min(first_tile[v], f);
     }
-  std::vector<uint64_t> first_tile(s.vertexCount(), 0);
-  for (uint32_t v = 0; v < s.vertexCount(); ++v)
-    if (first[v] != kNoIndex) first_tile[v] = order[first[v]].first;
-  std::vector<uint32_t>().swap(first);
+  for (uint32_t& t : first_tile)
+    if (t != kNoIndex) t = tile_of[t];
+  // The faces by tile, then face: a counting sort (stable) on the tile index.
+  std::vector<uint64_t> tile_begin(tiles.size() + 1, 0);
+  for (const uint32_t t : tile_of) ++tile_begin[t + 1];
+  for (size_t t = 0; t < tiles.size(); ++t) tile_begin[t + 1] += tile_begin[t];
+  std::vector<uint32_t> order(nf);  // face numbers
   {
-    // By tile, then face (the faces come in order and the sort is stable).
-    std::vector<std::pair<uint64_t, uint32_t>> scratch;
-    radixSort(order, scratch, [](const std::pair<uint64_t, uint32_t>& x) { return x.first; });
+    std::vector<uint64_t> next(tile_begin.begin(), tile_begin.end() - 1);
+    for (uint32_t f = 0; f < nf; ++f) order[next[tile_of[f]]++] = f;
   }
+  std::vector<uint32_t>().swap(tile_of);
 
   // The inputs to emit: faces [begin, end) of `order`, all of one tile.
   struct Part {
@@ -247,13 +282,12 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     size_t begin, end;
   };
   std::vector<Part> parts;
-  for (size_t i = 0; i < order.size();) {
-    const uint64_t morton = order[i].first;
-    size_t end = i;
-    while (end < order.size() && order[end].first == morton) ++end;
+  for (size_t t = 0; t < tiles.size(); ++t) {
+    size_t i = tile_begin[t];
+    const size_t end = tile_begin[t + 1];
     for (uint32_t chunk = 0; i < end; ++chunk) {
       const size_t stop = std::min<size_t>(end, i + max_chunk_faces);
-      parts.push_back({morton, chunk, i, stop});
+      parts.push_back({tiles[t], chunk, i, stop});
       i = stop;
     }
   }
@@ -267,7 +301,7 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     used.clear();
     in.faces.reserve(part.end - part.begin);
     for (size_t k = part.begin; k < part.end; ++k) {
-      const uint32_t f = order[k].second;
+      const uint32_t f = order[k];
       const Triangle& t = s.triangles[f];
       in.faces.push_back({scan_id,
                           f,
@@ -286,8 +320,8 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     in.vertex_attributes.reserve(used.size() * stride);
     for (uint32_t v : used) {
       const Vec3& p = s.positions[v];
-      in.vertices.push_back(
-          {globalVertexId(scan_id, v), p.x, p.y, p.z, s.sourceIndex(v), degree[v], first_tile[v]});
+      in.vertices.push_back({globalVertexId(scan_id, v), p.x, p.y, p.z, s.sourceIndex(v), degree[v],
+                             first_tile[v] == kNoIndex ? 0 : tiles[first_tile[v]]});
       for (const AttributeColumn& a : s.attributes)
         in.vertex_attributes.insert(in.vertex_attributes.end(), a.at(v),
                                     a.at(v) + scalarSize(a.type));

@@ -77,7 +77,7 @@ TEST(BucketScan, EveryFaceOnceInItsOwnersChunkWithItsVerticesDegreesAndFirstTile
   };
   std::vector<int> seen(s.triangles.size(), 0);
   uint64_t previous = 0;
-  std::map<uint64_t, uint32_t> chunks_of;
+  std::map<uint64_t, uint32_t> chunks_of, last_face;
   for (const auto& [m, in] : got) {
     EXPECT_GE(m, previous) << "tiles in Morton order";
     previous = m;
@@ -94,6 +94,10 @@ TEST(BucketScan, EveryFaceOnceInItsOwnersChunkWithItsVerticesDegreesAndFirstTile
     for (const TileFaceRecord& f : in.faces) {
       ASSERT_LT(f.face, s.triangles.size());
       ++seen[f.face];
+      if (last_face.count(m)) {
+        EXPECT_GT(f.face, last_face[m]) << "a tile's faces in scan order, across its chunks";
+      }
+      last_face[m] = f.face;
       EXPECT_EQ(owner(f.face), m);
       for (int k = 0; k < 3; ++k) {
         EXPECT_EQ(f.v[k], globalVertexId(3, s.triangles[f.face][k]));
