@@ -10,20 +10,24 @@ struct Incidence {
   std::vector<uint32_t> offset, faces;
 };
 
-Incidence buildIncidence(uint32_t vertex_count, std::span<const Triangle> faces,
-                         std::span<const uint8_t> alive) {
-  Incidence inc;
+// The alive faces of each vertex with `of[v]` set, by face index (none for the others: a
+// range grid's repair examines only the vertices next to its gaps, a small part of them).
+void buildIncidence(uint32_t vertex_count, std::span<const Triangle> faces,
+                    std::span<const uint8_t> alive, std::span<const uint8_t> of, Incidence& inc) {
   inc.offset.assign(vertex_count + 1, 0);
   for (size_t f = 0; f < faces.size(); ++f)
     if (alive[f])
-      for (uint32_t v : faces[f]) ++inc.offset[v + 1];
+      for (uint32_t v : faces[f]) inc.offset[v + 1] += of[v] != 0;
   std::partial_sum(inc.offset.begin(), inc.offset.end(), inc.offset.begin());
   inc.faces.resize(inc.offset.back());
-  std::vector<uint32_t> fill(inc.offset.begin(), inc.offset.end() - 1);
+  inc.faces.shrink_to_fit();
   for (size_t f = 0; f < faces.size(); ++f)
     if (alive[f])
-      for (uint32_t v : faces[f]) inc.faces[fill[v]++] = static_cast<uint32_t>(f);
-  return inc;
+      for (uint32_t v : faces[f])
+        if (of[v]) inc.faces[inc.offset[v]++] = static_cast<uint32_t>(f);
+  // offset[v] now holds where v's faces end: shift back by one vertex.
+  for (uint32_t v = vertex_count; v > 0; --v) inc.offset[v] = inc.offset[v - 1];
+  inc.offset[0] = 0;
 }
 
 }  // namespace
@@ -81,8 +85,8 @@ uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
   uint64_t dropped = 0;
   std::vector<uint8_t> examine(vertex_count, 1);
   if (!only_at.empty()) std::copy(only_at.begin(), only_at.end(), examine.begin());
-  // The faces alive at the start, per vertex; later rounds skip those dropped since.
-  const Incidence inc = buildIncidence(vertex_count, faces, alive);
+  // Each round: the faces alive at its start, for the vertices it examines.
+  Incidence inc;
   const size_t pieces = piecesFor(parallel, vertex_count, 1 << 16);
   struct Piece {
     std::vector<uint32_t> to_drop, incident, scratch;
@@ -90,6 +94,7 @@ uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
   };
   std::vector<Piece> part(pieces);
   while (true) {
+    buildIncidence(vertex_count, faces, alive, examine, inc);
     forPieces(parallel, pieces, [&](size_t k) {
       Piece& p = part[k];
       p.to_drop.clear();

@@ -202,7 +202,7 @@ class TileStore {
     std::unique_ptr<rocksdb::WriteBatch> batch_;
     uint64_t writes_ = 0;
   };
-  static constexpr size_t kDefaultFlushBytes = size_t{32} << 20;
+  static constexpr size_t kDefaultFlushBytes = size_t{8} << 20;
   IngestBatch ingest(size_t flush_bytes = kDefaultFlushBytes);
 
   // All chunks of a tile, in key order (scan, then chunk); empty if it has none.
