@@ -343,12 +343,10 @@ Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
   db_options.keep_log_file_num = 2;
   rocksdb::ColumnFamilyOptions cf_options;
   cf_options.compression = rocksCompression(compression);
-  rocksdb::ColumnFamilyOptions inputs_options = cf_options;
-  inputs_options.write_buffer_size = size_t{32} << 20;
   const std::vector<rocksdb::ColumnFamilyDescriptor> families = {
       {rocksdb::kDefaultColumnFamilyName, cf_options},
       {ts::kMeta, cf_options},
-      {ts::kInputs, inputs_options},
+      {ts::kInputs, cf_options},
       {ts::kResults, cf_options},
       {ts::kState, cf_options},
       {ts::kVertices, cf_options},
