@@ -199,8 +199,8 @@ Status writeTileFile(TileStore& store, const std::vector<ScanInfo>& scans, uint6
 
 // Faces per tile input record at ingest, and per window of records bucketScan makes at a time:
 // the window, its WriteBatch and the memtables it fills are what ingest holds beyond the file.
-// With 1 M (the in-memory engine's) a file of 10 M triangles peaked at 1,120 MiB on 1 thread,
-// with 256 k at 792 MiB, as fast (2026-12-21).
+// With 1 M (the in-memory engine's) a file of 10 M triangles peaked at 1,124 MiB on 1 thread,
+// with 256 k at 808 MiB, as fast (2026-12-21, README "Performance").
 constexpr uint32_t kIngestChunkFaces = 1u << 18;
 
 std::string storedJobFingerprint(const std::string& inputs, const FusionOptions& o,
