@@ -43,6 +43,7 @@ struct FuseArgs {
   std::string store, tiles_dir;
   std::string store_compression = "lz4";
   double store_above_gb = 0.5;
+  double stream_ptx_mb = 256;
 };
 
 // --tile-origin: three finite numbers separated by commas, or nothing (chosen from the data).
@@ -139,6 +140,11 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
     }
     return scans;
   };
+  // PTX inputs: large ones are triangulated band by band (TiledOptions::stream_ptx_bytes).
+  in.ptx = [&](size_t i) -> std::optional<StreamedPtxInput> {
+    if (!isPtxPath(files.files[i])) return std::nullopt;
+    return StreamedPtxInput{files.files[i], files.load.grid};
+  };
   StoredOutput out;
   out.path = a.output;
   out.tiles_dir = a.tiles_dir;
@@ -209,6 +215,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
                 {"compression", report.compression},
                 {"files_ingested", report.files_ingested},
                 {"files_resumed", report.files_resumed},
+                {"files_streamed", report.files_streamed},
                 {"tiles_fused", report.tiles_fused},
                 {"tiles_resumed", report.tiles_resumed},
                 {"memory_releases", report.memory_releases}};
@@ -252,6 +259,7 @@ int runFuse(const FuseArgs& a) {
   to.tile_size = a.tile_size;
   to.halo = a.halo;
   to.threads = a.threads;
+  to.stream_ptx_bytes = static_cast<uint64_t>(a.stream_ptx_mb * 1048576.0);
   if (auto origin = tileOrigin(a); origin.isOk())
     to.origin = *origin;
   else
@@ -548,6 +556,12 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "GB; inputs larger than this in total are fused out of core without --store, "
                   "with a store in OUTPUT.store (removed when done, kept to resume after a "
                   "failure); 0: never")
+      ->capture_default_str()
+      ->check(kNonNegative);
+  cmd->add_option("--stream-ptx", args->stream_ptx_mb,
+                  "MiB; out of core, a PTX file at least this large is triangulated band by "
+                  "band from a spill file in the store instead of whole in memory (the same "
+                  "triangles; memory a few bands' whatever the scan's size); 0: every PTX file")
       ->capture_default_str()
       ->check(kNonNegative);
   cmd->add_option("--tiles-dir", args->tiles_dir,

@@ -13,6 +13,7 @@ add_library(meshfuse_core STATIC
   meshfuse/io/conf_reader.cpp
   meshfuse/io/fused_ply_writer.cpp
   meshfuse/io/ptx.cpp
+  meshfuse/io/ptx_spill.cpp
   meshfuse/scan/range_grid_triangulation.cpp
   meshfuse/scan/registration.cpp
   meshfuse/scan/load_scan.cpp

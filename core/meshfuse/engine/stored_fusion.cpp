@@ -14,6 +14,7 @@
 
 #include "meshfuse/common/allocator.h"
 #include "meshfuse/engine/tile_fuser.h"
+#include "meshfuse/io/ptx_spill.h"
 #include "meshfuse/store/tile_store.h"
 
 namespace meshfuse {
@@ -208,8 +209,9 @@ std::string storedJobFingerprint(const std::string& inputs, const FusionOptions&
   const QualityOptions& q = o.quality;
   // The number after "job" is the engine's: a store is resumed only by the engine whose tile
   // results it holds (2: merge's blind-gap check, MergeResult::blind_gap; 3: the lattice origin
-  // chosen from the data, in meta/tiling; 4: halos widened per side).
-  std::string s = "meshfuse stored job 4\n";
+  // chosen from the data, in meta/tiling; 4: halos widened per side; 5: PTX scans
+  // triangulated column by column, in bands, and large ones streamed).
+  std::string s = "meshfuse stored job 5\n";
   s += inputs;
   s += "\nmin_gap " + hexDouble(o.min_gap) + " max_gap " + hexDouble(o.max_gap) + " normal " +
        hexDouble(o.normal_angle_deg) + " opposite " + hexDouble(o.opposite_angle_deg) +
@@ -295,6 +297,81 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     }
     return f;
   };
+  // A PTX file large enough to stream, or nullopt.
+  auto streamed = [&](size_t i) -> std::optional<StreamedPtxInput> {
+    if (!inputs.ptx) return std::nullopt;
+    auto p = inputs.ptx(i);
+    if (!p) return std::nullopt;
+    std::error_code ec;
+    const uint64_t bytes = std::filesystem::file_size(p->path, ec);
+    if (ec || bytes < tiled.stream_ptx_bytes) return std::nullopt;
+    return p;
+  };
+  auto chooseTilingFrom = [&](const std::vector<ScanMesh>& sample, double weight) -> Status {
+    // From the first file: other files are taken to cover about the same ground.
+    const engine::Tiling t = engine::chooseTiling(sample, options, tiled, weight);
+    MESHFUSE_RETURN_IF_ERROR(store.putMeta(
+        kTilingKey, hexDouble(t.size) + " " + hexDouble(t.halo) + " " + hexDouble(t.origin.x) +
+                        " " + hexDouble(t.origin.y) + " " + hexDouble(t.origin.z)));
+    c.lattice = TileLattice(t.size, t.origin);
+    c.halo = t.halo;
+    have_tiling = true;
+    return Status::ok();
+  };
+  // Buckets a scan (or a piece of one) into `batch`, keeping the largest reach.
+  auto addInput = [&](TileStore::IngestBatch& batch, double& reach) {
+    return [&batch, &reach, &state](uint64_t m, TileInput&& in) {
+      reach = std::max(reach, in.reach);
+      state.bytes += in.faces.size() * tile_store::kFaceRecordBytes +
+                     in.vertices.size() * tile_store::kVertexRecordBytes +
+                     in.vertex_attributes.size();
+      return batch.add(m, in);
+    };
+  };
+  // A PTX file streamed: scan by scan spilled into the store, then triangulated and bucketed
+  // band by band.
+  auto streamFile = [&](size_t i, const StreamedPtxInput& ptx, TileStore::IngestBatch& batch,
+                        double& reach, std::vector<ScanInfo>& infos) -> Status {
+    auto reading = PtxReader::open(ptx.path);
+    if (!reading.isOk()) return reading.status();
+    PtxReader& reader = **reading;
+    PtxScanHeader h;
+    const std::string spill_path = (std::filesystem::path(store_dir) / "spill.bin").string();
+    while (true) {
+      Result<bool> more = reader.nextScan(h);
+      if (!more.isOk()) return more.status();
+      if (!*more) break;
+      auto spill = PtxSpill::write(reader, h, ptx.path, spill_path);
+      if (!spill.isOk()) return spill.status();
+      const ScanMesh& head = (*spill)->header();
+      const auto scan_id = static_cast<uint32_t>(c.scans.size() + infos.size());
+      GridStreamSink sink;
+      if (!have_tiling)
+        sink.sampled = [&](const ScanMesh& sample, double weight) {
+          return chooseTilingFrom({sample}, weight * static_cast<double>(inputs.files - i));
+        };
+      const auto add = addInput(batch, reach);
+      sink.piece = [&](ScanPiece&& piece) {
+        piece.mesh.file = head.file;
+        return engine::bucketPiece(piece, scan_id, c.lattice, add, kIngestChunkFaces, parallel);
+      };
+      RangeGridOptions grid = ptx.grid;
+      grid.parallel = parallel;
+      auto r = triangulateRangeGridStream(**spill, head.sensor, grid, sink);
+      if (!r.isOk()) return r.status();
+      if (r->triangles + r->zero_area_dropped == 0)
+        return Status::invalid(head.file + ": range grid yields no triangles");
+      if (r->triangles == 0) return Status::invalid(head.file + ": no triangles");
+      ScanInfo info;
+      static_cast<ScanColumns&>(info) = scanColumns(head);
+      info.vertices = r->vertices;
+      info.triangles = r->triangles;
+      info.repaired_dropped = r->zero_area_dropped;
+      info.sensor = head.sensor;
+      infos.push_back(std::move(info));
+    }
+    return Status::ok();
+  };
   // With more than one thread, the next file to ingest is loaded on a second thread while
   // this one is bucketed, if this one is small (TiledOptions::load_ahead_triangles): two files
   // in memory at a time instead of one.
@@ -315,11 +392,29 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       ++report.files_resumed;
     } else {
       if (done.status().code() != StatusCode::kNotFound) return done.status();
+      if (auto ptx = streamed(i)) {
+        double reach = 0;
+        std::vector<ScanInfo> infos;
+        auto batch = store.ingest();
+        MESHFUSE_RETURN_IF_ERROR(streamFile(i, *ptx, batch, reach, infos));
+        MESHFUSE_RETURN_IF_ERROR(batch.flush());
+        MESHFUSE_RETURN_IF_ERROR(store.putMeta(
+            ingestedKey(i), hexDouble(reach) + "\n" + engine::encodeScanTable(infos)));
+        c.max_reach = std::max(c.max_reach, reach);
+        c.scans.insert(c.scans.end(), infos.begin(), infos.end());
+        ++report.files_ingested;
+        ++report.files_streamed;
+        releaseIfAbove();
+        state.done = i + 1;
+        if (!tell(state)) return Status::cancelled("cancelled during ingest");
+        continue;
+      }
       LoadedFile file = ahead_file == i ? ahead.get() : loadFile(i);
       if (!file.status.isOk()) return file.status;
       uint64_t triangles = 0;
       for (const ScanMesh& scan : file.scans) triangles += scan.triangles.size();
-      if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles) {
+      if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles &&
+          !streamed(i + 1)) {
         auto next = store.meta(ingestedKey(i + 1));
         if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
         if (!next.isOk()) {
@@ -329,31 +424,15 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       }
       std::vector<ScanMesh>& scans = file.scans;
       const std::vector<ScanInfo>& infos = file.infos;
-      if (!have_tiling) {
-        // From the first file: other files are taken to cover about the same ground.
-        const engine::Tiling t =
-            engine::chooseTiling(scans, options, tiled, static_cast<double>(inputs.files - i));
-        MESHFUSE_RETURN_IF_ERROR(store.putMeta(
-            kTilingKey, hexDouble(t.size) + " " + hexDouble(t.halo) + " " + hexDouble(t.origin.x) +
-                            " " + hexDouble(t.origin.y) + " " + hexDouble(t.origin.z)));
-        c.lattice = TileLattice(t.size, t.origin);
-        c.halo = t.halo;
-        have_tiling = true;
-      }
+      if (!have_tiling)
+        MESHFUSE_RETURN_IF_ERROR(chooseTilingFrom(scans, static_cast<double>(inputs.files - i)));
       double reach = 0;
       auto batch = store.ingest();
+      const auto add = addInput(batch, reach);
       for (size_t k = 0; k < scans.size(); ++k) {
         const auto scan_id = static_cast<uint32_t>(c.scans.size() + k);
-        MESHFUSE_RETURN_IF_ERROR(engine::bucketScan(
-            scans[k], scan_id, c.lattice,
-            [&](uint64_t m, TileInput&& in) {
-              reach = std::max(reach, in.reach);
-              state.bytes += in.faces.size() * tile_store::kFaceRecordBytes +
-                             in.vertices.size() * tile_store::kVertexRecordBytes +
-                             in.vertex_attributes.size();
-              return batch.add(m, in);
-            },
-            kIngestChunkFaces, parallel));
+        MESHFUSE_RETURN_IF_ERROR(
+            engine::bucketScan(scans[k], scan_id, c.lattice, add, kIngestChunkFaces, parallel));
       }
       MESHFUSE_RETURN_IF_ERROR(batch.flush());
       MESHFUSE_RETURN_IF_ERROR(

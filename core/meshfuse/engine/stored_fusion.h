@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,9 +23,15 @@
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/mesh/scan_mesh.h"
+#include "meshfuse/scan/range_grid_triangulation.h"
 #include "meshfuse/store/tile_store.h"
 
 namespace meshfuse {
+
+struct StreamedPtxInput {
+  std::string path;  // as loadScans is given it (scans are named after it)
+  RangeGridOptions grid;
+};
 
 struct StoredInputs {
   size_t files = 0;
@@ -37,6 +44,11 @@ struct StoredInputs {
   // Identifies the inputs (names, sizes, modification times, registration, load options); the
   // engine adds the fusion and tiling options.
   std::string fingerprint;
+  // Optional: for a PTX input file, its path and triangulation options (nullopt: not a PTX
+  // file). A PTX file of at least TiledOptions::stream_ptx_bytes is then not load()ed whole but
+  // spilled into the store and triangulated band by band (triangulateRangeGridStream): the same
+  // triangles, in a few bands' memory however large the scan.
+  std::function<std::optional<StreamedPtxInput>(size_t file)> ptx;
 };
 
 struct StoredOutput {
@@ -50,6 +62,7 @@ struct StoredReport {
   TiledReport tiles;                // tile_runs, widened, created: over every tile in the store
   std::vector<InputReport> inputs;  // per scan: vertices, triangles, repaired_dropped, kept, deleted
   uint64_t files_ingested = 0, files_resumed = 0;  // this call / found in the store
+  uint64_t files_streamed = 0;  // of files_ingested: PTX files triangulated band by band
   uint64_t tiles_fused = 0, tiles_resumed = 0;
   uint64_t input_triangles = 0;
   uint64_t output_vertices = 0, output_faces = 0, tile_files = 0;

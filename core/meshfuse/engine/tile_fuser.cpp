@@ -199,10 +199,26 @@ Vec3 position(const TileVertexRecord& v) { return {v.x, v.y, v.z}; }
 
 }  // namespace
 
-Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattice,
-                  const std::function<Status(uint64_t, TileInput&&)>& emit,
-                  uint32_t max_chunk_faces, const ParallelFor& parallel) {
+namespace {
+
+// bucketScan and bucketPiece: a whole scan, or a piece of one (numbers of its own, mapped).
+Status bucketFaces(const ScanMesh& s, const ScanPiece* piece, uint32_t scan_id,
+                   const TileLattice& lattice,
+                   const std::function<Status(uint64_t, TileInput&&)>& emit,
+                   uint32_t max_chunk_faces, const ParallelFor& parallel) {
   const uint32_t nf = static_cast<uint32_t>(s.triangles.size());
+  auto gidOf = [&](uint32_t v) { return globalVertexId(scan_id, piece ? piece->vertex[v] : v); };
+  auto ownerOf = [&](const Triangle& t) {
+    return ownerPoint({std::pair{gidOf(t[0]), s.positions[t[0]]},
+                       std::pair{gidOf(t[1]), s.positions[t[1]]},
+                       std::pair{gidOf(t[2]), s.positions[t[2]]}});
+  };
+  // A piece's chunks are numbered after the piece, so that a tile's chunks of a scan come in
+  // the scan's face order as a whole scan's do.
+  constexpr uint32_t kChunksPerPiece = 1u << 16;
+  if (piece && piece->index >= kChunksPerPiece)
+    return Status::invalid(s.file + ": more than " + std::to_string(kChunksPerPiece) +
+                           " bands in one scan");
   // Memory: at most 12 bytes a face and 8 a vertex besides the scan (a file of 10 M triangles
   // is held whole while it is bucketed). A face's owner tile is kept as an index into the
   // scan's tiles (Morton codes, ascending): the codes where the tile changes from one face to
@@ -214,10 +230,7 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
   forPieces(parallel, face_pieces, [&](size_t k) {
     const auto [b, e] = pieceRange(nf, face_pieces, k);
     for (auto f = static_cast<uint32_t>(b); f < e; ++f) {
-      const Triangle& t = s.triangles[f];
-      const Vec3 c = ownerPoint({std::pair{globalVertexId(scan_id, t[0]), s.positions[t[0]]},
-                                 std::pair{globalVertexId(scan_id, t[1]), s.positions[t[1]]},
-                                 std::pair{globalVertexId(scan_id, t[2]), s.positions[t[2]]}});
+      const Vec3 c = ownerOf(s.triangles[f]);
       if (!lattice.inRange(c)) {
         beyond[k] = 1;
         return;
@@ -254,16 +267,25 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     }
   });
   std::vector<uint64_t>().swap(code);
-  std::vector<uint32_t> degree(s.vertexCount(), 0);
-  // Per vertex: its first face, then that face's tile (an index into tiles).
-  std::vector<uint32_t> first_tile(s.vertexCount(), kNoIndex);
-  for (uint32_t f = 0; f < nf; ++f)
-    for (uint32_t v : s.triangles[f]) {
-      ++degree[v];
-      first_tile[v] = std::min(first_tile[v], f);
-    }
-  for (uint32_t& t : first_tile)
-    if (t != kNoIndex) t = tile_of[t];
+  // A whole scan's vertices: their degrees and, per vertex, its first face, then that face's
+  // tile (an index into tiles). A piece has them from the whole scan.
+  std::vector<uint32_t> degree, first_tile;
+  if (!piece) {
+    degree.assign(s.vertexCount(), 0);
+    first_tile.assign(s.vertexCount(), kNoIndex);
+    for (uint32_t f = 0; f < nf; ++f)
+      for (uint32_t v : s.triangles[f]) {
+        ++degree[v];
+        first_tile[v] = std::min(first_tile[v], f);
+      }
+    for (uint32_t& t : first_tile)
+      if (t != kNoIndex) t = tile_of[t];
+  }
+  auto homeOf = [&](uint32_t v) -> uint64_t {
+    if (!piece) return first_tile[v] == kNoIndex ? 0 : tiles[first_tile[v]];
+    const Triangle& t = piece->first_face_of[v];
+    return t[0] == kNoIndex ? 0 : mortonCode(lattice.tileOf(ownerOf(t)));
+  };
   // The faces by tile, then face: a counting sort (stable) on the tile index.
   std::vector<uint64_t> tile_begin(tiles.size() + 1, 0);
   for (const uint32_t t : tile_of) ++tile_begin[t + 1];
@@ -287,7 +309,9 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     const size_t end = tile_begin[t + 1];
     for (uint32_t chunk = 0; i < end; ++chunk) {
       const size_t stop = std::min<size_t>(end, i + max_chunk_faces);
-      parts.push_back({tiles[t], chunk, i, stop});
+      if (piece && chunk >= kChunksPerPiece)
+        return Status::invalid(s.file + ": too many faces of one tile in a band");
+      parts.push_back({tiles[t], piece ? piece->index * kChunksPerPiece + chunk : chunk, i, stop});
       i = stop;
     }
   }
@@ -304,9 +328,8 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
       const uint32_t f = order[k];
       const Triangle& t = s.triangles[f];
       in.faces.push_back({scan_id,
-                          f,
-                          {globalVertexId(scan_id, t[0]), globalVertexId(scan_id, t[1]),
-                           globalVertexId(scan_id, t[2])}});
+                          static_cast<uint32_t>(piece ? piece->first_face + f : f),
+                          {gidOf(t[0]), gidOf(t[1]), gidOf(t[2])}});
       for (uint32_t v : t) {
         used.push_back(v);
         const Vec3& p = s.positions[v];
@@ -314,14 +337,15 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
           in.reach = std::max({in.reach, tile.lo[a] - p[a], p[a] - tile.hi[a]});
       }
     }
-    radixSort(used, scratch, [](uint32_t v) { return uint64_t{v}; });
+    // By id (prepareChunk searches them so): a piece's window numbers are not in id order.
+    radixSort(used, scratch, [&](uint32_t v) { return uint64_t{piece ? piece->vertex[v] : v}; });
     used.erase(std::unique(used.begin(), used.end()), used.end());
     in.vertices.reserve(used.size());
     in.vertex_attributes.reserve(used.size() * stride);
     for (uint32_t v : used) {
       const Vec3& p = s.positions[v];
-      in.vertices.push_back({globalVertexId(scan_id, v), p.x, p.y, p.z, s.sourceIndex(v), degree[v],
-                             first_tile[v] == kNoIndex ? 0 : tiles[first_tile[v]]});
+      in.vertices.push_back({gidOf(v), p.x, p.y, p.z, s.sourceIndex(v),
+                             piece ? piece->degree[v] : degree[v], homeOf(v)});
       for (const AttributeColumn& a : s.attributes)
         in.vertex_attributes.insert(in.vertex_attributes.end(), a.at(v),
                                     a.at(v) + scalarSize(a.type));
@@ -345,6 +369,20 @@ Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattic
     w = w_end;
   }
   return Status::ok();
+}
+
+}  // namespace
+
+Status bucketScan(const ScanMesh& s, uint32_t scan_id, const TileLattice& lattice,
+                  const std::function<Status(uint64_t, TileInput&&)>& emit,
+                  uint32_t max_chunk_faces, const ParallelFor& parallel) {
+  return bucketFaces(s, nullptr, scan_id, lattice, emit, max_chunk_faces, parallel);
+}
+
+Status bucketPiece(const ScanPiece& piece, uint32_t scan_id, const TileLattice& lattice,
+                   const std::function<Status(uint64_t, TileInput&&)>& emit,
+                   uint32_t max_chunk_faces, const ParallelFor& parallel) {
+  return bucketFaces(piece.mesh, &piece, scan_id, lattice, emit, max_chunk_faces, parallel);
 }
 
 size_t LoadedChunk::bytes() const {

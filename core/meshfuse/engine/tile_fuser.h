@@ -19,6 +19,7 @@
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/mesh/scan_mesh.h"
+#include "meshfuse/scan/range_grid_triangulation.h"
 #include "meshfuse/store/tile_store.h"
 #include "meshfuse/tiling/tiling.h"
 
@@ -65,6 +66,14 @@ Tiling chooseTiling(const std::vector<ScanMesh>& scans, const FusionOptions& opt
 Status bucketScan(const ScanMesh& scan, uint32_t scan_id, const TileLattice& lattice,
                   const std::function<Status(uint64_t morton, TileInput&& input)>& emit,
                   uint32_t max_chunk_faces = 1u << 20, const ParallelFor& parallel = {});
+
+// The same for a piece of a scan triangulated band by band (triangulateRangeGridStream): its
+// faces under their numbers in the scan, its vertices with the degrees and first faces the
+// whole scan gives them; a piece's chunks are numbered piece x 2^16 + k. Bucketing every piece
+// of a scan gives the tiles the faces and vertex records bucketScan gives them for the whole.
+Status bucketPiece(const ScanPiece& piece, uint32_t scan_id, const TileLattice& lattice,
+                   const std::function<Status(uint64_t morton, TileInput&& input)>& emit,
+                   uint32_t max_chunk_faces = 1u << 20, const ParallelFor& parallel = {});
 
 // A tile input made ready for fusing, as small as it goes (a cache holds many): the input's
 // scan, reach and vertices, and instead of its face records each face's number in its scan

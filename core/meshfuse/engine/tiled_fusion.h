@@ -48,6 +48,9 @@ struct TiledOptions {
   // above this many bytes, the allocator gives its free pages back (common/allocator.h). Below
   // the 2 GiB that a run is to stay under, with room for a tile's working set. 0: never.
   uint64_t release_memory_above = uint64_t{3} << 29;  // 1.5 GiB
+  // Out of core: a PTX input file of at least this many bytes is triangulated band by band
+  // from a spill file in the store (StoredInputs::ptx), not loaded whole.
+  uint64_t stream_ptx_bytes = uint64_t{256} << 20;
 };
 
 // Why tiles were fused again with a wider halo: one count per extra run.

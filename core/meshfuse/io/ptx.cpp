@@ -1193,6 +1193,7 @@ Result<ScanMesh> readScanMesh(PtxReader& reader, const PtxScanHeader& h, const s
   RangeGrid grid;
   grid.cols = h.cols;
   grid.rows = h.rows;
+  grid.column_major = true;
   grid.cell_vertex.resize(column_major.size());
   for (uint32_t col = 0; col < h.cols; ++col)
     for (uint32_t row = 0; row < h.rows; ++row)

@@ -81,7 +81,8 @@ void fansAround(uint32_t v, std::span<const Triangle> faces, std::span<const uin
 
 uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
                         std::span<uint8_t> alive, std::span<const uint32_t> rank,
-                        std::span<const uint8_t> only_at, const ParallelFor& parallel) {
+                        std::span<const uint8_t> only_at, const ParallelFor& parallel,
+                        std::span<const uint8_t> frozen) {
   uint64_t dropped = 0;
   std::vector<uint8_t> examine(vertex_count, 1);
   if (!only_at.empty()) std::copy(only_at.begin(), only_at.end(), examine.begin());
@@ -111,16 +112,21 @@ uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
         const VertexFans& fans = p.fans;
         if (fans.fan_count < 2) continue;
         std::vector<uint32_t> size(fans.fan_count, 0), best_rank(fans.fan_count, kNoIndex);
+        std::vector<uint8_t> has_frozen(fans.fan_count, 0);
         for (size_t i = 0; i < fans.faces.size(); ++i) {
           ++size[fans.fan[i]];
           best_rank[fans.fan[i]] = std::min(best_rank[fans.fan[i]], rank[fans.faces[i]]);
+          if (!frozen.empty() && frozen[fans.faces[i]]) has_frozen[fans.fan[i]] = 1;
         }
         uint32_t keep = 0;
         for (uint32_t f = 1; f < fans.fan_count; ++f)
-          if (size[f] > size[keep] || (size[f] == size[keep] && best_rank[f] < best_rank[keep]))
+          if (has_frozen[f] > has_frozen[keep] ||
+              (has_frozen[f] == has_frozen[keep] &&
+               (size[f] > size[keep] || (size[f] == size[keep] && best_rank[f] < best_rank[keep]))))
             keep = f;
         for (size_t i = 0; i < fans.faces.size(); ++i)
-          if (fans.fan[i] != keep) p.to_drop.push_back(fans.faces[i]);
+          if (fans.fan[i] != keep && (frozen.empty() || !frozen[fans.faces[i]]))
+            p.to_drop.push_back(fans.faces[i]);
       }
     });
     bool any = false;

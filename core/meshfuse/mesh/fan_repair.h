@@ -21,9 +21,14 @@ namespace meshfuse {
 // only_at: if non-empty, only vertices with only_at[v] != 0 are examined in the first round.
 // Returns the number of faces dropped.
 // parallel: runs each round's vertices in pieces, maybe in parallel (the same result).
+// frozen: if non-empty, faces with frozen[f] != 0 are final (a piece of the mesh repaired
+// before, next to the one repaired now): they count in the fans but are never dropped, and a
+// vertex keeps the fan holding one (of several such, the one the rule above picks), whatever
+// its size.
 uint64_t dropBowTieFans(uint32_t vertex_count, std::span<const Triangle> faces,
                         std::span<uint8_t> alive, std::span<const uint32_t> rank,
-                        std::span<const uint8_t> only_at = {}, const ParallelFor& parallel = {});
+                        std::span<const uint8_t> only_at = {}, const ParallelFor& parallel = {},
+                        std::span<const uint8_t> frozen = {});
 
 // The fans around each vertex: for a vertex with incident alive faces, which fan each
 // incident face belongs to. Used by dropBowTieFans and by tests.

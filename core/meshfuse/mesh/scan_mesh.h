@@ -33,6 +33,9 @@ struct AttributeColumn {
 struct RangeGrid {
   uint32_t cols = 0, rows = 0;
   std::vector<uint32_t> cell_vertex;  // rows * cols entries, kNoIndex for an empty cell
+  // The file holds the grid column by column (PTX): it is triangulated in that order, in bands
+  // of columns (scan/range_grid_triangulation.h). Cells stay row-major here.
+  bool column_major = false;
 
   uint32_t at(uint32_t row, uint32_t col) const { return cell_vertex[size_t(row) * cols + col]; }
 };

@@ -17,11 +17,16 @@
 #include <thread>
 
 #include "experiments/bunny_split.h"
+#include "experiments/tls_claim.h"
 #include "meshfuse/engine/stored_fusion.h"
 #include "meshfuse/engine/tile_fuser.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/io/ply_reader.h"
+#include "meshfuse/io/ptx.h"
+#include "meshfuse/scan/load_scan.h"
+#include "meshfuse/scene/scene.h"
+#include "scan_simulator.h"
 #include "support/cli_expectations.h"
 #include "support/test_paths.h"
 #include "support/threaded_pieces.h"
@@ -397,6 +402,101 @@ TEST(StoredFusion, WritesTheInCoreMeshFromTheStore) {
     uint64_t kept = 0;
     for (const InputReport& r : report.inputs) kept += r.kept;
     EXPECT_EQ(kept + report.tiles.created, in_core->size());
+  }
+}
+
+TEST(StoredFusion, PtxFilesStreamedBandByBandGiveTheMeshOfWholeOnes) {
+  // The TLS claim's hall: two stations 20 m apart, 1 degree steps, one PTX file each (full
+  // circles: the last band closes on the first).
+  const std::string dir = testing::scratchDir();
+  experiments::TlsClaimSetup setup = experiments::defaultTlsClaimSetup(1.0, dir + "/unused.ptx");
+  auto scene = Scene::tryHall(setup.hall);
+  ASSERT_TRUE(scene.isOk());
+  std::vector<std::string> files;
+  const scansim::ScanSimulator sim(*scene, setup.scan);
+  for (uint32_t st = 0; st < setup.stations.size(); ++st) {
+    files.push_back(dir + "/station" + std::to_string(st) + ".ptx");
+    auto writer = PtxWriter::create(files.back(), false);
+    ASSERT_TRUE(writer.isOk());
+    std::vector<PtxPoint> column;
+    ASSERT_TRUE((*writer)->beginScan(sim.header(setup.stations[st])).isOk());
+    for (uint32_t col = 0; col < sim.grid().cols; ++col) {
+      sim.column(setup.stations[st], st, col, column);
+      ASSERT_TRUE((*writer)->writeColumn(column).isOk());
+    }
+    ASSERT_TRUE((*writer)->commit().isOk());
+  }
+  LoadOptions lo;
+  lo.grid.band_cells = 8 * sim.grid().rows;  // bands of 8 columns: 45 of them
+  FusionOptions o;
+  o.min_gap = 0.02;
+  o.max_gap = 0.25;
+  o.quality.weights = *qualityPreset("tls");
+  o.quality.area_edge = o.max_gap;
+  o.quality.distance_max = 30;
+  std::vector<ScanMesh> scans;
+  for (const std::string& f : files) {
+    auto loaded = loadScans(f, lo);
+    ASSERT_TRUE(loaded.isOk()) << loaded.status().message();
+    for (ScanMesh& m : *loaded) scans.push_back(std::move(m));
+  }
+  std::vector<ScanMesh> copy = scans;
+  FuseReport rep;
+  auto in_core = fuseScans(copy, o, rep);
+  ASSERT_TRUE(in_core.isOk()) << in_core.status().message();
+  ASSERT_TRUE(writeFusedPly(dir + "/in_core.ply", copy, *in_core, {}).isOk());
+  auto a = readPly(dir + "/in_core.ply");
+  ASSERT_TRUE(a.isOk());
+
+  StoredInputs in;
+  in.files = files.size();
+  in.fingerprint = "hall";
+  in.load = [&](size_t i, const ParallelFor& parallel) {
+    LoadOptions l = lo;
+    l.grid.parallel = parallel;
+    return loadScans(files[i], l);
+  };
+  in.ptx = [&](size_t i) -> std::optional<StreamedPtxInput> {
+    return StreamedPtxInput{files[i], lo.grid};
+  };
+  std::string whole_bytes;
+  for (const auto& [stream_bytes, threads] :
+       {std::pair{UINT64_MAX, 1}, std::pair{uint64_t{0}, 1}, std::pair{uint64_t{0}, 2}}) {
+    const bool stream = stream_bytes == 0;
+    SCOPED_TRACE((stream ? "streamed, " : "whole, ") + std::to_string(threads) + " threads");
+    TiledOptions t;
+    t.tile_size = 4;
+    t.origin = Vec3{0.5, 0.5, 0.5};  // not chosen from the data: the same tiles streamed or not
+    t.threads = threads;
+    t.stream_ptx_bytes = stream_bytes;
+    StoredOutput out;
+    const std::string name = (stream ? "streamed" : "whole") + std::to_string(threads);
+    out.path = dir + "/" + name + ".ply";
+    StoredReport report;
+    const Status st = fuseStored(in, o, t, dir + "/store_" + name, out, report);
+    ASSERT_TRUE(st.isOk()) << st.message();
+    EXPECT_EQ(report.files_ingested, 2u);
+    EXPECT_EQ(report.files_streamed, stream ? 2u : 0u);
+    EXPECT_FALSE(std::filesystem::exists(dir + "/store_" + name + "/spill.bin"));
+    auto s = readPly(out.path);
+    ASSERT_TRUE(s.isOk());
+    ASSERT_EQ(s->vertexCount(), a->vertexCount());
+    EXPECT_TRUE(headerAndVertices(slurp(out.path), *s) ==
+                headerAndVertices(slurp(dir + "/in_core.ply"), *a));
+    EXPECT_EQ(provenanceFaces(*s), provenanceFaces(*a));
+    EXPECT_EQ(report.output_faces, in_core->size());
+    EXPECT_GT(report.tiles.tiles, 20u);
+    EXPECT_GT(report.tiles.created, 100u);
+    for (size_t k = 0; k < report.inputs.size(); ++k) {
+      EXPECT_EQ(report.inputs[k].triangles, scans[k].triangles.size());
+      EXPECT_EQ(report.inputs[k].vertices, scans[k].vertexCount());
+    }
+    // Streamed or whole, the store gives the same file byte for byte.
+    if (whole_bytes.empty()) {
+      whole_bytes = slurp(out.path);
+    } else {
+      EXPECT_TRUE(slurp(out.path) == whole_bytes);
+    }
   }
 }
 

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -100,8 +101,11 @@ TEST(RangeGridTriangulation, LongEdgesAndObliqueTrianglesAreRejected) {
   ScanMesh s = gridScan(3, 2, {0, 0, -0.005, 0, 0, -0.005});
   RangeGridStats st;
   ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
-  EXPECT_DOUBLE_EQ(st.median_spacing, 0.001);
-  EXPECT_DOUBLE_EQ(st.max_edge, 0.004);
+  // The median to 12 bits of mantissa (truncated): 0.001 as 1.0240 x 2^-10 -> 1.02392578 x 2^-10.
+  const double spacing = std::bit_cast<double>(std::bit_cast<uint64_t>(0.001) >> 40 << 40);
+  EXPECT_DOUBLE_EQ(st.median_spacing, spacing);
+  EXPECT_LT(0.001 - spacing, 0.001 / 4096);
+  EXPECT_DOUBLE_EQ(st.max_edge, 4 * spacing);
   EXPECT_EQ(s.triangles.size(), 2u);
   EXPECT_EQ(st.rejected_long, 2u);
   // With a generous edge limit the beam test rejects them instead (cos 78.7 deg < cos 60 deg).
@@ -226,7 +230,7 @@ TEST(RangeGridTriangulation, FullCirclePanoramaWrapsAndDepthJumpsAreCut) {
   ScanMesh s = panorama(360, 100, 120);
   RangeGridStats st;
   ASSERT_TRUE(triangulateRangeGrid(s, {}, &st).isOk());
-  EXPECT_NEAR(st.angular_step, std::numbers::pi / 180, 1e-6);
+  EXPECT_NEAR(st.angular_step, std::numbers::pi / 180, std::numbers::pi / 180 / 4096);
   EXPECT_TRUE(st.wrapped);
   // 360 blocks per row pair (the last joins column 359 to 0), 19 row pairs, 2 triangles each;
   // the blocks 99|100 and 120|121 span the 2 m -> 5 m jump and are rejected.
