@@ -686,5 +686,45 @@ TEST(FusePtx, TwoScanPtxFusesToOriginalVerticesAndEvalMeasuresThem) {
             j.at("error_m").at("all").at("vertices").get<uint64_t>());
 }
 
+TEST(FusePtx, StreamedBandByBandOutOfCoreWritesTheSameFile) {
+  const std::string dir = scratchDir();
+  const std::string ptx = writeTwoScanPtx(dir);
+  auto fuse = [&](const std::string& name, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"fuse",      "-q",    "--min-gap", "0.002",
+                                     "--max-gap", "0.015", "-o",        dir + "/" + name + ".ply",
+                                     ptx};
+    args.insert(args.end(), extra.begin(), extra.end());
+    runOk(args);
+    return dir + "/" + name + ".ply";
+  };
+  const std::string in_core = fuse("in_core", {});
+  const std::string whole = fuse("whole", {"--store", dir + "/whole.store"});
+  const std::string streamed =
+      fuse("streamed", {"--store", dir + "/streamed.store", "--stream-ptx", "0", "--threads", "2",
+                        "--stats-json", dir + "/streamed.json"});
+  EXPECT_EQ(readJson(dir + "/streamed.json").at("store").at("files_streamed"), 1);
+  EXPECT_FALSE(fs::exists(dir + "/streamed.store/spill.bin"));
+  EXPECT_TRUE(slurp(streamed) == slurp(whole));
+  EXPECT_EQ(testing::provenanceFaces(readOutput(streamed)),
+            testing::provenanceFaces(readOutput(in_core)));
+  // Every malformed PTX, streamed: one line naming the file and the line, no output, and no
+  // spill file left in the store.
+  const std::string out_dir = dir + "/out";
+  fs::create_directories(out_dir);
+  size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(fixture("bad"))) {
+    if (entry.path().extension() != ".ptx") continue;
+    ++files;
+    SCOPED_TRACE(entry.path().filename().string());
+    const std::string store = out_dir + "/store";
+    expectOneLineFailure({"fuse", "-q", "--store", store, "--stream-ptx", "0", ptx,
+                          entry.path().string(), "-o", out_dir + "/out.ply"},
+                         2, {entry.path().string() + ": line "}, out_dir, {"store"});
+    EXPECT_FALSE(fs::exists(store + "/spill.bin"));
+    fs::remove_all(store);
+  }
+  EXPECT_GE(files, 20u);
+}
+
 }  // namespace
 }  // namespace meshfuse

@@ -337,12 +337,16 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     PtxReader& reader = **reading;
     PtxScanHeader h;
     const std::string spill_path = (std::filesystem::path(store_dir) / "spill.bin").string();
+    // A scan without triangles fails the file once the rest has been read, so that a malformed
+    // line further on is what is reported, as when the file is loaded whole.
+    Status no_triangles;
     while (true) {
       Result<bool> more = reader.nextScan(h);
       if (!more.isOk()) return more.status();
       if (!*more) break;
       auto spill = PtxSpill::write(reader, h, ptx.path, spill_path);
       if (!spill.isOk()) return spill.status();
+      if (!no_triangles.isOk()) continue;
       const ScanMesh& head = (*spill)->header();
       const auto scan_id = static_cast<uint32_t>(c.scans.size() + infos.size());
       GridStreamSink sink;
@@ -353,15 +357,23 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       const auto add = addInput(batch, reach);
       sink.piece = [&](ScanPiece&& piece) {
         piece.mesh.file = head.file;
-        return engine::bucketPiece(piece, scan_id, c.lattice, add, kIngestChunkFaces, parallel);
+        MESHFUSE_RETURN_IF_ERROR(
+            engine::bucketPiece(piece, scan_id, c.lattice, add, kIngestChunkFaces, parallel));
+        releaseIfAbove();  // a long file: the allocator's free pages add up within it
+        return Status::ok();
       };
       RangeGridOptions grid = ptx.grid;
       grid.parallel = parallel;
       auto r = triangulateRangeGridStream(**spill, head.sensor, grid, sink);
       if (!r.isOk()) return r.status();
-      if (r->triangles + r->zero_area_dropped == 0)
-        return Status::invalid(head.file + ": range grid yields no triangles");
-      if (r->triangles == 0) return Status::invalid(head.file + ": no triangles");
+      if (r->triangles + r->zero_area_dropped == 0) {
+        no_triangles = Status::invalid(head.file + ": range grid yields no triangles");
+        continue;
+      }
+      if (r->triangles == 0) {
+        no_triangles = Status::invalid(head.file + ": no triangles");
+        continue;
+      }
       ScanInfo info;
       static_cast<ScanColumns&>(info) = scanColumns(head);
       info.vertices = r->vertices;
@@ -370,7 +382,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       info.sensor = head.sensor;
       infos.push_back(std::move(info));
     }
-    return Status::ok();
+    return no_triangles;
   };
   // With more than one thread, the next file to ingest is loaded on a second thread while
   // this one is bucketed, if this one is small (TiledOptions::load_ahead_triangles): two files
