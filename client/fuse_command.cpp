@@ -170,6 +170,12 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
                     static_cast<double>(p.triangles_in) / std::max(secs, 1e-9) / 1e6,
                     per_tile * static_cast<double>(p.total - p.done));
       progress.setDetail(detail);
+    } else if (phase == "ingest" && p.bytes > 0) {
+      // Moves within a large file too (a streamed PTX reports every band).
+      char detail[64];
+      std::snprintf(detail, sizeof detail, "%.0f MB of tile records",
+                    static_cast<double>(p.bytes) / 1e6);
+      progress.setDetail(detail);
     } else {
       progress.setDetail("");
     }

@@ -6,7 +6,7 @@
 # core end to end, peak RSS (/usr/bin/time), store size. Writes out/scale/results.csv and a
 # log-log plot out/scale/scale.svg.
 #
-#   scripts/scale-bench.sh            # the sizes below: 1m 10m 100m
+#   scripts/scale-bench.sh            # the sizes below: 1m 10m 100m (and 80m: two big scans)
 #   scripts/scale-bench.sh 1m 10m     # some of them
 #   THREADS="2" scripts/scale-bench.sh 100m
 #   PAIRS=5 scripts/scale-bench.sh 10m   # 1 and 2 threads alternated 5 times: speedup per pair
@@ -35,6 +35,9 @@ declare -A hall=(
   [1m]="0.45 5,4,1.5 25,12,1.5"
   [10m]="0.2 5,4,1.5 25,12,1.5 15,8,1.5 10,12,1.5"
   [100m]="0.1 4,4,1.5 10,12,1.5 15,4,1.5 20,12,1.5 26,4,1.5 4,12,1.5 10,4,1.5 15,12,1.5 20,4,1.5 26,12,1.5"
+  # Two stations of about 40 M triangles each (800 MB PTX files): large single scans, which
+  # ingest streams band by band (fuse --stream-ptx).
+  [80m]="0.05 7.5,4,1.5 22.5,12,1.5"
 )
 
 csv="$out/results.csv"

@@ -360,6 +360,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         MESHFUSE_RETURN_IF_ERROR(
             engine::bucketPiece(piece, scan_id, c.lattice, add, kIngestChunkFaces, parallel));
         releaseIfAbove();  // a long file: the allocator's free pages add up within it
+        // Progress (bytes stored) and cancellation within a long file.
+        if (!tell(state)) return Status::cancelled("cancelled during ingest");
         return Status::ok();
       };
       RangeGridOptions grid = ptx.grid;

@@ -826,6 +826,13 @@ Result<StreamedGrid> triangulateRangeGridStream(GridColumnSource& source, const 
     if (k > 0) std::vector<Triangle>().swap(held[k - 1]->repaired_last);  // used
     // Piece k - 1 is complete now, unless it is a full circle's first (it meets the last band).
     if (k > 0 && (k - 1 > 0 || !R.wrapped)) MESHFUSE_RETURN_IF_ERROR(emit(k - 1));
+    // Band k - 2's lines served pieces k - 3 and k - 1, both out; but a full circle's first
+    // piece, last out, still needs band 0 and band 1's first line.
+    if (k >= 2 && (k - 2 > 0 || !R.wrapped)) {
+      Band& old = *held[k - 2];
+      std::vector<Triangle>().swap(old.kept_last);
+      if (k - 2 != 1 || !R.wrapped) std::vector<Triangle>().swap(old.kept_first);
+    }
   }
   if (bands > 0) MESHFUSE_RETURN_IF_ERROR(emit(bands - 1));
   if (bands > 1 && R.wrapped) MESHFUSE_RETURN_IF_ERROR(emit(0));
