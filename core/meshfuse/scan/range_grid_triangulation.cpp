@@ -512,8 +512,9 @@ class Window {
     if (c0 >= c1) return Status::ok();
     for (const GridColumns& p : parts_)
       if (c0 < p.c1 && p.c0 < c1) {  // overlaps: read what is not there yet
-        if (c0 < p.c0) MESHFUSE_RETURN_IF_ERROR(add(source, c0, p.c0));
-        if (p.c1 < c1) MESHFUSE_RETURN_IF_ERROR(add(source, p.c1, c1));
+        const uint32_t p0 = p.c0, p1 = p.c1;  // (adding parts moves them)
+        if (c0 < p0) MESHFUSE_RETURN_IF_ERROR(add(source, c0, p0));
+        if (p1 < c1) MESHFUSE_RETURN_IF_ERROR(add(source, p1, c1));
         return Status::ok();
       }
     GridColumns cols;
