@@ -406,47 +406,36 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       ++report.files_resumed;
     } else {
       if (done.status().code() != StatusCode::kNotFound) return done.status();
-      if (auto ptx = streamed(i)) {
-        double reach = 0;
-        std::vector<ScanInfo> infos;
-        auto batch = store.ingest();
-        MESHFUSE_RETURN_IF_ERROR(streamFile(i, *ptx, batch, reach, infos));
-        MESHFUSE_RETURN_IF_ERROR(batch.flush());
-        MESHFUSE_RETURN_IF_ERROR(store.putMeta(
-            ingestedKey(i), hexDouble(reach) + "\n" + engine::encodeScanTable(infos)));
-        c.max_reach = std::max(c.max_reach, reach);
-        c.scans.insert(c.scans.end(), infos.begin(), infos.end());
-        ++report.files_ingested;
-        ++report.files_streamed;
-        releaseIfAbove();
-        state.done = i + 1;
-        if (!tell(state)) return Status::cancelled("cancelled during ingest");
-        continue;
-      }
-      LoadedFile file = ahead_file == i ? ahead.get() : loadFile(i);
-      if (!file.status.isOk()) return file.status;
-      uint64_t triangles = 0;
-      for (const ScanMesh& scan : file.scans) triangles += scan.triangles.size();
-      if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles &&
-          !streamed(i + 1)) {
-        auto next = store.meta(ingestedKey(i + 1));
-        if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
-        if (!next.isOk()) {
-          ahead = std::async(std::launch::async, loadFile, i + 1);
-          ahead_file = i + 1;
-        }
-      }
-      std::vector<ScanMesh>& scans = file.scans;
-      const std::vector<ScanInfo>& infos = file.infos;
-      if (!have_tiling)
-        MESHFUSE_RETURN_IF_ERROR(chooseTilingFrom(scans, static_cast<double>(inputs.files - i)));
       double reach = 0;
+      std::vector<ScanInfo> infos;
       auto batch = store.ingest();
-      const auto add = addInput(batch, reach);
-      for (size_t k = 0; k < scans.size(); ++k) {
-        const auto scan_id = static_cast<uint32_t>(c.scans.size() + k);
-        MESHFUSE_RETURN_IF_ERROR(
-            engine::bucketScan(scans[k], scan_id, c.lattice, add, kIngestChunkFaces, parallel));
+      if (auto ptx = streamed(i)) {
+        MESHFUSE_RETURN_IF_ERROR(streamFile(i, *ptx, batch, reach, infos));
+        ++report.files_streamed;
+      } else {
+        LoadedFile file = ahead_file == i ? ahead.get() : loadFile(i);
+        if (!file.status.isOk()) return file.status;
+        uint64_t triangles = 0;
+        for (const ScanMesh& scan : file.scans) triangles += scan.triangles.size();
+        if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles &&
+            !streamed(i + 1)) {
+          auto next = store.meta(ingestedKey(i + 1));
+          if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
+          if (!next.isOk()) {
+            ahead = std::async(std::launch::async, loadFile, i + 1);
+            ahead_file = i + 1;
+          }
+        }
+        const std::vector<ScanMesh>& scans = file.scans;
+        if (!have_tiling)
+          MESHFUSE_RETURN_IF_ERROR(chooseTilingFrom(scans, static_cast<double>(inputs.files - i)));
+        const auto add = addInput(batch, reach);
+        for (size_t k = 0; k < scans.size(); ++k) {
+          const auto scan_id = static_cast<uint32_t>(c.scans.size() + k);
+          MESHFUSE_RETURN_IF_ERROR(
+              engine::bucketScan(scans[k], scan_id, c.lattice, add, kIngestChunkFaces, parallel));
+        }
+        infos = std::move(file.infos);
       }
       MESHFUSE_RETURN_IF_ERROR(batch.flush());
       MESHFUSE_RETURN_IF_ERROR(

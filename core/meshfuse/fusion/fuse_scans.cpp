@@ -8,6 +8,7 @@
 #include "meshfuse/fusion/merge_borders.h"
 #include "meshfuse/fusion/reduce_overlap.h"
 #include "meshfuse/geometry/box_grid.h"
+#include "meshfuse/geometry/triangle_geometry.h"
 #include "meshfuse/mesh/halfedge_mesh.h"
 
 namespace meshfuse {
@@ -38,7 +39,7 @@ uint64_t dropZeroAreaFaces(ScanMesh& scan) {
   const auto& P = scan.positions;
   size_t kept = 0;
   for (const Triangle& t : scan.triangles)
-    if (cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]]) != Vec3{0, 0, 0}) scan.triangles[kept++] = t;
+    if (!zeroArea(P[t[0]], P[t[1]], P[t[2]])) scan.triangles[kept++] = t;
   const uint64_t dropped = scan.triangles.size() - kept;
   scan.triangles.resize(kept);
   return dropped;

@@ -28,6 +28,12 @@ double triangleSquaredDistance(const TriangleRef& s, const TriangleRef& t);
 // distances, stopping at the first witness.
 bool trianglesWithin(const TriangleRef& s, const TriangleRef& t, double r);
 
+// Zero area in floating point: the edge vectors' cross product is exactly zero (what input
+// repair drops, dropZeroAreaFaces, and the mesh statistics count as degenerate).
+inline bool zeroArea(const Vec3& a, const Vec3& b, const Vec3& c) {
+  return cross(b - a, c - a) == Vec3{0, 0, 0};
+}
+
 // Triangle normal, unit length (zero for a degenerate triangle).
 inline Vec3 triangleNormal(const Vec3& a, const Vec3& b, const Vec3& c) {
   return normalized(cross(b - a, c - a));

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "meshfuse/geometry/triangle_geometry.h"
 #include "meshfuse/mesh/fan_repair.h"
 
 namespace meshfuse {
@@ -28,8 +29,7 @@ MeshStats computeMeshStats(const std::vector<Vec3>& P, const std::vector<Triangl
     for (uint32_t v : t) used[v] = 1;
     const double l0 = distance(P[t[0]], P[t[1]]), l1 = distance(P[t[1]], P[t[2]]),
                  l2 = distance(P[t[2]], P[t[0]]);
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2] ||
-        cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]]) == Vec3{0, 0, 0}) {
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || zeroArea(P[t[0]], P[t[1]], P[t[2]])) {
       ++st.degenerate_faces;
     } else {
       pointed.push_back(std::max({l0, l1, l2}) / std::min({l0, l1, l2}));

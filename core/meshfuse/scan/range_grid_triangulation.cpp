@@ -567,10 +567,6 @@ struct Band {
   std::vector<Triangle> kept_first, kept_last;  // of kept: the first / last block line's
 };
 
-bool nonZeroArea(const Vec3& a, const Vec3& b, const Vec3& c) {
-  return cross(b - a, c - a) != Vec3{0, 0, 0};
-}
-
 }  // namespace
 
 Result<StreamedGrid> triangulateRangeGridStream(GridColumnSource& source, const Sensor& sensor,
@@ -811,7 +807,7 @@ Result<StreamedGrid> triangulateRangeGridStream(GridColumnSource& source, const 
       const Triangle& t = tris[i];
       if (i < first_end) b->repaired_first.push_back(t);
       if (i >= last_start) b->repaired_last.push_back(t);
-      if (!nonZeroArea(pos(t[0]), pos(t[1]), pos(t[2]))) {
+      if (zeroArea(pos(t[0]), pos(t[1]), pos(t[2]))) {
         ++out.zero_area_dropped;
         continue;
       }
