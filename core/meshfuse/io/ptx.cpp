@@ -1155,11 +1155,7 @@ class PtxFileWriter final : public PtxWriter {
 // a header's claim reserves no more memory than the file's size justifies.
 Result<ScanMesh> readScanMesh(PtxReader& reader, const PtxScanHeader& h, const std::string& path,
                               uint64_t max_points, std::vector<PtxPoint>& column) {
-  ScanMesh mesh;
-  mesh.file = h.index_in_file == 0 ? path : path + "#" + std::to_string(h.index_in_file);
-  mesh.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
-  mesh.sensor.kind = SensorKind::kViewpoint;
-  mesh.sensor.position = h.scanner;
+  ScanMesh mesh = ptxScanShell(h, path);
   std::vector<float> intensity;
   std::vector<uint8_t> rgb[3];
   std::vector<uint32_t> column_major;  // the file's order
@@ -1200,24 +1196,36 @@ Result<ScanMesh> readScanMesh(PtxReader& reader, const PtxScanHeader& h, const s
       grid.cell_vertex[size_t(row) * h.cols + col] = column_major[size_t(col) * h.rows + row];
   mesh.grid = std::move(grid);
 
-  const auto addColumn = [&](const char* name, ScalarType type, const void* data, size_t n) {
-    AttributeColumn a;
-    a.name = name;
-    a.type = type;
-    a.bytes.resize(n * scalarSize(type));
-    if (n) std::memcpy(a.bytes.data(), data, a.bytes.size());
-    mesh.attributes.push_back(std::move(a));
-  };
-  addColumn("intensity", ScalarType::kFloat32, intensity.data(), intensity.size());
-  if (h.has_rgb) {
-    addColumn("red", ScalarType::kUInt8, rgb[0].data(), rgb[0].size());
-    addColumn("green", ScalarType::kUInt8, rgb[1].data(), rgb[1].size());
-    addColumn("blue", ScalarType::kUInt8, rgb[2].data(), rgb[2].size());
-  }
+  auto& a = mesh.attributes;  // intensity [, red, green, blue]
+  a[0].bytes.resize(intensity.size() * 4);
+  if (!intensity.empty()) std::memcpy(a[0].bytes.data(), intensity.data(), a[0].bytes.size());
+  if (h.has_rgb)
+    for (int i = 0; i < 3; ++i) a[1 + i].bytes.assign(rgb[i].begin(), rgb[i].end());
   return mesh;
 }
 
 }  // namespace
+
+ScanMesh ptxScanShell(const PtxScanHeader& h, const std::string& path) {
+  ScanMesh mesh;
+  mesh.file = h.index_in_file == 0 ? path : path + "#" + std::to_string(h.index_in_file);
+  mesh.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  mesh.sensor.kind = SensorKind::kViewpoint;
+  mesh.sensor.position = h.scanner;
+  auto column = [&](const char* name, ScalarType type) {
+    AttributeColumn a;
+    a.name = name;
+    a.type = type;
+    mesh.attributes.push_back(std::move(a));
+  };
+  column("intensity", ScalarType::kFloat32);
+  if (h.has_rgb) {
+    column("red", ScalarType::kUInt8);
+    column("green", ScalarType::kUInt8);
+    column("blue", ScalarType::kUInt8);
+  }
+  return mesh;
+}
 
 PtxScanHeader rigidPtxHeader(uint32_t cols, uint32_t rows, const double (&r)[3][3],
                              const Vec3& scanner) {

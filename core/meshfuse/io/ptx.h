@@ -135,4 +135,9 @@ class PtxWriter {
 // triangulated (see triangulateRangeGrid). Files are read through PtxReader.
 Result<std::vector<ScanMesh>> readPtxScans(const std::string& path);
 
+// The ScanMesh readPtxScans makes of a scan, without its points: the name (path, or path#k for
+// the k-th scan of the file), double positions, the viewpoint sensor and the attribute columns
+// (empty): intensity, and red, green, blue if the scan has colour.
+ScanMesh ptxScanShell(const PtxScanHeader& header, const std::string& path);
+
 }  // namespace meshfuse

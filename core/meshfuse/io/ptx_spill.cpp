@@ -36,23 +36,8 @@ Result<std::unique_ptr<PtxSpill>> PtxSpill::write(PtxReader& reader, const PtxSc
   s->rows_ = h.rows;
   s->rgb_ = h.has_rgb;
   s->first_.assign(size_t(h.cols) + 1, 0);
-  ScanMesh& m = s->header_;
-  m.file = h.index_in_file == 0 ? file : file + "#" + std::to_string(h.index_in_file);
-  m.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
-  m.sensor.kind = SensorKind::kViewpoint;
-  m.sensor.position = h.scanner;
-  auto column = [&](const char* name, ScalarType type) {
-    AttributeColumn a;
-    a.name = name;
-    a.type = type;
-    m.attributes.push_back(std::move(a));
-  };
-  column("intensity", ScalarType::kFloat32);
-  if (h.has_rgb) {
-    column("red", ScalarType::kUInt8);
-    column("green", ScalarType::kUInt8);
-    column("blue", ScalarType::kUInt8);
-  }
+  s->header_ = ptxScanShell(h, file);
+  const ScanMesh& m = s->header_;
   std::vector<PtxPoint> points;
   std::vector<unsigned char> buf(size_t(h.rows) * kRecordBytes);
   uint32_t c = 0;

@@ -34,8 +34,7 @@ class PtxSpill : public GridColumnSource {
   uint32_t firstVertex(uint32_t c) const override { return first_[c]; }
   Status read(uint32_t c0, uint32_t c1, GridColumns& out) override;
 
-  // The scan as readPtxScans would name and describe it, without points: file, position
-  // types, sensor, and the attribute columns (empty).
+  // The scan without its points, as readPtxScans names and describes it (ptxScanShell).
   const ScanMesh& header() const { return header_; }
 
  private:
