@@ -44,6 +44,7 @@ struct FuseArgs {
   std::string store_compression = "lz4";
   double store_above_gb = 0.5;
   double stream_ptx_mb = 256;
+  double in_flight_m = 6;
 };
 
 // --tile-origin: three finite numbers separated by commas, or nothing (chosen from the data).
@@ -113,6 +114,8 @@ nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
           {"max_loaded", t.max_loaded},
           {"loaded", t.loaded},
           {"loaded_discarded", t.loaded_discarded},
+          {"loaded_in_flight", t.loaded_in_flight},
+          {"waited", t.waited},
           {"created", t.created},
           {"threads", threads},
           {"widened_by", widenedJson(t.widened_by)},
@@ -266,6 +269,7 @@ int runFuse(const FuseArgs& a) {
   to.halo = a.halo;
   to.threads = a.threads;
   to.stream_ptx_bytes = static_cast<uint64_t>(a.stream_ptx_mb * 1048576.0);
+  to.loaded_in_flight = static_cast<uint64_t>(std::llround(a.in_flight_m * 1e6));
   if (auto origin = tileOrigin(a); origin.isOk())
     to.origin = *origin;
   else
@@ -550,6 +554,12 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--threads", args->threads, "worker threads over tiles (> 1 implies tiles)")
       ->capture_default_str()
       ->check(CLI::Range(1, 1024));
+  cmd->add_option("--in-flight", args->in_flight_m,
+                  "million triangles; with --threads > 1, the tiles fusing at once have loaded "
+                  "at most this many between them (a tile over it runs alone), which bounds "
+                  "the tiles' memory whatever the thread count; 0: no bound")
+      ->capture_default_str()
+      ->check(kNonNegative);
   cmd->add_option("--store", args->store,
                   "fuse out of core with a tile store (RocksDB) in this folder: inputs are "
                   "ingested one file at a time, tiles fused from the store, the output streamed "

@@ -483,7 +483,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   state.done = state.resumed = report.tiles_resumed;
   Status write_failure;
   MESHFUSE_RETURN_IF_ERROR(engine::runTiles(
-      c, todo, tiled.threads, true, [&](uint64_t m, engine::TileOutcome& o) {
+      c, todo, tiled.threads, true,
+      [&](uint64_t m, engine::TileOutcome& o) {
         TileResult r{std::move(o.faces), o.runs, o.halo};
         write_failure = store.putResult(m, r, o.vertices);
         if (!write_failure.isOk()) return false;
@@ -495,7 +496,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         state.triangles_out += r.faces.size();
         state.bytes = cache.bytesRead();
         return tell(state);
-      }));
+      },
+      &report.tiles));
   MESHFUSE_RETURN_IF_ERROR(write_failure);
   if (cancelled) return Status::cancelled("cancelled; finished tiles are kept in " + store_dir);
   report.seconds_tiles = since(t_tiles);

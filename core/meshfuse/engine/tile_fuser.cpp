@@ -541,7 +541,7 @@ SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
 
 class TileFuser {
  public:
-  explicit TileFuser(const TileContext& c) : c_(c) {}
+  TileFuser(const TileContext& c, LoadGate* gate) : c_(c), gate_(gate) {}
 
   TileOutcome fuse(uint64_t morton, bool want_vertices) const {
     TileOutcome out;
@@ -630,9 +630,24 @@ class TileFuser {
     const Aabb region{core.lo - Vec3{reach[0], reach[1], reach[2]},
                       core.hi + Vec3{reach[3], reach[4], reach[5]}};
     MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, reach, region, out.hold));
+    // The chunks' faces whose boxes meet the region: marked first, so that the list (the
+    // largest thing a tile allocates before fusing) is allocated once.
+    std::vector<uint8_t> meets;
+    size_t meeting = 0;
+    for (const auto& [chunk, tile] : hood_.chunks()) {
+      const LoadedChunk& in = *chunk;
+      for (const auto& c : in.corners) {
+        Aabb box;
+        for (uint32_t i : c) box.extend(position(in.vertices[i]));
+        meets.push_back(box.overlaps(region));
+        meeting += meets.back();
+      }
+    }
     std::vector<LoadedFace> faces;
+    faces.reserve(meeting);
     out.owned_inputs = 0;
     corners_.clear();
+    size_t next_face = 0;
     for (const auto& [chunk, tile] : hood_.chunks()) {
       const LoadedChunk& in = *chunk;
       auto ref = [&](uint32_t i) {
@@ -640,19 +655,23 @@ class TileFuser {
       };
       const bool owned = tile == morton;
       for (size_t f = 0; f < chunk->face.size(); ++f) {
+        if (!meets[next_face++]) continue;
         const auto& c = chunk->corners[f];
-        Aabb box;
-        for (uint32_t i : c) box.extend(position(in.vertices[i]));
-        if (!box.overlaps(region)) continue;
         faces.push_back({in.scan, chunk->face[f], {ref(c[0]), ref(c[1]), ref(c[2])}, owned});
         out.owned_inputs += owned;
       }
     }
-    radixSort(faces, faces_scratch_,
-              [](const LoadedFace& f) { return uint64_t{f.scan} << 32 | f.face; });
+    meets = {};
+    {
+      std::vector<LoadedFace> scratch;  // freed at once: the fusion needs the room
+      radixSort(faces, scratch,
+                [](const LoadedFace& f) { return uint64_t{f.scan} << 32 | f.face; });
+    }
     out.loaded = std::max<uint64_t>(out.loaded, faces.size());
     out.loaded_sum += faces.size();
     out.loaded_last = faces.size();
+    // What follows grows with the faces loaded: wait for room among the runs in flight.
+    const LoadGate::Pass admitted = gate_ ? gate_->admit(faces.size()) : LoadGate::Pass();
     out.faces.clear();
     out.created = 0;
     auto gidOf = [](const VertexRef& v) { return v.rec->gid; };
@@ -672,6 +691,11 @@ class TileFuser {
       trusted = true;
       return Status::ok();
     }
+    // From here on only whether a loaded face is owned: the list goes before the fusion.
+    const size_t loaded = faces.size();
+    std::vector<uint8_t> loaded_owned(loaded);
+    for (size_t i = 0; i < loaded; ++i) loaded_owned[i] = faces[i].owned;
+    faces = {};
     // A run's vertex v as loaded, and the tile owning a triangle of the run.
     auto vertexIn = [&](const FusionRun& r, uint32_t v) -> const VertexRef& {
       const uint32_t k = r.problem.vertex_scan[v];
@@ -706,9 +730,9 @@ class TileFuser {
         std::vector<uint8_t> near_owned(p.vertexCount(), 0);
         // The problem's faces are the loaded ones in order unless the fusion dropped or
         // reordered some (it repairs what the half-edge mesh refuses).
-        const bool as_loaded = p.faceCount() == faces.size() && report.scans_repaired == 0;
+        const bool as_loaded = p.faceCount() == loaded && report.scans_repaired == 0;
         for (uint32_t f = 0; f < p.faceCount(); ++f) {
-          owned[f] = as_loaded ? faces[f].owned : tileIn(r, p.faces[f]) == morton;
+          owned[f] = as_loaded ? loaded_owned[f] : tileIn(r, p.faces[f]) == morton;
           if (owned[f])
             for (uint32_t v : p.faces[f]) near_owned[v] = 1;
         }
@@ -895,9 +919,9 @@ class TileFuser {
   }
 
   const TileContext& c_;
+  LoadGate* const gate_;
   mutable Neighbourhood hood_;
   mutable std::vector<VertexRef> corners_;  // corners of the faces kept, with repeats
-  mutable std::vector<LoadedFace> faces_scratch_;
 };
 
 }  // namespace
@@ -911,12 +935,57 @@ void addTileRuns(TiledReport& report, uint64_t morton, const TileOutcome& o) {
       {tileOfMorton(morton), o.runs, o.halo, o.loaded, o.owned_inputs, o.widened_by});
 }
 
-TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices) {
-  return TileFuser(context).fuse(morton, want_vertices);
+LoadGate::Pass::~Pass() {
+  if (gate_) gate_->release(triangles_);
+}
+
+LoadGate::Pass LoadGate::admit(uint64_t triangles) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  const uint64_t ticket = next_ticket_++;
+  auto fits = [&] {
+    return ticket == serving_ && (running_ == 0 || budget_ == 0 || in_use_ + triangles <= budget_);
+  };
+  if (!fits()) {
+    ++waits_;
+    turn_.wait(lock, fits);
+  }
+  ++serving_;
+  in_use_ += triangles;
+  ++running_;
+  peak_ = std::max(peak_, in_use_);
+  lock.unlock();
+  turn_.notify_all();  // the next in line may fit too
+  return Pass(this, triangles);
+}
+
+void LoadGate::release(uint64_t triangles) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    in_use_ -= triangles;
+    --running_;
+  }
+  turn_.notify_all();
+}
+
+uint64_t LoadGate::peak() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return peak_;
+}
+
+uint64_t LoadGate::waits() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return waits_;
+}
+
+TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices,
+                     LoadGate* gate) {
+  return TileFuser(context, gate).fuse(morton, want_vertices);
 }
 
 Status runTiles(const TileContext& context, const std::vector<uint64_t>& todo, int threads,
-                bool want_vertices, const std::function<bool(uint64_t, TileOutcome&)>& done) {
+                bool want_vertices, const std::function<bool(uint64_t, TileOutcome&)>& done,
+                TiledReport* report) {
+  LoadGate gate(threads > 1 ? context.tiled.loaded_in_flight : 0);
   Status failure;
   std::atomic<bool> stop{false};
   size_t next = 0;
@@ -941,7 +1010,7 @@ Status runTiles(const TileContext& context, const std::vector<uint64_t>& todo, i
                 [&](uint64_t m) {
                   auto item = std::make_shared<Item>();
                   item->morton = m;
-                  if (!stop) item->outcome = fuseTile(context, m, want_vertices);
+                  if (!stop) item->outcome = fuseTile(context, m, want_vertices, &gate);
                   return item;
                 }) &
             tbb::make_filter<std::shared_ptr<Item>, void>(
@@ -955,6 +1024,10 @@ Status runTiles(const TileContext& context, const std::vector<uint64_t>& todo, i
                   if (!done(item->morton, item->outcome)) stop = true;
                 }));
   });
+  if (report) {
+    report->loaded_in_flight = std::max(report->loaded_in_flight, gate.peak());
+    report->waited += gate.waits();
+  }
   return failure;
 }
 

@@ -5,9 +5,11 @@
 #pragma once
 
 #include <array>
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -118,6 +120,44 @@ struct TileOutcome {
   WideningCounts widened_by;  // why each run after the first was needed
 };
 
+// Admits tile runs to fusion (the part of a run whose memory grows with what it loaded) while
+// the triangles loaded by the runs admitted stay within a budget; a run that alone exceeds it
+// is admitted when no other is. First come, first served, so a large run is not passed over
+// for ever. With budget 0 every run is admitted at once.
+class LoadGate {
+ public:
+  explicit LoadGate(uint64_t budget) : budget_(budget) {}
+  LoadGate(const LoadGate&) = delete;
+  LoadGate& operator=(const LoadGate&) = delete;
+  // Held by an admitted run; leaving its scope lets the next ones in.
+  class Pass {
+   public:
+    Pass() = default;
+    Pass(Pass&& o) noexcept : gate_(std::exchange(o.gate_, nullptr)), triangles_(o.triangles_) {}
+    Pass& operator=(Pass&&) = delete;
+    ~Pass();
+
+   private:
+    friend class LoadGate;
+    Pass(LoadGate* gate, uint64_t triangles) : gate_(gate), triangles_(triangles) {}
+    LoadGate* gate_ = nullptr;
+    uint64_t triangles_ = 0;
+  };
+  // Blocks until a run that loaded `triangles` may go on.
+  Pass admit(uint64_t triangles);
+  // The most triangles admitted runs held at once, and how many runs had to wait.
+  uint64_t peak() const;
+  uint64_t waits() const;
+
+ private:
+  void release(uint64_t triangles);
+  const uint64_t budget_;
+  mutable std::mutex mutex_;
+  std::condition_variable turn_;
+  uint64_t in_use_ = 0, running_ = 0, peak_ = 0, waits_ = 0;
+  uint64_t next_ticket_ = 0, serving_ = 0;
+};
+
 // What a fused tile adds to the report, in memory or out of core: its loads, the reasons for its
 // extra runs, and its place among the tiles that loaded the most (TiledReport::largest).
 void addTileRuns(TiledReport& report, uint64_t morton, const TileOutcome& o);
@@ -125,12 +165,17 @@ void addTileRuns(TiledReport& report, uint64_t morton, const TileOutcome& o);
 // Fuses one tile: loads the inputs of the tiles around it, fuses core + halo, checks that the
 // decisions it keeps are those of the in-core fusion (widening the halo if not) and keeps what
 // it owns. want_vertices: fill TileOutcome::vertices.
-TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices);
+// gate: admits the run's fusion once loaded (none: at once).
+TileOutcome fuseTile(const TileContext& context, uint64_t morton, bool want_vertices,
+                     LoadGate* gate = nullptr);
 
 // Runs fuseTile over `todo` (Morton codes) on `threads` workers with at most 2 x threads tiles
-// in flight, in order of the list; `done` is called once per tile, from one thread at a time,
-// in completion order; a false return (or a failed outcome) stops issuing tiles.
+// in flight, in order of the list, their fusions admitted by a LoadGate of
+// context.tiled.loaded_in_flight triangles; `done` is called once per tile, from one thread at a
+// time, in completion order; a false return (or a failed outcome) stops issuing tiles.
+// report (if given) gets the gate's peak and waits.
 Status runTiles(const TileContext& context, const std::vector<uint64_t>& todo, int threads,
-                bool want_vertices, const std::function<bool(uint64_t, TileOutcome&)>& done);
+                bool want_vertices, const std::function<bool(uint64_t, TileOutcome&)>& done,
+                TiledReport* report = nullptr);
 
 }  // namespace meshfuse::engine

@@ -73,8 +73,9 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   state.phase = "tiles";
   state.total = c.tiles.size();
   bool cancelled = false;
-  MESHFUSE_RETURN_IF_ERROR(
-      engine::runTiles(c, c.tiles, tiled.threads, false, [&](uint64_t m, engine::TileOutcome& o) {
+  MESHFUSE_RETURN_IF_ERROR(engine::runTiles(
+      c, c.tiles, tiled.threads, false,
+      [&](uint64_t m, engine::TileOutcome& o) {
         report.tile_runs += o.runs;
         report.widened += o.runs > 1;
         engine::addTileRuns(report, m, o);
@@ -85,7 +86,8 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
         kept[m] = std::move(o.faces);
         if (progress && !progress(state)) cancelled = true;
         return !cancelled;
-      }));
+      },
+      &report));
   if (cancelled) return Status::cancelled("cancelled");
   std::vector<FusedFace> out;
   for (auto& [m, faces] : kept) out.insert(out.end(), faces.begin(), faces.end());

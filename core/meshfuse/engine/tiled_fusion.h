@@ -51,6 +51,13 @@ struct TiledOptions {
   // Out of core: a PTX input file of at least this many bytes is triangulated band by band
   // from a spill file in the store (StoredInputs::ptx), not loaded whole.
   uint64_t stream_ptx_bytes = uint64_t{256} << 20;
+  // With threads > 1: the tiles fusing at once hold at most this many loaded triangles (core +
+  // halo) between them; a tile over it runs by itself (engine::LoadGate). A tile's working set
+  // grows with what it loads, some 270 bytes a triangle, and tiles near a scanner load up to
+  // 15x the mean (the 80 M hall: 2.3 M), so with many threads several of them at once would
+  // set a run's peak. The default, about 1.6 GB of working sets, lets two of the densest tiles
+  // seen run together. 0: no bound.
+  uint64_t loaded_in_flight = 6000000;
 };
 
 // Why tiles were fused again with a wider halo: one count per extra run.
@@ -90,6 +97,10 @@ struct TiledReport {
   // Of those, by runs whose result was dropped (a widened tile's runs before its last).
   uint64_t loaded_discarded = 0;
   uint64_t created = 0;     // created triangles kept
+  // With threads > 1 (TiledOptions::loaded_in_flight): the most loaded triangles of tile runs
+  // fusing at once, and how many runs waited for others to finish first.
+  uint64_t loaded_in_flight = 0;
+  uint64_t waited = 0;
   // The kLargestTiles tiles whose runs loaded the most, most first (ties: Morton order); out
   // of core: of the tiles fused here.
   static constexpr size_t kLargestTiles = 5;

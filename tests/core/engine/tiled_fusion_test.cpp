@@ -95,6 +95,13 @@ Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOp
     EXPECT_EQ(doublings > 0, s.runs > 1);
     EXPECT_LE(s.owned_inputs, s.loaded);
   }
+  // The gate (TiledOptions::loaded_in_flight) admitted the largest run, and with more than one
+  // thread never more at once than its budget or, alone, the largest run.
+  EXPECT_GE(trep.loaded_in_flight, trep.max_loaded);
+  if (t.threads == 1 || t.loaded_in_flight > 0) {
+    EXPECT_LE(trep.loaded_in_flight,
+              std::max(t.threads == 1 ? 0 : t.loaded_in_flight, trep.max_loaded));
+  }
   // Only a widened tile drops runs, and it keeps its last one.
   if (trep.widened == 0) {
     EXPECT_EQ(trep.loaded_discarded, 0u);
@@ -136,11 +143,12 @@ TEST(TiledFusion, BunnySplitMatchesInCoreForTileSizesAndThreads) {
     bool noisy;
     double tile, halo;  // halo 0: the default; a narrow one forces tiles to widen theirs
     int threads;
+    uint64_t in_flight;  // TiledOptions::loaded_in_flight (1: one tile run at a time)
   };
-  for (const Case& c : {Case{ReduceRule::kHoleFree, false, 0.015, 0, 1},
-                        Case{ReduceRule::kHoleFree, true, 0.04, 0.008, 2},
-                        Case{ReduceRule::kPaper, false, 0.04, 0, 4},
-                        Case{ReduceRule::kPaper, true, 0.025, 0.012, 2}}) {
+  for (const Case& c : {Case{ReduceRule::kHoleFree, false, 0.015, 0, 1, 3000000},
+                        Case{ReduceRule::kHoleFree, true, 0.04, 0.008, 2, 0},
+                        Case{ReduceRule::kPaper, false, 0.04, 0, 4, 1},
+                        Case{ReduceRule::kPaper, true, 0.025, 0.012, 2, 20000}}) {
     std::string name = c.rule == ReduceRule::kPaper ? "paper" : "hole-free";
     if (c.noisy) name.append(", noisy");
     SCOPED_TRACE(name);
@@ -148,8 +156,12 @@ TEST(TiledFusion, BunnySplitMatchesInCoreForTileSizesAndThreads) {
     t.tile_size = c.tile;
     t.halo = c.halo;
     t.threads = c.threads;
-    expectSameAsInCore({c.noisy ? split->bottom_noisy : split->bottom, split->top},
-                       bunnyOptions(c.rule), t, 0);
+    t.loaded_in_flight = c.in_flight;
+    const Comparison r = expectSameAsInCore(
+        {c.noisy ? split->bottom_noisy : split->bottom, split->top}, bunnyOptions(c.rule), t, 0);
+    if (c.in_flight == 1) {
+      EXPECT_EQ(r.report.loaded_in_flight, r.report.max_loaded) << "runs admitted together";
+    }
   }
 }
 
