@@ -329,6 +329,15 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
             tiled.stats["tiles"]["runs"].get<int>() - tiled.stats["tiles"]["tiles"].get<int>());
   EXPECT_LE(tiled.stats["tiles"]["loaded_discarded"].get<int>(),
             tiled.stats["tiles"]["loaded"].get<int>());
+  // --in-flight: the most loaded by the tiles fusing at once; with room for one triangle, one
+  // tile at a time, and the same faces.
+  EXPECT_GE(tiled.stats["tiles"]["loaded_in_flight"].get<uint64_t>(),
+            tiled.stats["tiles"]["max_loaded"].get<uint64_t>());
+  const RunOutput one_by_one = runOnGrids(
+      dir, "one_by_one", false, {"--tile-size", "0.005", "--threads", "2", "--in-flight", "1e-6"});
+  EXPECT_EQ(provenanceFaces(one_by_one.mesh), provenanceFaces(whole.mesh));
+  EXPECT_EQ(one_by_one.stats["tiles"]["loaded_in_flight"],
+            one_by_one.stats["tiles"]["max_loaded"]);
   // The tiles that loaded the most: five (or every tile), most first, the first one's load
   // the largest of any run, each run after a tile's first with its reason.
   const nlohmann::json& largest = tiled.stats["tiles"]["largest"];
