@@ -590,8 +590,16 @@ class TileFuser {
  private:
   // The vertices the kept faces use (their corners as fuseOnce saw them), by id.
   void collectVertices(TileOutcome& out) const {
-    auto by_gid = [](const VertexRef& a, const VertexRef& b) { return a.rec->gid < b.rec->gid; };
-    std::sort(corners_.begin(), corners_.end(), by_gid);
+    // Radix sorts: first by the record's address (no memory read for a key), which leaves one
+    // entry per record, then those by id (a vertex several chunks hold has several records).
+    std::vector<VertexRef> scratch;
+    radixSort(corners_, scratch,
+              [](const VertexRef& r) { return reinterpret_cast<uintptr_t>(r.rec); });
+    corners_.erase(
+        std::unique(corners_.begin(), corners_.end(),
+                    [](const VertexRef& a, const VertexRef& b) { return a.rec == b.rec; }),
+        corners_.end());
+    radixSort(corners_, scratch, [](const VertexRef& r) { return r.rec->gid; });
     corners_.erase(std::unique(corners_.begin(), corners_.end(),
                                [](const VertexRef& a, const VertexRef& b) {
                                  return a.rec->gid == b.rec->gid;
