@@ -479,11 +479,20 @@ class Neighbourhood {
   std::vector<Chunk> chunks_;
 };
 
+// A loaded face: its number in its scan, and its corners as records of one loaded chunk.
 struct LoadedFace {
   uint32_t scan, face;
-  std::array<VertexRef, 3> v;
-  bool owned;  // by the tile being fused
+  uint32_t chunk;                  // index into the neighbourhood's chunks
+  std::array<uint32_t, 3> corner;  // indices into that chunk's vertices
+  bool owned;                      // by the tile being fused
 };
+
+using HoodChunks = std::vector<Neighbourhood::Chunk>;
+
+VertexRef refOf(const HoodChunks& chunks, uint32_t chunk, uint32_t i) {
+  const LoadedChunk& in = *chunks[chunk].chunk;
+  return VertexRef{&in.vertices[i], in.vertex_attributes.data() + i * in.attribute_stride};
+}
 
 // Sub-scans of the loaded faces (sorted by scan, then face), vertices by id.
 struct SubScans {
@@ -492,25 +501,41 @@ struct SubScans {
   std::vector<std::vector<VertexRef>> vertex_of;  // per sub-scan vertex
 };
 
-SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
+SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces,
+                  const HoodChunks& chunks) {
   SubScans out;
-  std::vector<uint64_t> keys, scratch;  // (vertex in its scan << 32) | corner slot, sorted
-  std::vector<uint32_t> local;          // per corner slot: the sub-scan vertex
+  // Per record of every chunk, its sub-scan vertex. A chunk holds one scan's records, so the
+  // sub-scans' records never meet; a vertex several chunks hold has a record in each.
+  std::vector<size_t> base(chunks.size() + 1, 0);
+  for (size_t k = 0; k < chunks.size(); ++k)
+    base[k + 1] = base[k] + chunks[k].chunk->vertices.size();
+  constexpr uint32_t kSeen = kNoIndex - 1;
+  std::vector<uint32_t> slot(base.back(), kNoIndex);
+  // The records the faces use, once each, then sorted by vertex: ids in the sub-scan's order.
+  struct Record {
+    uint32_t vertex, chunk, index;
+  };
+  std::vector<Record> records, scratch;
   for (size_t i = 0; i < faces.size();) {
     const uint32_t s = faces[i].scan;
     size_t j = i;
     while (j < faces.size() && faces[j].scan == s) ++j;
-    const size_t corners = 3 * (j - i);
-    keys.resize(corners);
-    for (size_t k = 0; k < corners; ++k)
-      keys[k] = uint64_t{vertexOf(faces[i + k / 3].v[k % 3].rec->gid)} << 32 | k;
-    radixSort(keys, scratch, [](uint64_t k) { return k; });
-    local.resize(corners);
+    records.clear();
+    for (size_t f = i; f < j; ++f)
+      for (uint32_t v : faces[f].corner) {
+        uint32_t& at = slot[base[faces[f].chunk] + v];
+        if (at != kNoIndex) continue;
+        at = kSeen;
+        records.push_back(
+            {vertexOf(chunks[faces[f].chunk].chunk->vertices[v].gid), faces[f].chunk, v});
+      }
+    radixSort(records, scratch, [](const Record& r) { return uint64_t{r.vertex}; });
     std::vector<VertexRef> used;
-    for (size_t k = 0; k < corners; ++k) {
-      const auto slot = static_cast<uint32_t>(keys[k]);
-      if (k == 0 || keys[k] >> 32 != keys[k - 1] >> 32) used.push_back(faces[i + slot / 3].v[slot % 3]);
-      local[slot] = static_cast<uint32_t>(used.size() - 1);
+    for (size_t k = 0; k < records.size(); ++k) {
+      const Record& r = records[k];
+      if (k == 0 || r.vertex != records[k - 1].vertex)
+        used.push_back(refOf(chunks, r.chunk, r.index));
+      slot[base[r.chunk] + r.index] = static_cast<uint32_t>(used.size() - 1);
     }
     const ScanInfo& info = c.scans[s];
     ScanMesh sub;
@@ -530,7 +555,9 @@ SubScans restrict(const TileContext& c, const std::vector<LoadedFace>& faces) {
       sub.attributes.push_back(std::move(col));
     }
     sub.triangles.resize(j - i);
-    for (size_t k = 0; k < corners; ++k) sub.triangles[k / 3][k % 3] = local[k];
+    for (size_t f = i; f < j; ++f)
+      for (int k = 0; k < 3; ++k)
+        sub.triangles[f - i][k] = slot[base[faces[f].chunk] + faces[f].corner[k]];
     out.scans.push_back(std::move(sub));
     out.scan_of.push_back(s);
     out.vertex_of.push_back(std::move(used));
@@ -656,16 +683,13 @@ class TileFuser {
     out.owned_inputs = 0;
     corners_.clear();
     size_t next_face = 0;
-    for (const auto& [chunk, tile] : hood_.chunks()) {
-      const LoadedChunk& in = *chunk;
-      auto ref = [&](uint32_t i) {
-        return VertexRef{&in.vertices[i], in.vertex_attributes.data() + i * in.attribute_stride};
-      };
-      const bool owned = tile == morton;
-      for (size_t f = 0; f < chunk->face.size(); ++f) {
+    const HoodChunks& chunks = hood_.chunks();
+    for (uint32_t k = 0; k < chunks.size(); ++k) {
+      const LoadedChunk& in = *chunks[k].chunk;
+      const bool owned = chunks[k].tile == morton;
+      for (size_t f = 0; f < in.face.size(); ++f) {
         if (!meets[next_face++]) continue;
-        const auto& c = chunk->corners[f];
-        faces.push_back({in.scan, chunk->face[f], {ref(c[0]), ref(c[1]), ref(c[2])}, owned});
+        faces.push_back({in.scan, in.face[f], k, in.corners[f], owned});
         out.owned_inputs += owned;
       }
     }
@@ -686,15 +710,18 @@ class TileFuser {
     auto ownedBy = [&](const std::array<std::pair<uint64_t, Vec3>, 3>& v) {
       return mortonCode(c_.lattice.tileOf(ownerPoint(v)));
     };
-    SubScans sub = restrict(c_, faces);
+    SubScans sub = restrict(c_, faces, chunks);
     if (sub.scans.size() < 2) {
       // One scan only: nothing to reduce or merge; every owned face stays.
       for (size_t i = 0; i < faces.size(); ++i)
         if (faces[i].owned) {
           const LoadedFace& f = faces[i];
-          out.faces.push_back({{gidOf(f.v[0]), gidOf(f.v[1]), gidOf(f.v[2])},
-                               static_cast<int32_t>(f.scan)});
-          corners_.insert(corners_.end(), f.v.begin(), f.v.end());
+          const std::array<VertexRef, 3> v = {refOf(chunks, f.chunk, f.corner[0]),
+                                              refOf(chunks, f.chunk, f.corner[1]),
+                                              refOf(chunks, f.chunk, f.corner[2])};
+          out.faces.push_back(
+              {{gidOf(v[0]), gidOf(v[1]), gidOf(v[2])}, static_cast<int32_t>(f.scan)});
+          corners_.insert(corners_.end(), v.begin(), v.end());
         }
       trusted = true;
       return Status::ok();
