@@ -10,6 +10,9 @@
 #   scripts/scale-bench.sh 1m 10m     # some of them
 #   THREADS="2" scripts/scale-bench.sh 100m
 #   PAIRS=5 scripts/scale-bench.sh 10m   # 1 and 2 threads alternated 5 times: speedup per pair
+#   CEILING=1 scripts/scale-bench.sh 10m # also: two 1-thread runs at once, against one alone
+#                                        # (what this machine's two cores give independent
+#                                        # jobs: the most 2 threads could gain)
 #
 # The machine's speed drifts (by up to 2x over hours), so a speedup is only read from runs made
 # next to each other: with PAIRS > 1 the thread counts take turns and the script prints, per
@@ -81,6 +84,27 @@ EOF
     rm -rf "$store" "$dir/fused$threads.ply"
   done
   done
+  if [ "${CEILING:-0}" = 1 ]; then
+    # The same 1-thread job alone, then two copies of it at once (own stores and outputs).
+    one() {
+      rm -rf "$dir/ceiling$1.store"
+      /usr/bin/time -f "%e" -o "$dir/ceiling$1.txt" "$bin" fuse "${inputs[@]}" \
+        -o "$dir/ceiling$1.ply" --preset tls --min-gap 0.02 --max-gap 0.08 \
+        --store "$dir/ceiling$1.store" --threads 1 -q
+      rm -rf "$dir/ceiling$1.store" "$dir/ceiling$1.ply"
+    }
+    one 0
+    one 1 &
+    one 2
+    wait
+    python3 - "$name" "$dir"/ceiling{0,1,2}.txt <<'EOF' | tee -a "$out/ceiling.txt"
+import sys
+alone, a, b = (float(open(f).read().split()[-1]) for f in sys.argv[2:])
+print(f"{sys.argv[1]}: one 1-thread run alone {alone:.1f} s, two at once {a:.1f} and {b:.1f} s: "
+      f"the two cores give {2 * alone / max(a, b):.2f}x the work of one")
+EOF
+    rm -f "$dir"/ceiling{0,1,2}.txt
+  fi
 done
 
 # Speedups, from this invocation's runs only: turn k's 1-thread run against its other runs.
