@@ -97,8 +97,8 @@ struct TiledReport {
   // Of those, by runs whose result was dropped (a widened tile's runs before its last).
   uint64_t loaded_discarded = 0;
   uint64_t created = 0;     // created triangles kept
-  // With threads > 1 (TiledOptions::loaded_in_flight): the most loaded triangles of tile runs
-  // fusing at once, and how many runs waited for others to finish first.
+  // The most loaded triangles of tile runs fusing at once (on one thread: max_loaded), and how
+  // many runs waited for others to finish first (TiledOptions::loaded_in_flight).
   uint64_t loaded_in_flight = 0;
   uint64_t waited = 0;
   // The kLargestTiles tiles whose runs loaded the most, most first (ties: Morton order); out
