@@ -67,6 +67,14 @@ Result<std::optional<Vec3>> tileOrigin(const FuseArgs& a) {
   return std::optional<Vec3>(o);
 }
 
+// A non-negative count from an option in units of `unit` (MiB, millions): rounded, and any
+// amount past what 64 bits hold (up to inf) is no bound at all.
+uint64_t countOf(double value, double unit) {
+  const double n = value * unit;
+  if (!(n < 9e18)) return UINT64_MAX;
+  return static_cast<uint64_t>(std::llround(n));
+}
+
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -268,8 +276,8 @@ int runFuse(const FuseArgs& a) {
   to.tile_size = a.tile_size;
   to.halo = a.halo;
   to.threads = a.threads;
-  to.stream_ptx_bytes = static_cast<uint64_t>(a.stream_ptx_mb * 1048576.0);
-  to.loaded_in_flight = static_cast<uint64_t>(std::llround(a.in_flight_m * 1e6));
+  to.stream_ptx_bytes = countOf(a.stream_ptx_mb, 1048576.0);
+  to.loaded_in_flight = countOf(a.in_flight_m, 1e6);
   if (auto origin = tileOrigin(a); origin.isOk())
     to.origin = *origin;
   else
