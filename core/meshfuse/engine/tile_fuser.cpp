@@ -479,12 +479,12 @@ class Neighbourhood {
   std::vector<Chunk> chunks_;
 };
 
-// A loaded face: its number in its scan, and its corners as records of one loaded chunk.
+// A loaded face: its number in its scan, and its corners as records of one loaded chunk (whose
+// tile owns the face).
 struct LoadedFace {
   uint32_t scan, face;
   uint32_t chunk;                  // index into the neighbourhood's chunks
   std::array<uint32_t, 3> corner;  // indices into that chunk's vertices
-  bool owned;                      // by the tile being fused
 };
 
 using HoodChunks = std::vector<Neighbourhood::Chunk>;
@@ -667,10 +667,12 @@ class TileFuser {
     MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, reach, region, out.hold));
     // The chunks' faces whose boxes meet the region: marked first, so that the list (the
     // largest thing a tile allocates before fusing) is allocated once.
+    const HoodChunks& chunks = hood_.chunks();
+    auto owns = [&](const LoadedFace& f) { return chunks[f.chunk].tile == morton; };
     std::vector<uint8_t> meets;
     size_t meeting = 0;
-    for (const auto& [chunk, tile] : hood_.chunks()) {
-      const LoadedChunk& in = *chunk;
+    for (const Neighbourhood::Chunk& chunk : chunks) {
+      const LoadedChunk& in = *chunk.chunk;
       for (const auto& c : in.corners) {
         Aabb box;
         for (uint32_t i : c) box.extend(position(in.vertices[i]));
@@ -683,13 +685,12 @@ class TileFuser {
     out.owned_inputs = 0;
     corners_.clear();
     size_t next_face = 0;
-    const HoodChunks& chunks = hood_.chunks();
     for (uint32_t k = 0; k < chunks.size(); ++k) {
       const LoadedChunk& in = *chunks[k].chunk;
       const bool owned = chunks[k].tile == morton;
       for (size_t f = 0; f < in.face.size(); ++f) {
         if (!meets[next_face++]) continue;
-        faces.push_back({in.scan, in.face[f], k, in.corners[f], owned});
+        faces.push_back({in.scan, in.face[f], k, in.corners[f]});
         out.owned_inputs += owned;
       }
     }
@@ -714,7 +715,7 @@ class TileFuser {
     if (sub.scans.size() < 2) {
       // One scan only: nothing to reduce or merge; every owned face stays.
       for (size_t i = 0; i < faces.size(); ++i)
-        if (faces[i].owned) {
+        if (owns(faces[i])) {
           const LoadedFace& f = faces[i];
           const std::array<VertexRef, 3> v = {refOf(chunks, f.chunk, f.corner[0]),
                                               refOf(chunks, f.chunk, f.corner[1]),
@@ -729,7 +730,7 @@ class TileFuser {
     // From here on only whether a loaded face is owned: the list goes before the fusion.
     const size_t loaded = faces.size();
     std::vector<uint8_t> loaded_owned(loaded);
-    for (size_t i = 0; i < loaded; ++i) loaded_owned[i] = faces[i].owned;
+    for (size_t i = 0; i < loaded; ++i) loaded_owned[i] = owns(faces[i]);
     faces = {};
     // A run's vertex v as loaded, and the tile owning a triangle of the run.
     auto vertexIn = [&](const FusionRun& r, uint32_t v) -> const VertexRef& {
