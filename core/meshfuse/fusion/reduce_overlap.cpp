@@ -167,8 +167,9 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   // other work instead of stalling the tests. A scan ahead of its face's turn is a guess: the
   // face may be deleted by the tests still pending (then its scan is dropped), and a face it
   // met may be settled by them (then it is skipped), so the tests are exactly those of
-  // deciding one face at a time. (A face deleted here keeps its entries in the cells it was
-  // not met in until a query meets it there.)
+  // deciding one face at a time. (A face deleted here loses the entry it was met by, if no prune
+  // has moved it since; its other entries stay until a query meets them, and until then the
+  // queries whose cells hold them scan past them.)
   constexpr size_t kDepth = 3;  // scanned, corners asked for, tested
   std::array<std::vector<BoxGrid::Hit>, kDepth> met;
   std::array<bool, kDepth> scanned{};
@@ -204,6 +205,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       ++r.redundant_pairs_tested;
       if (test.redundant(side, it.id, it.tag)) {
         settle(it.id);
+        grid.removeMet(it);
         r.fate[it.id] = FaceFate::kRedundant;
         ++r.deleted_redundant;
       }

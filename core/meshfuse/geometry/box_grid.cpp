@@ -65,17 +65,25 @@ void BoxGrid::startBuild(const Aabb& all, uint32_t count, double cell_size) {
   mask_ = capacity - 1;
 }
 
-void BoxGrid::layOutCells() {
-  uint32_t total = 0;
+void BoxGrid::layOutCells(bool in_tag_order) {
+  uint32_t total = 0, total_runs = 0;
   for (Cell& c : cells_) {
     if (c.key == ~0ull) continue;
     c.begin = total;
     total += c.end;
     c.end = c.begin;
+    c.run_begin = total_runs;
+    total_runs += c.run_count;
+    c.run_count = 0;  // (counts the runs made while the entries are placed)
   }
   reserveHuge(entries_, total);
   entries_.resize(total);
-  entry_tags_.resize(total);
+  if (in_tag_order) {
+    runs_.resize(total_runs);
+    std::vector<uint32_t>().swap(entry_tags_);
+  } else {
+    entry_tags_.resize(total);
+  }
 }
 
 // Groups each cell's entries by tag (stable, so entries keep item order within a run).
@@ -105,7 +113,7 @@ void BoxGrid::groupRuns() {
         runs_.back().end = k + 1;
     c.run_count = static_cast<uint32_t>(runs_.size()) - c.run_begin;
   }
-  entry_tags_.clear();
+  std::vector<uint32_t>().swap(entry_tags_);
 }
 
 BoxGrid::Near BoxGrid::neighbourhood(const int64_t* c, uint32_t& tag) const {

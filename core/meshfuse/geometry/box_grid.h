@@ -38,6 +38,8 @@ class BoxGrid {
   struct Hit {
     uint32_t id;
     uint32_t tag;
+    // pruneOverlapping only: where the entry it was met by sat (for removeMet).
+    uint32_t run = 0, entry = 0;
   };
 
   // Item i has box boxes[i], tag tags[i] and id ids[i] (or i if ids is empty).
@@ -55,6 +57,10 @@ class BoxGrid {
     Aabb all;
     for (uint32_t i = 0; i < count; ++i) all.extend(box_of(i));
     startBuild(all, count, cell_size);
+    // Items in tag order (faces grouped by scan, as reduce and merge give them) fill each cell
+    // in tag order, so the runs are made as the entries are placed; otherwise the entries are
+    // grouped afterwards (groupRuns), which needs every entry's tag.
+    const bool in_tag_order = std::is_sorted(tags.begin(), tags.begin() + count);
     // Two passes over the cells each box touches: count per cell, then fill (CSR by cell). The
     // box is made again in each pass rather than kept: an array of items would be fresh memory,
     // and first touching it costs more (page faults) than computing the boxes anew.
@@ -63,20 +69,28 @@ class BoxGrid {
       const Item it = item(i);
       forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
         Cell& c = cells_[findOrAddSlot(pack(x, y, z))];
-        ++c.end;
+        if (c.end++ == 0 || c.last_tag != it.tag) ++c.run_count;
+        c.last_tag = it.tag;
         c.addTag(it.tag);
       });
     }
-    layOutCells();
+    layOutCells(in_tag_order);
     for (uint32_t i = 0; i < count; ++i) {
       const Item it = item(i);
       forEachCell(it.lo, it.hi, [&](int64_t x, int64_t y, int64_t z) {
-        const uint32_t k = cells_[findSlot(pack(x, y, z))].end++;
+        Cell& c = cells_[findSlot(pack(x, y, z))];
+        const uint32_t k = c.end++;
         entries_[k] = makeEntry(it, {x, y, z});
-        entry_tags_[k] = it.tag;
+        if (!in_tag_order) {
+          entry_tags_[k] = it.tag;
+        } else if (c.run_count > 0 && runs_[c.run_begin + c.run_count - 1].tag == it.tag) {
+          runs_[c.run_begin + c.run_count - 1].end = k + 1;
+        } else {
+          runs_[c.run_begin + c.run_count++] = {it.tag, k, k + 1};
+        }
       });
     }
-    groupRuns();
+    if (!in_tag_order) groupRuns();
   }
   // Empty, its memory given back (for others to use before the next build).
   void release() {
@@ -92,7 +106,7 @@ class BoxGrid {
   // An empty grid over `bounds` (its origin: bounds.lo), for items added by insert() only.
   void reset(const Aabb& bounds, double cell_size) {
     startBuild(bounds, 0, cell_size);
-    layOutCells();
+    layOutCells(false);
     groupRuns();
   }
   // Cells are computed from the stored (float, relative) boxes, for items and queries alike, so
@@ -147,7 +161,7 @@ class BoxGrid {
           while (true) {
             k = in.next(e, k, end);
             if (k == end) break;
-            if (f(Hit{e[k].id, run.tag})) {
+            if (f(Hit{e[k].id, run.tag, r, k})) {
               ++k;
             } else {
               e[k] = e[--end];
@@ -170,6 +184,14 @@ class BoxGrid {
           if (++batched == kBatch) scan();
         }
     scan();
+  }
+
+  // Removes the entry a pruneOverlapping hit was met by, if it is still where it was (a later
+  // prune may have moved it; then it stays until a query meets it again): for an item no later
+  // query needs.
+  void removeMet(const Hit& h) {
+    Run& run = runs_[h.run];
+    if (h.entry < run.end && entries_[h.entry].id == h.id) entries_[h.entry] = entries_[--run.end];
   }
 
   // True if some cell touching `query` holds an item whose tag differs from `tag` (items pruned
@@ -373,6 +395,7 @@ class BoxGrid {
     uint32_t run_begin = 0, run_count = 0;  // runs in runs_
     uint32_t extra = kEmpty;
     uint32_t near_tag = 0;  // kOneTag: the tag
+    uint32_t last_tag = 0;  // during build: the tag of the last entry counted
 
     void addTag(uint32_t t) {
       if (!tagged) {
@@ -414,7 +437,8 @@ class BoxGrid {
   void rehash(size_t capacity);
   Item makeItem(uint32_t id, const Aabb& box, uint32_t tag) const;
   void startBuild(const Aabb& all, uint32_t count, double cell_size);
-  void layOutCells();
+  // Places each cell's entries (and, if in_tag_order, its runs: one per tag change counted).
+  void layOutCells(bool in_tag_order);
   void groupRuns();
   // fn(x, y, z) for every cell a (stored, relative float) box touches.
   template <typename Fn>

@@ -479,5 +479,106 @@ TEST(BoxGrid, PrunedItemsLoseTheirEntriesAsTheyAreMet) {
   }
 }
 
+// Items given in tag order make their cells' runs as they are placed (no regrouping); the
+// queries answer the same as for the same items in scattered tag order, and as brute force.
+TEST(BoxGrid, ItemsInTagOrderAnswerAsScatteredOnes) {
+  std::mt19937_64 rng(28);
+  for (double cell : {1.0 / 16, 1.0 / 2, 4.0}) {
+    SCOPED_TRACE("cell " + std::to_string(cell));
+    std::vector<Aabb> boxes;
+    std::vector<uint32_t> tags;
+    for (uint32_t i = 0; i < 1500; ++i) {
+      boxes.push_back(latticeBox(rng, {0, 0, 0}, 3.0, 0.4, 8));
+      tags.push_back(static_cast<uint32_t>(rng() % 5));
+    }
+    // The same items in tag order, ids kept.
+    std::vector<uint32_t> order(boxes.size());
+    for (uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](uint32_t a, uint32_t b) { return tags[a] < tags[b]; });
+    std::vector<Aabb> sorted_boxes;
+    std::vector<uint32_t> sorted_tags;
+    for (uint32_t i : order) {
+      sorted_boxes.push_back(boxes[i]);
+      sorted_tags.push_back(tags[i]);
+    }
+    BoxGrid scattered, in_order;
+    scattered.build(boxes, tags, cell);
+    in_order.build(sorted_boxes, sorted_tags, cell, order);
+    EXPECT_EQ(scattered.entryCount(), in_order.entryCount());
+    for (int q = 0; q < 300; ++q) {
+      const Aabb query = latticeBox(rng, {-0.2, -0.2, -0.2}, 3.4, 0.6, 8);
+      const uint32_t skip = static_cast<uint32_t>(rng() % 6);  // 5: no tag skipped
+      std::vector<uint32_t> expected;
+      for (uint32_t i : bruteOverlapping(boxes, query))
+        if (tags[i] != skip) expected.push_back(i);
+      for (BoxGrid* g : {&scattered, &in_order}) {
+        std::vector<uint32_t> got;
+        g->pruneOverlapping(query, skip, [&](BoxGrid::Hit it) {
+          EXPECT_EQ(it.tag, tags[it.id]);
+          got.push_back(it.id);
+          return true;
+        });
+        std::sort(got.begin(), got.end());
+        ASSERT_EQ(got, expected) << "query " << q << (g == &in_order ? " in tag order" : "");
+      }
+    }
+  }
+}
+
+// removeMet takes out the entry a hit came from, unless a prune moved it meanwhile; in one
+// cell per item (a cell larger than the scene), a removed item is never reported again.
+TEST(BoxGrid, RemoveMetTakesOutTheEntryAHitCameFrom) {
+  std::mt19937_64 rng(29);
+  std::vector<Aabb> boxes;
+  std::vector<uint32_t> tags;
+  for (uint32_t i = 0; i < 600; ++i) {
+    boxes.push_back(latticeBox(rng, {0, 0, 0}, 1.0, 0.2, 8));
+    tags.push_back(i < 300 ? 0 : 1);
+  }
+  BoxGrid g;
+  g.build(boxes, tags, 4.0);
+  std::set<uint32_t> removed;
+  size_t stale = 0;
+  for (int q = 0; q < 200; ++q) {
+    const Aabb query = latticeBox(rng, {-0.1, -0.1, -0.1}, 1.1, 0.3, 8);
+    std::vector<BoxGrid::Hit> hits;
+    std::vector<uint32_t> got;
+    g.pruneOverlapping(query, 0, [&](BoxGrid::Hit it) {
+      EXPECT_FALSE(removed.count(it.id)) << "removed item " << it.id << " reported";
+      got.push_back(it.id);
+      // Every other hit is declined (pruned: the entries after it move).
+      if (it.id % 2 == 0) {
+        removed.insert(it.id);
+        return false;
+      }
+      hits.push_back(it);
+      return true;
+    });
+    std::vector<uint32_t> expected;
+    for (uint32_t i : bruteOverlapping(boxes, query))
+      if (tags[i] == 1 && !removed.count(i)) expected.push_back(i);
+    std::vector<uint32_t> kept_got;
+    for (uint32_t id : got)
+      if (id % 2 == 1) kept_got.push_back(id);
+    std::sort(kept_got.begin(), kept_got.end());
+    ASSERT_EQ(kept_got, expected) << "query " << q;
+    // Remove every third kept hit (in reverse order, so earlier positions stay valid).
+    for (auto it = hits.rbegin(); it != hits.rend(); ++it)
+      if (it->id % 3 == 0) {
+        g.removeMet(*it);
+        removed.insert(it->id);
+      }
+    // A hit whose entry a later removal moved is stale: removing it again does nothing.
+    for (const BoxGrid::Hit& h : hits)
+      if (h.id % 3 == 0) {
+        g.removeMet(h);
+        ++stale;
+      }
+  }
+  EXPECT_GT(removed.size(), 100u);
+  EXPECT_GT(stale, 20u);
+}
+
 }  // namespace
 }  // namespace meshfuse
