@@ -3,6 +3,7 @@ add_library(meshfuse_core STATIC
   meshfuse/common/huge_pages.cpp
   meshfuse/mesh/scalar_type.cpp
   meshfuse/mesh/halfedge_mesh.cpp
+  meshfuse/mesh/star_check.cpp
   meshfuse/mesh/fan_repair.cpp
   meshfuse/mesh/mesh_stats.cpp
   meshfuse/geometry/triangle_geometry.cpp

@@ -10,6 +10,7 @@
 #include "meshfuse/geometry/box_grid.h"
 #include "meshfuse/geometry/triangle_geometry.h"
 #include "meshfuse/mesh/halfedge_mesh.h"
+#include "meshfuse/mesh/star_check.h"
 
 namespace meshfuse {
 
@@ -51,6 +52,12 @@ InputRepair repairInputMesh(ScanMesh& scan) {
   // mesh below.
   InputRepair result;
   result.dropped = dropZeroAreaFaces(scan);
+  // Faces that pass the star check are all accepted, in any order: no half-edge mesh needed
+  // (it would take ten times the memory of the check).
+  if (const auto border = manifoldBorderEdges(scan.vertexCount(), scan.triangles)) {
+    result.border_edges = *border;
+    return result;
+  }
   std::vector<uint32_t> order(scan.triangles.size());
   for (uint32_t f = 0; f < order.size(); ++f) order[f] = f;
   std::vector<uint8_t> ok = acceptManifold(scan, order, result.border_edges);

@@ -1,0 +1,33 @@
+// Whether a triangle list is a 2-manifold with consistent winding, decided from each vertex's
+// star, without building a half-edge mesh (a tenth of its memory: 8 bytes a face corner, a
+// bounded number of corners at a time).
+//
+// The star of a vertex v is what its faces say about it: each face (p, v, n) in winding order
+// gives a wedge from p to n. The faces pass if, at every vertex, the wedges name each
+// neighbour at most once as p and at most once as n (no edge twice in one direction: no
+// duplicate face, no face wound against its neighbour, no edge of three faces), and chained
+// (a wedge's n the next one's p) they form one fan: a single open chain, or a single closed
+// one of at least three wedges (two would be a face and its flipped twin). No face may repeat a
+// vertex. A half-edge mesh takes faces that pass whole, in any order (HalfedgeMesh::addFace
+// refuses none of them; tests check it on shuffled orders), with one border edge per open
+// chain. (It may take some that do not pass too, e.g. two fans meeting at a vertex.)
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "meshfuse/mesh/scan_mesh.h"
+
+namespace meshfuse {
+
+// The number of border edges (edges with one face) if `faces` over vertices 0..vertex_count-1
+// pass (see above), nullopt if not. Corners are gathered vertex range by vertex range, at most
+// about chunk_corners (8 bytes each) at a time, in one pass over the faces per range. Every
+// index must be below vertex_count.
+std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
+                                            const std::vector<Triangle>& faces,
+                                            size_t chunk_corners = size_t{1} << 23);
+
+}  // namespace meshfuse
