@@ -9,6 +9,11 @@
 #include <cstring>
 #include <memory>
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 namespace meshfuse {
 namespace {
 
@@ -143,8 +148,18 @@ Result<Header> parseHeader(std::string_view bytes) {
 // Reads values of one element instance either from an ascii line or from binary bytes.
 class ValueSource {
  public:
-  ValueSource(std::string_view data, PlyFormat format, size_t first_line)
-      : data_(data), format_(format), line_(first_line) {}
+  ValueSource(std::string_view data, PlyFormat format, size_t first_line,
+              const std::function<void(size_t)>& consumed)
+      : data_(data), format_(format), line_(first_line), consumed_(consumed) {}
+
+  // Called once per element instance: tells `consumed` (if any), every kConsumedStep bytes,
+  // that the bytes before the cursor are no longer needed.
+  void progress() {
+    if (consumed_ && pos_ - reported_ >= kConsumedStep) {
+      reported_ = pos_;
+      consumed_(pos_);
+    }
+  }
 
   // Ascii: moves to the next non-empty line; false at end of data.
   bool nextLine() {
@@ -325,20 +340,24 @@ class ValueSource {
     }
   }
 
+  static constexpr size_t kConsumedStep = size_t{16} << 20;
   std::string_view data_;
   PlyFormat format_;
   size_t pos_ = 0;
   size_t line_;
   std::string_view cur_;
   size_t tok_ = 0;
+  const std::function<void(size_t)>& consumed_;
+  size_t reported_ = 0;
 };
 
 bool isIndexListName(const std::string& n) { return n == "vertex_indices" || n == "vertex_index"; }
 
 class PlyParser {
  public:
-  PlyParser(const Header& h, std::string_view data, ScanMesh& mesh)
-      : h_(h), src_(data, h.format, h.lines), mesh_(mesh) {}
+  PlyParser(const Header& h, std::string_view data, ScanMesh& mesh,
+            const std::function<void(size_t)>& consumed)
+      : h_(h), src_(data, h.format, h.lines, consumed), mesh_(mesh) {}
 
   Status parse() {
     const ElementDef* vertex = nullptr;
@@ -459,6 +478,7 @@ class PlyParser {
     unsigned char buf[8];
     std::string err;
     for (uint64_t i = 0; i < e.count; ++i) {
+      src_.progress();
       MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
       Vec3& pos = mesh_.positions[i];
       for (size_t k = 0; k < e.properties.size(); ++k) {
@@ -511,6 +531,7 @@ class PlyParser {
     unsigned char buf[8];
     std::string err;
     for (uint64_t i = 0; i < e.count; ++i) {
+      src_.progress();
       MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
       for (const auto& p : e.properties) {
         if (p.is_list) {
@@ -562,6 +583,7 @@ class PlyParser {
     std::vector<unsigned char> values;
     std::string err;
     for (uint64_t i = 0; i < e.count; ++i) {
+      src_.progress();
       MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
       values.clear();
       for (size_t k = 0; k < e.properties.size(); ++k) {
@@ -636,6 +658,7 @@ class PlyParser {
     };
     const bool ascii = !src_.binary() && !isFloating(e.properties[0].type);
     for (uint64_t i = 0; i < e.count; ++i) {
+      src_.progress();
       uint32_t v = 0;
       const int simple =
           ascii ? src_.simpleCellLine(e.properties[0].type, mesh_.positions.size(), v) : -1;
@@ -684,18 +707,83 @@ Result<std::string> readWholeFile(const std::string& path) {
   return data;
 }
 
-Result<ScanMesh> parsePly(std::string_view bytes, const std::string& file) {
+Result<ScanMesh> parsePly(std::string_view bytes, const std::string& file,
+                          const std::function<void(size_t)>& consumed) {
   auto header = parseHeader(bytes);
   if (!header.isOk()) return header.status().withContext(file);
   ScanMesh mesh;
   mesh.file = file;
-  PlyParser parser(*header, bytes.substr(header->data_offset), mesh);
+  const size_t base = header->data_offset;
+  const std::function<void(size_t)> data_consumed =
+      consumed ? std::function<void(size_t)>([&](size_t at) { consumed(base + at); })
+               : std::function<void(size_t)>();
+  PlyParser parser(*header, bytes.substr(base), mesh, data_consumed);
   Status st = parser.parse();
   if (!st.isOk()) return st.withContext(file);
   return mesh;
 }
 
+namespace {
+
+// A file of at least this size is mapped rather than read into memory, and the pages parsed
+// are given back as the parse goes: memory for the parsed scan only, not for its bytes too (a
+// 10 M-triangle binary PLY is 360 MB).
+constexpr size_t kMapAbove = size_t{64} << 20;
+
+// A regular file mapped read-only, or nothing (then it is read whole).
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) return;
+    struct stat st;
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode) ||
+        static_cast<uint64_t>(st.st_size) < kMapAbove)
+      return;
+    size_ = static_cast<size_t>(st.st_size);
+    void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
+    if (p == MAP_FAILED) {
+      size_ = 0;
+      return;
+    }
+    data_ = static_cast<const char*>(p);
+    ::madvise(p, size_, MADV_SEQUENTIAL);
+  }
+  ~MappedFile() {
+    if (data_) ::munmap(const_cast<char*>(data_), size_);
+    if (fd_ >= 0) ::close(fd_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+
+  bool mapped() const { return data_ != nullptr; }
+  std::string_view bytes() const { return {data_, size_}; }
+  // The pages wholly before `offset` leave this process (the page cache keeps them).
+  void release(size_t offset) {
+    const size_t page = static_cast<size_t>(::sysconf(_SC_PAGESIZE));
+    const size_t end = offset / page * page;
+    if (end > released_) {
+      ::madvise(const_cast<char*>(data_) + released_, end - released_, MADV_DONTNEED);
+      released_ = end;
+    }
+  }
+
+ private:
+  int fd_ = -1;
+  const char* data_ = nullptr;
+  size_t size_ = 0, released_ = 0;
+};
+
+}  // namespace
+
 Result<ScanMesh> readPly(const std::string& path) {
+  {
+    // (A file truncated by another process while it is mapped would end the run with SIGBUS;
+    // the scans a fusion reads are not being written.)
+    MappedFile mapped(path);
+    if (mapped.mapped())
+      return parsePly(mapped.bytes(), path, [&](size_t at) { mapped.release(at); });
+  }
   auto data = readWholeFile(path);
   if (!data.isOk()) return data.status();
   return parsePly(*data, path);

@@ -7,6 +7,7 @@
 // truncated data, counts that do not match, indices out of range, NaN or infinite coordinates.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -15,10 +16,13 @@
 
 namespace meshfuse {
 
-// Reads the whole file. `file` is used for messages and stored in ScanMesh::file.
+// Reads the file (a large one mapped, its pages given back as they are parsed). `path` is used
+// for messages and stored in ScanMesh::file.
 Result<ScanMesh> readPly(const std::string& path);
-// Parses PLY bytes already in memory; `file` only names them in messages.
-Result<ScanMesh> parsePly(std::string_view bytes, const std::string& file);
+// Parses PLY bytes; `file` only names them in messages. consumed(offset), if given, is told
+// now and then that the bytes before `offset` are no longer read.
+Result<ScanMesh> parsePly(std::string_view bytes, const std::string& file,
+                          const std::function<void(size_t)>& consumed = {});
 
 // Reads a file into memory with a clear error if it cannot be read.
 Result<std::string> readWholeFile(const std::string& path);

@@ -6,8 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cfloat>
 #include <climits>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -709,6 +712,67 @@ TEST(PlyReader, MissingFileIsNotFoundAndNamed) {
   EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
   EXPECT_NE(r.status().message().find("no_such_scan.ply: cannot open"), std::string::npos)
       << r.status().message();
+}
+
+// A file of 64 MiB or more is mapped and its parsed pages given back as the parse goes; it
+// reads exactly as the same bytes read whole, and a truncated one fails the same way.
+TEST(PlyReader, LargeFilesReadAsWhenReadWhole) {
+  constexpr uint32_t kVertices = 3'000'000, kFaces = 20'000;  // 72 MB of doubles
+  std::string bytes =
+      "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(kVertices) +
+      "\nproperty double x\nproperty double y\nproperty double z\n"
+      "element face " +
+      std::to_string(kFaces) + "\nproperty list uchar uint vertex_indices\nend_header\n";
+  // The vertices' bytes laid out directly (little endian by shifting; BodyWriter is slower).
+  const size_t header = bytes.size();
+  bytes.resize(header + size_t{kVertices} * 24);
+  char* out = bytes.data() + header;
+  for (uint32_t v = 0; v < kVertices; ++v)
+    for (const double x : {v * 0.001, std::sin(v * 1e-3), static_cast<double>(v % 977) / 7}) {
+      const uint64_t bits = std::bit_cast<uint64_t>(x);
+      for (int i = 0; i < 8; ++i) *out++ = static_cast<char>((bits >> (8 * i)) & 0xff);
+    }
+  BodyWriter body(Encoding::kLittle);
+  for (uint32_t f = 0; f < kFaces; ++f)
+    body.put(uint8_t{3}).put(f * 150).put(f * 150 + 1).put(f * 150 + 2);
+  bytes += body.str();
+  ASSERT_GE(bytes.size(), size_t{64} << 20);
+  const std::string dir = testing::scratchDir();
+  auto write = [&](const std::string& name, std::string_view b) {
+    const std::string path = dir + "/" + name;
+    FILE* f = std::fopen(path.c_str(), "wb");
+    EXPECT_NE(f, nullptr);
+    EXPECT_EQ(std::fwrite(b.data(), 1, b.size(), f), b.size());
+    std::fclose(f);
+    return path;
+  };
+  const std::string path = write("large.ply", bytes);
+  auto mapped = readPly(path);
+  ASSERT_TRUE(mapped.isOk()) << mapped.status().message();
+  const ScanMesh whole = mustParse(bytes, path);
+  EXPECT_EQ(mapped->file, path);
+  ASSERT_EQ(mapped->positions.size(), kVertices);
+  EXPECT_EQ(
+      0, std::memcmp(mapped->positions.data(), whole.positions.data(), kVertices * sizeof(Vec3)));
+  EXPECT_EQ(mapped->triangles, whole.triangles);
+  EXPECT_EQ(mapped->triangles.size(), kFaces);
+  // What the parse reports as consumed: increasing, within the bytes, every 16 MiB or so.
+  std::vector<size_t> consumed;
+  auto again = parsePly(bytes, "mem.ply", [&](size_t at) { consumed.push_back(at); });
+  ASSERT_TRUE(again.isOk());
+  EXPECT_EQ(again->triangles, whole.triangles);
+  ASSERT_GE(consumed.size(), 4u);
+  EXPECT_TRUE(std::is_sorted(consumed.begin(), consumed.end()));
+  EXPECT_LE(consumed.back(), bytes.size());
+  // Truncated: the same message as for the bytes in memory, naming the file.
+  const std::string cut = write("cut.ply", std::string_view(bytes).substr(0, bytes.size() - 7));
+  auto bad = readPly(cut);
+  ASSERT_FALSE(bad.isOk());
+  auto bad_whole = parsePly(std::string_view(bytes).substr(0, bytes.size() - 7), cut);
+  ASSERT_FALSE(bad_whole.isOk());
+  EXPECT_EQ(bad.status().message(), bad_whole.status().message());
+  EXPECT_NE(bad.status().message().find("cut.ply"), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 // ---- the Stanford data ---------------------------------------------------------------------
