@@ -578,6 +578,8 @@ class PlyParser {
       if (e.properties[k].is_list) continue;
       column[k] = static_cast<int>(mesh_.face_attributes.size());
       mesh_.face_attributes.push_back({e.properties[k].name, e.properties[k].type, {}});
+      // (A triangle a face; polygons fan into more and grow the column.)
+      mesh_.face_attributes.back().bytes.reserve(e.count * scalarSize(e.properties[k].type));
     }
     unsigned char buf[8];
     std::vector<unsigned char> values;
