@@ -44,6 +44,7 @@ struct FuseArgs {
   std::string store_compression = "lz4";
   double store_above_gb = 0.5;
   double stream_ptx_mb = 256;
+  double stream_ply_mb = 256;
   double in_flight_m = 6;
 };
 
@@ -156,6 +157,14 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
     if (!isPtxPath(files.files[i])) return std::nullopt;
     return StreamedPtxInput{files.files[i], files.load.grid};
   };
+  // PLY meshes: large ones are spilled and bucketed window by window (stream_mesh_bytes).
+  in.mesh = [&](size_t i) -> std::optional<StreamedMeshInput> {
+    const std::string& path = files.files[i];
+    if (isPtxPath(path) || !plyIsPlainMesh(path)) return std::nullopt;
+    return StreamedMeshInput{path, [&files, path](const PlyMeshSink& sink) {
+                               return streamScan(path, files.load, sink);
+                             }};
+  };
   StoredOutput out;
   out.path = a.output;
   out.tiles_dir = a.tiles_dir;
@@ -233,6 +242,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
                 {"files_ingested", report.files_ingested},
                 {"files_resumed", report.files_resumed},
                 {"files_streamed", report.files_streamed},
+                {"meshes_streamed", report.meshes_streamed},
                 {"tiles_fused", report.tiles_fused},
                 {"tiles_resumed", report.tiles_resumed},
                 {"memory_releases", report.memory_releases}};
@@ -277,6 +287,7 @@ int runFuse(const FuseArgs& a) {
   to.halo = a.halo;
   to.threads = a.threads;
   to.stream_ptx_bytes = countOf(a.stream_ptx_mb, 1048576.0);
+  to.stream_mesh_bytes = countOf(a.stream_ply_mb, 1048576.0);
   to.loaded_in_flight = countOf(a.in_flight_m, 1e6);
   if (auto origin = tileOrigin(a); origin.isOk())
     to.origin = *origin;
@@ -586,6 +597,14 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "MiB; out of core, a PTX file at least this large is triangulated band by "
                   "band from a spill file in the store instead of whole in memory (the same "
                   "triangles; memory a few bands' whatever the scan's size); 0: every PTX file")
+      ->capture_default_str()
+      ->check(kNonNegative);
+  cmd->add_option("--stream-ply", args->stream_ply_mb,
+                  "MiB; out of core, a PLY mesh file at least this large is spilled into the "
+                  "store folder and bucketed window by window instead of loaded whole (the same "
+                  "result; 12 bytes a vertex instead of some 80 a triangle); a mesh whose vertex "
+                  "stars are not all single fans is still loaded whole to be repaired; 0: every "
+                  "PLY mesh")
       ->capture_default_str()
       ->check(kNonNegative);
   cmd->add_option("--tiles-dir", args->tiles_dir,

@@ -50,6 +50,7 @@ find_package(TBB CONFIG REQUIRED)
 add_library(meshfuse_engine STATIC
   meshfuse/engine/tile_fuser.cpp
   meshfuse/engine/stored_fusion.cpp
+  meshfuse/engine/streamed_mesh.cpp
   meshfuse/engine/tiled_fusion.cpp
 )
 target_include_directories(meshfuse_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

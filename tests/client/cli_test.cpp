@@ -39,10 +39,28 @@ TEST(Cli, HelpListsEveryOption) {
 
   const CommandResult fuse = runMeshfuse({"fuse", "--help"});
   EXPECT_EQ(fuse.exit_code, 0) << fuse.err;
-  for (const char* option :
-       {"--output", "--conf", "--min-gap", "--max-gap", "--preset", "--weights", "--reduce-rule",
-        "--stats-json", "--ascii", "--quiet", "--tile-size", "--tile-origin", "--halo", "--threads",
-        "--store", "--store-above", "--store-compression", "--tiles-dir"})
+  for (const char* option : {"--output",
+                             "--conf",
+                             "--min-gap",
+                             "--max-gap",
+                             "--preset",
+                             "--weights",
+                             "--reduce-rule",
+                             "--stats-json",
+                             "--ascii",
+                             "--quiet",
+                             "--tile-size",
+                             "--tile-origin",
+                             "--halo",
+                             "--threads",
+                             "--store",
+                             "--store-above",
+                             "--store-compression",
+                             "--tiles-dir",
+                             "--stream-ptx",
+                             "--stream-ply",
+                             "--in-flight",
+                             "--quality-rings"})
     EXPECT_NE(fuse.out.find(option), std::string::npos) << option << " missing from\n" << fuse.out;
   EXPECT_TRUE(fuse.err.empty()) << fuse.err;
 
@@ -64,6 +82,14 @@ TEST(Cli, EveryBadInputFailsWithOneLineNamingIt) {
     // The bad file first, and after a good one (so it fails after a successful read).
     expectOneLineFailure({"fuse", "-o", out, bad, gridA()}, 2, {name}, dir);
     expectOneLineFailure({"fuse", "-o", out, gridA(), bad}, 2, {name}, dir);
+    // Out of core, every PLY mesh streamed: the same failure, and the store (kept to resume)
+    // holds no spill.
+    const std::string store = dir + "/store";
+    expectOneLineFailure({"fuse", "-o", out, "--store", store, "--stream-ply", "0", gridA(), bad},
+                         2, {name}, dir, {"store"});
+    EXPECT_FALSE(fs::exists(store + "/mesh-vertices.bin"));
+    EXPECT_FALSE(fs::exists(store + "/mesh-faces.bin"));
+    fs::remove_all(store);
   }
   EXPECT_GE(files, 24u);
 }
@@ -372,6 +398,16 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
       dir, "shifted", false, {"--tile-size", "0.005", "--tile-origin", "0.001,-2,0.0037"});
   EXPECT_EQ(provenanceFaces(shifted.mesh), provenanceFaces(whole.mesh));
   EXPECT_EQ(shifted.stats["tiles"]["origin"], nlohmann::json::parse("[0.001, -2, 0.0037]"));
+  // Out of core, the grids streamed or loaded whole: the same bytes.
+  const RunOutput stored =
+      runOnGrids(dir, "stored", false, {"--tile-size", "0.005", "--store", dir + "/store_whole"});
+  const RunOutput streamed =
+      runOnGrids(dir, "streamed", false,
+                 {"--tile-size", "0.005", "--store", dir + "/store_streamed", "--stream-ply", "0"});
+  EXPECT_EQ(provenanceFaces(stored.mesh), provenanceFaces(whole.mesh));
+  EXPECT_EQ(stored.stats["store"]["meshes_streamed"], 0);
+  EXPECT_EQ(streamed.stats["store"]["meshes_streamed"], 2);
+  EXPECT_TRUE(slurp(dir + "/streamed.ply") == slurp(dir + "/stored.ply"));
 }
 
 TEST(Cli, AsciiOutputIsTheSameMesh) {

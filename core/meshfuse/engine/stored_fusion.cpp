@@ -307,6 +307,16 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     if (ec || bytes < tiled.stream_ptx_bytes) return std::nullopt;
     return p;
   };
+  // A mesh file large enough to stream, or nullopt.
+  auto streamedMesh = [&](size_t i) -> std::optional<StreamedMeshInput> {
+    if (!inputs.mesh) return std::nullopt;
+    auto m = inputs.mesh(i);
+    if (!m) return std::nullopt;
+    std::error_code ec;
+    const uint64_t bytes = std::filesystem::file_size(m->path, ec);
+    if (ec || bytes < tiled.stream_mesh_bytes) return std::nullopt;
+    return m;
+  };
   auto chooseTilingFrom = [&](const std::vector<ScanMesh>& sample, double weight) -> Status {
     // From the first file: other files are taken to cover about the same ground.
     const engine::Tiling t = engine::chooseTiling(sample, options, tiled, weight);
@@ -386,6 +396,28 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     }
     return no_triangles;
   };
+  // A mesh file streamed: false if its stars do not all form one fan (nothing was stored then:
+  // it is loaded whole and repaired instead).
+  auto streamMeshFile = [&](size_t i, const StreamedMeshInput& mesh, TileStore::IngestBatch& batch,
+                            double& reach, std::vector<ScanInfo>& infos) -> Result<bool> {
+    engine::MeshStreamSink sink;
+    if (!have_tiling)
+      sink.sampled = [&](const ScanMesh& sample, double weight) {
+        return chooseTilingFrom({sample}, weight * static_cast<double>(inputs.files - i));
+      };
+    sink.emit = addInput(batch, reach);
+    sink.window_done = [&] {
+      releaseIfAbove();
+      if (!tell(state)) return Status::cancelled("cancelled during ingest");
+      return Status::ok();
+    };
+    auto r = engine::ingestStreamedMesh(mesh.read, store_dir, static_cast<uint32_t>(c.scans.size()),
+                                        c.lattice, sink, kIngestChunkFaces, parallel);
+    if (!r.isOk()) return r.status();
+    if (!r->manifold) return false;
+    infos.push_back(std::move(r->info));
+    return true;
+  };
   // With more than one thread, the next file to ingest is loaded on a second thread while
   // this one is bucketed, if this one is small (TiledOptions::load_ahead_triangles): two files
   // in memory at a time instead of one.
@@ -409,16 +441,24 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       double reach = 0;
       std::vector<ScanInfo> infos;
       auto batch = store.ingest();
+      bool stored = false;
       if (auto ptx = streamed(i)) {
         MESHFUSE_RETURN_IF_ERROR(streamFile(i, *ptx, batch, reach, infos));
         ++report.files_streamed;
-      } else {
+        stored = true;
+      } else if (auto mesh = streamedMesh(i)) {
+        auto streamed_mesh = streamMeshFile(i, *mesh, batch, reach, infos);
+        if (!streamed_mesh.isOk()) return streamed_mesh.status();
+        stored = *streamed_mesh;
+        report.meshes_streamed += stored;
+      }
+      if (!stored) {
         LoadedFile file = ahead_file == i ? ahead.get() : loadFile(i);
         if (!file.status.isOk()) return file.status;
         uint64_t triangles = 0;
         for (const ScanMesh& scan : file.scans) triangles += scan.triangles.size();
         if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles &&
-            !streamed(i + 1)) {
+            !streamed(i + 1) && !streamedMesh(i + 1)) {
           auto next = store.meta(ingestedKey(i + 1));
           if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
           if (!next.isOk()) {

@@ -19,6 +19,7 @@
 
 #include "meshfuse/common/parallel_for.h"
 #include "meshfuse/common/status.h"
+#include "meshfuse/engine/streamed_mesh.h"
 #include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/fused_ply_writer.h"
@@ -31,6 +32,11 @@ namespace meshfuse {
 struct StreamedPtxInput {
   std::string path;  // as loadScans is given it (scans are named after it)
   RangeGridOptions grid;
+};
+
+struct StreamedMeshInput {
+  std::string path;
+  engine::MeshReader read;
 };
 
 struct StoredInputs {
@@ -49,6 +55,12 @@ struct StoredInputs {
   // spilled into the store and triangulated band by band (triangulateRangeGridStream): the same
   // triangles, in a few bands' memory however large the scan.
   std::function<std::optional<StreamedPtxInput>(size_t file)> ptx;
+  // Optional: for a mesh file that can be read block by block (a PLY with faces and no range
+  // grid), its path and a reader of it (streamScan with the file's load options); nullopt: not
+  // such a file. One of at least TiledOptions::stream_mesh_bytes is then not load()ed whole but
+  // spilled and bucketed window by window (engine::ingestStreamedMesh), to the same tile
+  // inputs; one whose vertex stars do not all form one fan is then loaded whole after all.
+  std::function<std::optional<StreamedMeshInput>(size_t file)> mesh;
 };
 
 struct StoredOutput {
@@ -63,6 +75,7 @@ struct StoredReport {
   std::vector<InputReport> inputs;  // per scan: vertices, triangles, repaired_dropped, kept, deleted
   uint64_t files_ingested = 0, files_resumed = 0;  // this call / found in the store
   uint64_t files_streamed = 0;  // of files_ingested: PTX files triangulated band by band
+  uint64_t meshes_streamed = 0;  // of files_ingested: mesh files bucketed window by window
   uint64_t tiles_fused = 0, tiles_resumed = 0;
   uint64_t input_triangles = 0;
   uint64_t output_vertices = 0, output_faces = 0, tile_files = 0;

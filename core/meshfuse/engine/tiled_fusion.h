@@ -51,6 +51,10 @@ struct TiledOptions {
   // Out of core: a PTX input file of at least this many bytes is triangulated band by band
   // from a spill file in the store (StoredInputs::ptx), not loaded whole.
   uint64_t stream_ptx_bytes = uint64_t{256} << 20;
+  // Out of core: a mesh input file (a PLY with faces) of at least this many bytes is spilled
+  // and bucketed window by window (StoredInputs::mesh), not loaded whole: 12 bytes a vertex
+  // instead of some 80 bytes a triangle.
+  uint64_t stream_mesh_bytes = uint64_t{256} << 20;
   // With threads > 1: the tiles fusing at once hold at most this many loaded triangles (core +
   // halo) between them; a tile over it runs by itself (engine::LoadGate). A tile's working set
   // grows with what it loads, some 270 bytes a triangle, and tiles near a scanner load up to

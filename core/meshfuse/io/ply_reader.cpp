@@ -1,6 +1,7 @@
 #include "meshfuse/io/ply_reader.h"
 #include "meshfuse/common/huge_pages.h"
 
+#include <algorithm>
 #include <bit>
 #include <cctype>
 #include <charconv>
@@ -355,9 +356,13 @@ bool isIndexListName(const std::string& n) { return n == "vertex_indices" || n =
 
 class PlyParser {
  public:
+  // With a sink, vertices and triangles go to it block by block instead of into `mesh`
+  // (which then holds one block at a time), and face properties other than the index list
+  // are skipped.
   PlyParser(const Header& h, std::string_view data, ScanMesh& mesh,
-            const std::function<void(size_t)>& consumed)
-      : h_(h), src_(data, h.format, h.lines, consumed), mesh_(mesh) {}
+            const std::function<void(size_t)>& consumed, const PlyMeshSink* sink = nullptr,
+            uint32_t block = 0)
+      : h_(h), src_(data, h.format, h.lines, consumed), mesh_(mesh), sink_(sink), block_(block) {}
 
   Status parse() {
     const ElementDef* vertex = nullptr;
@@ -375,6 +380,8 @@ class PlyParser {
     }
     if (!vertex) return Status::invalid("no vertex element");
     if (vertex->count >= kNoIndex) return Status::invalid("too many vertices");
+    if (sink_ && seen_grid) return Status::invalid("a range_grid is not read block by block");
+    vertex_count_ = static_cast<uint32_t>(vertex->count);
     MESHFUSE_RETURN_IF_ERROR(setUpVertexColumns(*vertex));
     bool seen_vertex = false;
     for (const auto& e : h_.elements) {
@@ -462,25 +469,55 @@ class PlyParser {
       AttributeColumn col;
       col.name = p.name;
       col.type = p.type;
-      col.bytes.resize(e.count * scalarSize(p.type));
+      col.bytes.resize(rows(e) * scalarSize(p.type));
       column_of_.push_back(static_cast<int>(mesh_.attributes.size()));
       mesh_.attributes.push_back(std::move(col));
     }
     for (int a = 0; a < 3; ++a)
       if (axis_column_[a] < 0)
         return headerError(e, std::string("vertex element has no property ") + "xyz"[a]);
-    reserveHuge(mesh_.positions, e.count);
-    mesh_.positions.resize(e.count);
+    reserveHuge(mesh_.positions, rows(e));
+    mesh_.positions.resize(rows(e));
+    if (sink_ && sink_->begin) {
+      ScanMesh columns;
+      columns.file = mesh_.file;
+      columns.position_type = mesh_.position_type;
+      for (const AttributeColumn& a : mesh_.attributes)
+        columns.attributes.push_back({a.name, a.type, {}});
+      MESHFUSE_RETURN_IF_ERROR(sink_->begin(columns, vertex_count_));
+    }
     return Status::ok();
+  }
+
+  // Rows of the vertex columns: every vertex, or a block of them with a sink.
+  size_t rows(const ElementDef& e) const {
+    return sink_ ? static_cast<size_t>(std::min<uint64_t>(e.count, block_)) : e.count;
+  }
+
+  // With a sink: hands it vertices [first, first + n) held in rows 0..n-1 (n < the rows only
+  // for the last block, which is then cut to n).
+  Status flushVertices(uint64_t first, size_t n) {
+    if (n < mesh_.positions.size()) {
+      mesh_.positions.resize(n);
+      for (AttributeColumn& a : mesh_.attributes) a.bytes.resize(n * scalarSize(a.type));
+    }
+    return sink_->vertices ? sink_->vertices(static_cast<uint32_t>(first), mesh_) : Status::ok();
+  }
+  Status flushTriangles() {
+    Status st = sink_->triangles ? sink_->triangles(mesh_.triangles) : Status::ok();
+    mesh_.triangles.clear();
+    return st;
   }
 
   Status readVertices(const ElementDef& e) {
     unsigned char buf[8];
     std::string err;
+    const uint64_t per_block = rows(e);
     for (uint64_t i = 0; i < e.count; ++i) {
       src_.progress();
       MESHFUSE_RETURN_IF_ERROR(startInstance(e, i));
-      Vec3& pos = mesh_.positions[i];
+      const uint64_t row = sink_ ? i % per_block : i;
+      Vec3& pos = mesh_.positions[row];
       for (size_t k = 0; k < e.properties.size(); ++k) {
         const auto& p = e.properties[k];
         if (p.is_list) {
@@ -490,7 +527,7 @@ class PlyParser {
         if (!src_.read(p.type, buf, err)) return where(e, i, err);
         if (column_of_[k] >= 0) {
           auto& col = mesh_.attributes[column_of_[k]];
-          std::memcpy(col.bytes.data() + i * scalarSize(p.type), buf, scalarSize(p.type));
+          std::memcpy(col.bytes.data() + row * scalarSize(p.type), buf, scalarSize(p.type));
         } else {
           const int axis = static_cast<int>(k) == axis_column_[0]   ? 0
                            : static_cast<int>(k) == axis_column_[1] ? 1
@@ -505,6 +542,8 @@ class PlyParser {
         }
       }
       MESHFUSE_RETURN_IF_ERROR(endInstance(e, i));
+      if (sink_ && (row + 1 == per_block || i + 1 == e.count))
+        MESHFUSE_RETURN_IF_ERROR(flushVertices(i - row, static_cast<size_t>(row + 1)));
     }
     return Status::ok();
   }
@@ -555,10 +594,10 @@ class PlyParser {
     for (int64_t k = 0; k < n; ++k) {
       int64_t v;
       if (!src_.readInteger(p.type, v, err)) return where(e, i, err);
-      if (v < 0 || v >= static_cast<int64_t>(mesh_.positions.size()))
+      if (v < 0 || v >= static_cast<int64_t>(vertex_count_))
         return where(e, i,
                      "vertex index " + std::to_string(v) + " out of range (" +
-                         std::to_string(mesh_.positions.size()) + " vertices)");
+                         std::to_string(vertex_count_) + " vertices)");
       poly_.push_back(static_cast<uint32_t>(v));
     }
     return Status::ok();
@@ -571,11 +610,14 @@ class PlyParser {
         list = static_cast<int>(k);
     if (list < 0) return headerError(e, "face element has no vertex_indices list");
     if (!seen_vertex) return headerError(e, "face element comes before the vertex element");
-    reserveHuge(mesh_.triangles, mesh_.triangles.size() + e.count);
-    // Scalar face properties become face attribute columns.
+    if (sink_)
+      mesh_.triangles.reserve(size_t{block_} + 256);
+    else
+      reserveHuge(mesh_.triangles, mesh_.triangles.size() + e.count);
+    // Scalar face properties become face attribute columns (not with a sink).
     std::vector<int> column(e.properties.size(), -1);
     for (size_t k = 0; k < e.properties.size(); ++k) {
-      if (e.properties[k].is_list) continue;
+      if (e.properties[k].is_list || sink_) continue;
       column[k] = static_cast<int>(mesh_.face_attributes.size());
       mesh_.face_attributes.push_back({e.properties[k].name, e.properties[k].type, {}});
       // (A triangle a face; polygons fan into more and grow the column.)
@@ -601,6 +643,10 @@ class PlyParser {
       }
       MESHFUSE_RETURN_IF_ERROR(endInstance(e, i));
       const size_t added = addPolygon();
+      if (sink_) {
+        if (mesh_.triangles.size() >= block_) MESHFUSE_RETURN_IF_ERROR(flushTriangles());
+        continue;
+      }
       for (size_t k = 0, off = 0; k < e.properties.size(); ++k) {
         if (column[k] < 0) continue;
         auto& col = mesh_.face_attributes[column[k]];
@@ -610,6 +656,7 @@ class PlyParser {
         off += n;
       }
     }
+    if (sink_ && !mesh_.triangles.empty()) MESHFUSE_RETURN_IF_ERROR(flushTriangles());
     return Status::ok();
   }
 
@@ -682,6 +729,9 @@ class PlyParser {
   const Header& h_;
   ValueSource src_;
   ScanMesh& mesh_;
+  const PlyMeshSink* sink_ = nullptr;
+  uint32_t block_ = 0;
+  uint32_t vertex_count_ = 0;
   int axis_column_[3] = {-1, -1, -1};
   std::vector<int> column_of_;  // per vertex property: attribute index, or -1
   std::vector<uint32_t> poly_;
@@ -735,12 +785,12 @@ constexpr size_t kMapAbove = size_t{64} << 20;
 // A regular file mapped read-only, or nothing (then it is read whole).
 class MappedFile {
  public:
-  explicit MappedFile(const std::string& path) {
+  explicit MappedFile(const std::string& path, size_t map_above = kMapAbove) {
     fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd_ < 0) return;
     struct stat st;
-    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode) ||
-        static_cast<uint64_t>(st.st_size) < kMapAbove)
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size == 0 ||
+        static_cast<uint64_t>(st.st_size) < map_above)
       return;
     size_ = static_cast<size_t>(st.st_size);
     void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
@@ -789,6 +839,57 @@ Result<ScanMesh> readPly(const std::string& path) {
   auto data = readWholeFile(path);
   if (!data.isOk()) return data.status();
   return parsePly(*data, path);
+}
+
+bool plyIsPlainMesh(const std::string& path) {
+  std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) return false;
+  // The header, up to end_header (headers are short; one of over 1 MiB is not taken).
+  std::string head;
+  char buf[1 << 14];
+  while (head.size() < (size_t{1} << 20) && head.find("end_header") == std::string::npos) {
+    const size_t n = std::fread(buf, 1, sizeof buf, f.get());
+    if (n == 0) break;
+    head.append(buf, n);
+  }
+  const size_t end = head.find("end_header");
+  if (end == std::string::npos) return false;
+  const size_t eol = head.find('\n', end);
+  auto h = parseHeader(
+      std::string_view(head).substr(0, eol == std::string::npos ? head.size() : eol + 1));
+  if (!h.isOk()) return false;
+  bool faces = false;
+  for (const ElementDef& e : h->elements) {
+    if (e.name == "range_grid") return false;
+    faces |= e.name == "face";
+  }
+  return faces;
+}
+
+Result<uint64_t> streamPly(const std::string& path, const PlyMeshSink& sink, uint32_t block) {
+  auto run = [&](std::string_view bytes,
+                 const std::function<void(size_t)>& consumed) -> Result<uint64_t> {
+    auto header = parseHeader(bytes);
+    if (!header.isOk()) return header.status().withContext(path);
+    ScanMesh mesh;
+    mesh.file = path;
+    const size_t base = header->data_offset;
+    const std::function<void(size_t)> data_consumed =
+        consumed ? std::function<void(size_t)>([&](size_t at) { consumed(base + at); })
+                 : std::function<void(size_t)>();
+    PlyParser parser(*header, bytes.substr(base), mesh, data_consumed, &sink,
+                     std::max<uint32_t>(block, 1));
+    Status st = parser.parse();
+    if (!st.isOk()) return st.withContext(path);
+    return mesh.dropped_degenerate_faces;
+  };
+  {
+    MappedFile mapped(path, 0);
+    if (mapped.mapped()) return run(mapped.bytes(), [&](size_t at) { mapped.release(at); });
+  }
+  auto data = readWholeFile(path);
+  if (!data.isOk()) return data.status();
+  return run(*data, {});
 }
 
 }  // namespace meshfuse

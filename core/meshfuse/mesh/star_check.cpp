@@ -51,14 +51,18 @@ int64_t openChains(const Wedge* w, size_t count, std::vector<uint8_t>& has_pred)
 
 }  // namespace
 
-std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
-                                            const std::vector<Triangle>& faces,
+std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlocks& faces,
                                             size_t chunk_corners) {
   std::vector<uint32_t> degree(vertex_count, 0);
-  for (const Triangle& t : faces) {
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) return std::nullopt;
-    for (uint32_t v : t) ++degree[v];
-  }
+  bool repeats = false;
+  faces([&](const Triangle* block, size_t count) {
+    for (size_t f = 0; f < count; ++f) {
+      const Triangle& t = block[f];
+      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) repeats = true;
+      for (uint32_t v : t) ++degree[v];
+    }
+  });
+  if (repeats) return std::nullopt;
   uint64_t border = 0;
   std::vector<Wedge> wedges;
   std::vector<uint32_t> at;  // per vertex of the range: where its next wedge goes
@@ -73,9 +77,13 @@ std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
     at.assign(v1 - v0 + 1, 0);
     for (uint32_t v = v0; v < v1; ++v) at[v - v0 + 1] = at[v - v0] + degree[v];
     wedges.resize(corners);
-    for (const Triangle& t : faces)
-      for (int k = 0; k < 3; ++k)
-        if (t[k] >= v0 && t[k] < v1) wedges[at[t[k] - v0]++] = {t[(k + 2) % 3], t[(k + 1) % 3]};
+    faces([&](const Triangle* block, size_t count) {
+      for (size_t f = 0; f < count; ++f) {
+        const Triangle& t = block[f];
+        for (int k = 0; k < 3; ++k)
+          if (t[k] >= v0 && t[k] < v1) wedges[at[t[k] - v0]++] = {t[(k + 2) % 3], t[(k + 1) % 3]};
+      }
+    });
     // (at[v - v0] is now where v + 1's wedges begin.)
     size_t begin = 0;
     for (uint32_t v = v0; v < v1; ++v) {
@@ -90,6 +98,17 @@ std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
     v0 = v1;
   }
   return border;
+}
+
+std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
+                                            const std::vector<Triangle>& faces,
+                                            size_t chunk_corners) {
+  return manifoldBorderEdges(
+      vertex_count,
+      [&faces](const std::function<void(const Triangle*, size_t)>& visit) {
+        visit(faces.data(), faces.size());
+      },
+      chunk_corners);
 }
 
 }  // namespace meshfuse

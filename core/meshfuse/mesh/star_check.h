@@ -15,6 +15,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -28,6 +29,12 @@ namespace meshfuse {
 // index must be below vertex_count.
 std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
                                             const std::vector<Triangle>& faces,
+                                            size_t chunk_corners = size_t{1} << 23);
+
+// The same over faces given block by block: faces(visit) calls visit(first, count) on every
+// block, in order, once per call (a full pass; it is called once, then once per vertex range).
+using FaceBlocks = std::function<void(const std::function<void(const Triangle*, size_t)>& visit)>;
+std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlocks& faces,
                                             size_t chunk_corners = size_t{1} << 23);
 
 }  // namespace meshfuse

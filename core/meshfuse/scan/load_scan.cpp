@@ -10,17 +10,27 @@
 
 namespace meshfuse {
 
+namespace {
+
+// The file's .conf entry (nullptr without a .conf); fails for a file the .conf does not list.
+Result<const ConfEntry*> registrationOf(const std::string& path, const LoadOptions& options) {
+  if (!options.registration) return static_cast<const ConfEntry*>(nullptr);
+  const ConfEntry* entry = options.registration->find(path);
+  if (!entry)
+    return Status::invalid(path + ": not listed in " + options.registration->conf_path +
+                           " (every input needs a 'bmesh' line there)");
+  return entry;
+}
+
+}  // namespace
+
 Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options, LoadReport* report) {
   LoadReport local;
   LoadReport& rep = report ? *report : local;
   auto t0 = std::chrono::steady_clock::now();
-  const ConfEntry* entry = nullptr;
-  if (options.registration) {
-    entry = options.registration->find(path);
-    if (!entry)
-      return Status::invalid(path + ": not listed in " + options.registration->conf_path +
-                             " (every input needs a 'bmesh' line there)");
-  }
+  auto registered = registrationOf(path, options);
+  if (!registered.isOk()) return registered.status();
+  const ConfEntry* entry = *registered;
   auto read = readPly(path);
   if (!read.isOk()) return read.status();
   ScanMesh scan = std::move(read).value();
@@ -44,6 +54,31 @@ Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options, L
                                              : ": no triangles (no faces and no range_grid)"));
   scan.grid.reset();  // triangulated: nothing reads it again (memory for the next scan)
   return scan;
+}
+
+Result<uint64_t> streamScan(const std::string& path, const LoadOptions& options,
+                            const PlyMeshSink& sink) {
+  auto registered = registrationOf(path, options);
+  if (!registered.isOk()) return registered.status();
+  const ConfEntry* entry = *registered;
+  PlyMeshSink moving = sink;
+  if (entry) {
+    moving.begin = [&](const ScanMesh& columns, uint32_t vertex_count) {
+      ScanMesh c = columns;
+      applyRegistration(c, entry->transform);  // (no positions yet: the types it gives them)
+      c.sensor = stanfordSensor(entry->transform);
+      return sink.begin ? sink.begin(c, vertex_count) : Status::ok();
+    };
+    ScanMesh moved;  // a block, registered
+    moving.vertices = [&, moved](uint32_t first, const ScanMesh& block) mutable {
+      moved.position_type = block.position_type;
+      moved.positions = block.positions;
+      moved.attributes = block.attributes;
+      applyRegistration(moved, entry->transform);
+      return sink.vertices ? sink.vertices(first, moved) : Status::ok();
+    };
+  }
+  return streamPly(path, moving);
 }
 
 bool isPtxPath(const std::string& path) {

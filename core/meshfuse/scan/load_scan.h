@@ -6,6 +6,7 @@
 
 #include "meshfuse/common/status.h"
 #include "meshfuse/io/conf_reader.h"
+#include "meshfuse/io/ply_reader.h"
 #include "meshfuse/mesh/scan_mesh.h"
 #include "meshfuse/scan/range_grid_triangulation.h"
 
@@ -38,6 +39,13 @@ Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options,
 // sensor, the grid dropped afterwards; a .conf does not apply to them). One report per scan.
 Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptions& options,
                                         std::vector<LoadReport>* reports = nullptr);
+
+// A PLY mesh (plyIsPlainMesh) read block by block into `sink` with the values loadScan gives
+// it whole: registered if a .conf is given (the same rounding), and the columns given to
+// sink.begin carry the sensor loadScan sets. Returns the faces dropped for repeating a vertex.
+// Fails as loadScan does on a file missing from the .conf.
+Result<uint64_t> streamScan(const std::string& path, const LoadOptions& options,
+                            const PlyMeshSink& sink);
 
 bool isPtxPath(const std::string& path);
 

@@ -500,6 +500,65 @@ TEST(StoredFusion, PtxFilesStreamedBandByBandGiveTheMeshOfWholeOnes) {
   }
 }
 
+TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
+  // The split bunny's two halves as PLY files, binary and ascii, and a third file that needs
+  // repair (apart from the bunny), which is loaded whole even when streaming.
+  SplitBunny b = splitBunny();
+  ASSERT_EQ(b.scans.size(), 2u);
+  const std::string dir = testing::scratchDir();
+  std::vector<std::string> files = {dir + "/bottom.ply", dir + "/top.ply", dir + "/repair.ply"};
+  ASSERT_TRUE(writeScanPly(files[0], b.scans[0], {}).isOk());
+  PlyWriteOptions ascii;
+  ascii.ascii = true;
+  ASSERT_TRUE(writeScanPly(files[1], b.scans[1], ascii).isOk());
+  // Three faces on the edge 0-1, two of them the same way round: one must go.
+  ScanMesh repair;
+  repair.positions = {
+      {1, 1, 1}, {1.001, 1, 1}, {1.0005, 1.001, 1}, {1.0005, 0.999, 1}, {1.0005, 1, 1.001}};
+  repair.triangles = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
+  ASSERT_TRUE(writeScanPly(files[2], repair, {}).isOk());
+  StoredInputs in;
+  in.files = files.size();
+  in.fingerprint = "split bunny files";
+  in.load = [&](size_t i, const ParallelFor&) { return loadScans(files[i], LoadOptions{}); };
+  in.mesh = [&](size_t i) -> std::optional<StreamedMeshInput> {
+    if (!plyIsPlainMesh(files[i])) return std::nullopt;
+    const std::string path = files[i];
+    return StreamedMeshInput{
+        path, [path](const PlyMeshSink& sink) { return streamScan(path, LoadOptions{}, sink); }};
+  };
+  std::string whole_bytes;
+  for (const auto& [stream_bytes, threads] :
+       {std::pair{UINT64_MAX, 1}, std::pair{uint64_t{0}, 1}, std::pair{uint64_t{0}, 2}}) {
+    const bool stream = stream_bytes == 0;
+    SCOPED_TRACE((stream ? "streamed, " : "whole, ") + std::to_string(threads) + " threads");
+    TiledOptions t;  // tiles chosen from the first file: from its sample when streamed
+    t.target_triangles = 4000;
+    t.threads = threads;
+    t.stream_mesh_bytes = stream_bytes;
+    StoredOutput out;
+    const std::string name = (stream ? "streamed" : "whole") + std::to_string(threads);
+    out.path = dir + "/" + name + ".ply";
+    StoredReport report;
+    const Status st = fuseStored(in, b.options, t, dir + "/store_" + name, out, report);
+    ASSERT_TRUE(st.isOk()) << st.message();
+    EXPECT_EQ(report.files_ingested, 3u);
+    EXPECT_EQ(report.meshes_streamed, stream ? 2u : 0u) << "the third is loaded whole";
+    EXPECT_GT(report.tiles.tiles, 10u);
+    EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-vertices.bin"));
+    EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-faces.bin"));
+    ASSERT_EQ(report.inputs.size(), 3u);
+    EXPECT_EQ(report.inputs[2].repaired_dropped, 1u);
+    if (whole_bytes.empty()) {
+      whole_bytes = slurp(out.path);
+      EXPECT_GT(whole_bytes.size(), 500000u);
+    } else {
+      EXPECT_TRUE(slurp(out.path) == whole_bytes);
+    }
+  }
+  fs::remove_all(dir);
+}
+
 TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
   SplitBunny b = splitBunny();
   ASSERT_EQ(b.scans.size(), 2u);

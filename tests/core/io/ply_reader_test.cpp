@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <set>
 
@@ -772,6 +773,126 @@ TEST(PlyReader, LargeFilesReadAsWhenReadWhole) {
   ASSERT_FALSE(bad_whole.isOk());
   EXPECT_EQ(bad.status().message(), bad_whole.status().message());
   EXPECT_NE(bad.status().message().find("cut.ply"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+// streamPly hands over, block by block, exactly what readPly reads: every block size, every
+// encoding, polygons fanned and degenerate faces dropped; and fails with readPly's message.
+struct Streamed {
+  ScanMesh columns;
+  uint32_t vertex_count = 0;
+  std::vector<Vec3> positions;
+  std::vector<std::vector<unsigned char>> attributes;
+  std::vector<Triangle> triangles;
+  std::vector<uint32_t> firsts;
+  uint64_t degenerate = 0;
+};
+Result<Streamed> streamAll(const std::string& path, uint32_t block) {
+  Streamed out;
+  PlyMeshSink sink;
+  sink.begin = [&](const ScanMesh& columns, uint32_t count) {
+    out.columns = columns;
+    out.vertex_count = count;
+    out.attributes.resize(columns.attributes.size());
+    return Status::ok();
+  };
+  sink.vertices = [&](uint32_t first, const ScanMesh& b) {
+    out.firsts.push_back(first);
+    if (b.positions.size() > block) return Status::internal("block too large");
+    out.positions.insert(out.positions.end(), b.positions.begin(), b.positions.end());
+    for (size_t a = 0; a < b.attributes.size(); ++a)
+      out.attributes[a].insert(out.attributes[a].end(), b.attributes[a].bytes.begin(),
+                               b.attributes[a].bytes.end());
+    return Status::ok();
+  };
+  sink.triangles = [&](const std::vector<Triangle>& t) {
+    if (out.positions.size() != out.vertex_count) return Status::internal("faces before vertices");
+    out.triangles.insert(out.triangles.end(), t.begin(), t.end());
+    return Status::ok();
+  };
+  auto r = streamPly(path, sink, block);
+  if (!r.isOk()) return r.status();
+  out.degenerate = *r;
+  return out;
+}
+
+TEST(PlyReader, StreamedBlocksAreWhatReadPlyReads) {
+  const std::string dir = testing::scratchDir();
+  for (Encoding enc : kAllEncodings) {
+    SCOPED_TRACE(formatName(enc));
+    const std::string text =
+        header(enc,
+               "element vertex 7\nproperty double x\nproperty float y\nproperty float z\n"
+               "property uchar intensity\nproperty short tag\n"
+               "element face 5\nproperty int kind\nproperty list uchar int vertex_indices\n"
+               "element note 1\nproperty int n\n");
+    BodyWriter body(enc);
+    for (int v = 0; v < 7; ++v)
+      body.put(v * 0.1)
+          .put(static_cast<float>(v % 3))
+          .put(1.5f)
+          .put(static_cast<uint8_t>(v * 9))
+          .put(static_cast<int16_t>(-v))
+          .endLine();
+    body.put(int32_t{1}).put(uint8_t{3}).put(0).put(1).put(2).endLine();
+    body.put(int32_t{2}).put(uint8_t{5}).put(0).put(2).put(3).put(4).put(5).endLine();
+    body.put(int32_t{3}).put(uint8_t{3}).put(6).put(6).put(1).endLine();  // degenerate
+    body.put(int32_t{4}).put(uint8_t{2}).put(6).put(1).endLine();         // degenerate
+    body.put(int32_t{5}).put(uint8_t{4}).put(6).put(5).put(4).put(3).endLine();
+    body.put(int32_t{99}).endLine();
+    const std::string path = dir + "/mesh_" + formatName(enc) + ".ply";
+    {
+      std::ofstream f(path, std::ios::binary);
+      f << text << body.str();
+    }
+    EXPECT_TRUE(plyIsPlainMesh(path));
+    auto whole = readPly(path);
+    ASSERT_TRUE(whole.isOk()) << whole.status().message();
+    for (uint32_t block : {1u, 2u, 3u, 65536u}) {
+      SCOPED_TRACE(block);
+      auto s = streamAll(path, block);
+      ASSERT_TRUE(s.isOk()) << s.status().message();
+      EXPECT_EQ(s->vertex_count, 7u);
+      EXPECT_EQ(s->columns.file, path);
+      EXPECT_EQ(s->columns.position_type, whole->position_type);
+      ASSERT_EQ(s->columns.attributes.size(), whole->attributes.size());
+      for (size_t a = 0; a < whole->attributes.size(); ++a) {
+        EXPECT_EQ(s->columns.attributes[a].name, whole->attributes[a].name);
+        EXPECT_EQ(s->columns.attributes[a].type, whole->attributes[a].type);
+        EXPECT_TRUE(s->columns.attributes[a].bytes.empty());
+        EXPECT_EQ(s->attributes[a], whole->attributes[a].bytes);
+      }
+      EXPECT_EQ(s->positions, whole->positions);
+      EXPECT_EQ(s->triangles, whole->triangles);
+      EXPECT_EQ(s->degenerate, whole->dropped_degenerate_faces);
+      EXPECT_EQ(s->degenerate, 2u);
+      for (size_t k = 0; k < s->firsts.size(); ++k) EXPECT_EQ(s->firsts[k], k * block);
+    }
+  }
+  // A range grid is not a plain mesh, nor is a file that does not parse.
+  EXPECT_FALSE(plyIsPlainMesh(testing::fixture("bad/grid_vertex_twice.ply")));
+  EXPECT_FALSE(plyIsPlainMesh(testing::fixture("bad/truncated_header.ply")));
+  EXPECT_FALSE(plyIsPlainMesh(dir + "/missing.ply"));
+  // Every bad file that is not a range grid fails streamed with readPly's message.
+  size_t compared = 0;
+  for (const BadFile& b : badFiles()) {
+    if (std::string(b.file).rfind("grid_", 0) == 0) continue;
+    SCOPED_TRACE(b.file);
+    const std::string path = testing::fixture(std::string("bad/") + b.file);
+    auto whole = readPly(path);
+    auto s = streamAll(path, 2);
+    ASSERT_FALSE(whole.isOk());
+    ASSERT_FALSE(s.isOk());
+    EXPECT_EQ(s.status().message(), whole.status().message());
+    ++compared;
+  }
+  EXPECT_GT(compared, 20u);
+  // A sink's failure ends the read with it.
+  PlyMeshSink refusing;
+  refusing.triangles = [](const std::vector<Triangle>&) { return Status::ioError("disk full"); };
+  auto r = streamPly(dir + "/mesh_ascii.ply", refusing);
+  ASSERT_FALSE(r.isOk());
+  EXPECT_NE(r.status().message().find("disk full"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

@@ -1,1 +1,2 @@
-meshfuse_add_test(scan_test range_grid_triangulation_test.cpp range_grid_stream_test.cpp)
+meshfuse_add_test(scan_test range_grid_triangulation_test.cpp range_grid_stream_test.cpp
+                  load_scan_test.cpp)

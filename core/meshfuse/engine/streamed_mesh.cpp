@@ -1,0 +1,274 @@
+#include "meshfuse/engine/streamed_mesh.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include "meshfuse/common/radix_sort.h"
+#include "meshfuse/geometry/triangle_geometry.h"
+#include "meshfuse/io/fused_ply_writer.h"
+#include "meshfuse/mesh/star_check.h"
+
+namespace meshfuse::engine {
+
+namespace {
+
+// A file written once, front to back, then mapped read-only; removed when it goes. Its pages
+// leave the process on release() (the page cache keeps them).
+class SpillFile {
+ public:
+  explicit SpillFile(std::string path) : path_(std::move(path)) {}
+  ~SpillFile() {
+    if (file_) std::fclose(file_);
+    if (data_) ::munmap(const_cast<char*>(data_), size_);
+    if (created_) {
+      std::error_code ec;
+      std::filesystem::remove(path_, ec);
+    }
+  }
+  SpillFile(const SpillFile&) = delete;
+  SpillFile& operator=(const SpillFile&) = delete;
+
+  Status create() {
+    file_ = std::fopen(path_.c_str(), "wb");
+    if (!file_) return Status::ioError(path_ + ": cannot create: " + std::strerror(errno));
+    created_ = true;
+    std::setvbuf(file_, nullptr, _IOFBF, size_t{4} << 20);
+    return Status::ok();
+  }
+  Status write(const void* p, size_t n) {
+    if (n > 0 && std::fwrite(p, 1, n, file_) != n)
+      return Status::ioError(path_ + ": cannot write: " + std::strerror(errno));
+    size_ += n;
+    return Status::ok();
+  }
+  bool open() const { return file_ != nullptr; }
+  Status map() {
+    const bool failed = std::fclose(file_) != 0;
+    file_ = nullptr;
+    if (failed) return Status::ioError(path_ + ": cannot write: " + std::strerror(errno));
+    if (size_ == 0) return Status::ok();
+    const int fd = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return Status::ioError(path_ + ": cannot open: " + std::strerror(errno));
+    void* p = ::mmap(nullptr, size_, PROT_READ, MAP_SHARED, fd, 0);
+    ::close(fd);
+    if (p == MAP_FAILED) return Status::ioError(path_ + ": cannot map: " + std::strerror(errno));
+    data_ = static_cast<const char*>(p);
+    return Status::ok();
+  }
+  const char* data() const { return data_; }
+  void release() {
+    if (data_) ::madvise(const_cast<char*>(data_), size_, MADV_DONTNEED);
+  }
+  void release(size_t begin, size_t end) {
+    const size_t page = static_cast<size_t>(::sysconf(_SC_PAGESIZE));
+    begin = (begin + page - 1) / page * page;
+    end = std::min(end, size_) / page * page;
+    if (data_ && begin < end)
+      ::madvise(const_cast<char*>(data_) + begin, end - begin, MADV_DONTNEED);
+  }
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  bool created_ = false;
+  const char* data_ = nullptr;
+  size_t size_ = 0;
+};
+
+// Triangles between two releases of the vertex spill's pages while they are read at random.
+constexpr uint64_t kReleaseEvery = uint64_t{1} << 20;
+
+}  // namespace
+
+Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::string& spill_dir,
+                                        uint32_t scan_id, const TileLattice& lattice,
+                                        const MeshStreamSink& sink, uint32_t window_faces,
+                                        const ParallelFor& parallel) {
+  namespace fs = std::filesystem;
+  SpillFile vertex_spill((fs::path(spill_dir) / "mesh-vertices.bin").string());
+  SpillFile face_spill((fs::path(spill_dir) / "mesh-faces.bin").string());
+  ScanMesh head;  // the columns, no values
+  uint32_t vertex_count = 0;
+  size_t stride = 0, record = 0;  // attribute bytes, and all bytes, of a vertex record
+  std::vector<uint32_t> degree, first_face;
+  uint64_t read_triangles = 0, zero_area = 0;
+  uint32_t faces = 0;
+  std::vector<char> buffer;
+  auto positionOf = [&](uint32_t v) {
+    Vec3 p;
+    std::memcpy(&p.x, vertex_spill.data() + size_t{v} * record, 24);
+    return p;
+  };
+
+  PlyMeshSink spill;
+  spill.begin = [&](const ScanMesh& columns, uint32_t count) {
+    head = columns;
+    vertex_count = count;
+    stride = attributeStride(scanColumns(head));
+    record = 24 + stride;
+    degree.assign(count, 0);
+    first_face.assign(count, kNoIndex);
+    MESHFUSE_RETURN_IF_ERROR(vertex_spill.create());
+    return face_spill.create();
+  };
+  spill.vertices = [&](uint32_t, const ScanMesh& block) {
+    const size_t n = block.positions.size();
+    buffer.resize(n * record);
+    char* out = buffer.data();
+    for (size_t v = 0; v < n; ++v) {
+      std::memcpy(out, &block.positions[v].x, 24);
+      out += 24;
+      for (const AttributeColumn& a : block.attributes) {
+        const size_t bytes = scalarSize(a.type);
+        std::memcpy(out, a.at(v), bytes);
+        out += bytes;
+      }
+    }
+    return vertex_spill.write(buffer.data(), buffer.size());
+  };
+  std::vector<Triangle> kept;
+  spill.triangles = [&](const std::vector<Triangle>& block) -> Status {
+    if (vertex_spill.open()) MESHFUSE_RETURN_IF_ERROR(vertex_spill.map());
+    kept.clear();
+    for (const Triangle& t : block) {
+      if (read_triangles++ % kReleaseEvery == 0) vertex_spill.release();
+      if (zeroArea(positionOf(t[0]), positionOf(t[1]), positionOf(t[2]))) {
+        ++zero_area;
+        continue;
+      }
+      if (faces == kNoIndex) return Status::invalid(head.file + ": too many triangles");
+      for (uint32_t v : t) {
+        ++degree[v];
+        if (first_face[v] == kNoIndex) first_face[v] = faces;
+      }
+      kept.push_back(t);
+      ++faces;
+    }
+    return face_spill.write(kept.data(), kept.size() * sizeof(Triangle));
+  };
+  auto degenerate = read(spill);
+  if (!degenerate.isOk()) return degenerate.status();
+  std::vector<Triangle>().swap(kept);
+  std::vector<char>().swap(buffer);
+  if (read_triangles == 0)
+    return Status::invalid(head.file + ": no triangles (no faces and no range_grid)");
+  if (faces == 0) return Status::invalid(head.file + ": no triangles");
+  if (vertex_spill.open()) MESHFUSE_RETURN_IF_ERROR(vertex_spill.map());
+  MESHFUSE_RETURN_IF_ERROR(face_spill.map());
+  vertex_spill.release();
+  const auto* spilled = reinterpret_cast<const Triangle*>(face_spill.data());
+
+  // The star check, in slices whose pages go once visited.
+  StreamedMesh out;
+  constexpr size_t kSlice = size_t{1} << 20;
+  const auto border = manifoldBorderEdges(
+      vertex_count, [&](const std::function<void(const Triangle*, size_t)>& visit) {
+        for (size_t f = 0; f < faces; f += kSlice) {
+          const size_t n = std::min<size_t>(kSlice, faces - f);
+          visit(spilled + f, n);
+          face_spill.release(f * sizeof(Triangle), (f + n) * sizeof(Triangle));
+        }
+      });
+  if (!border) return out;  // loaded whole and repaired instead
+  out.manifold = true;
+
+  // The sample chooseTiling takes of the scan whole: every stride-th face (its stride for the
+  // whole is faces / 65536; for a sample of at most 2 x 65536 faces it is 1).
+  {
+    const uint32_t step = std::max<uint32_t>(1, faces / 65536);
+    ScanMesh sample;
+    sample.file = head.file;
+    for (uint32_t f = 0; f < faces; f += step) {
+      const auto base = static_cast<uint32_t>(sample.positions.size());
+      for (uint32_t v : spilled[f]) sample.positions.push_back(positionOf(v));
+      sample.triangles.push_back({base, base + 1, base + 2});
+      if (sample.triangles.size() % 4096 == 0) {  // (the sample touches every page)
+        vertex_spill.release();
+        face_spill.release();
+      }
+    }
+    vertex_spill.release();
+    face_spill.release();
+    if (sink.sampled) MESHFUSE_RETURN_IF_ERROR(sink.sampled(sample, step));
+  }
+
+  // Window by window: the window's faces, their vertices and the first faces of those.
+  window_faces = std::max<uint32_t>(window_faces, 1);
+  std::vector<uint32_t> ids, scratch;
+  std::vector<uint32_t> slot(vertex_count, kNoIndex);  // per vertex: its window number
+  ScanPiece piece;  // reused: its columns keep their memory from window to window
+  uint32_t piece_index = 0;
+  for (uint32_t b = 0; b < faces; b += window_faces, ++piece_index) {
+    const uint32_t e = static_cast<uint32_t>(std::min<uint64_t>(faces, uint64_t{b} + window_faces));
+    ids.clear();
+    for (uint32_t f = b; f < e; ++f)
+      for (uint32_t v : spilled[f]) {
+        ids.push_back(v);
+        if (first_face[v] < b)
+          ids.insert(ids.end(), spilled[first_face[v]].begin(), spilled[first_face[v]].end());
+      }
+    radixSort(ids, scratch, [](uint32_t v) { return uint64_t{v}; });
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    for (size_t k = 0; k < ids.size(); ++k) slot[ids[k]] = static_cast<uint32_t>(k);
+    auto local = [&](uint32_t v) { return slot[v]; };
+    piece.index = piece_index;
+    piece.first_face = b;
+    ScanMesh& m = piece.mesh;
+    m.file = head.file;
+    m.position_type = head.position_type;
+    m.sensor = head.sensor;
+    if (m.attributes.size() != head.attributes.size()) m.attributes = head.attributes;
+    for (AttributeColumn& a : m.attributes) a.bytes.resize(ids.size() * scalarSize(a.type));
+    m.positions.resize(ids.size());
+    for (size_t k = 0; k < ids.size(); ++k) {
+      const char* r = vertex_spill.data() + size_t{ids[k]} * record;
+      std::memcpy(&m.positions[k].x, r, 24);
+      r += 24;
+      for (AttributeColumn& a : m.attributes) {
+        const size_t bytes = scalarSize(a.type);
+        std::memcpy(a.bytes.data() + k * bytes, r, bytes);
+        r += bytes;
+      }
+    }
+    m.source_index = ids;
+    m.triangles.clear();
+    for (uint32_t f = b; f < e; ++f)
+      m.triangles.push_back({local(spilled[f][0]), local(spilled[f][1]), local(spilled[f][2])});
+    piece.vertex = ids;
+    piece.degree.resize(ids.size());
+    piece.first_face_of.resize(ids.size());
+    for (size_t k = 0; k < ids.size(); ++k) {
+      piece.degree[k] = degree[ids[k]];
+      Triangle t{kNoIndex, kNoIndex, kNoIndex};
+      if (first_face[ids[k]] != kNoIndex) {
+        const Triangle& g = spilled[first_face[ids[k]]];
+        const Triangle l{local(g[0]), local(g[1]), local(g[2])};  // kNoIndex: not in the window
+        if (l[0] != kNoIndex && l[1] != kNoIndex && l[2] != kNoIndex) t = l;
+      }
+      piece.first_face_of[k] = t;
+    }
+    MESHFUSE_RETURN_IF_ERROR(
+        bucketPiece(piece, scan_id, lattice, sink.emit, window_faces, parallel));
+    for (uint32_t v : ids) slot[v] = kNoIndex;
+    vertex_spill.release();
+    face_spill.release();
+    if (sink.window_done) MESHFUSE_RETURN_IF_ERROR(sink.window_done());
+  }
+  static_cast<ScanColumns&>(out.info) = scanColumns(head);
+  out.info.vertices = vertex_count;
+  out.info.triangles = faces;
+  out.info.repaired_dropped = zero_area + *degenerate;
+  out.info.sensor = head.sensor;
+  return out;
+}
+
+}  // namespace meshfuse::engine

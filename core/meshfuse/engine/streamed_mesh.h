@@ -1,0 +1,51 @@
+// A large mesh file (a PLY with faces) ingested without holding it whole (TiledOptions::
+// stream_mesh_bytes): its vertices and triangles are spilled to two files, the triangles'
+// vertex stars are checked from the spill (manifoldBorderEdges, vertex range by vertex range),
+// and the triangles are bucketed window by window as pieces of the scan (bucketPiece). The
+// tiles get the faces and vertex records bucketScan gives them for the file loaded whole and
+// repaired (engine::repairForFusion), so the fused result is the same.
+//
+// Memory: 16 bytes a vertex of the file (its degree, first face and window number, and the
+// star check's degrees), a window of faces and their vertices, and the spills' pages in use,
+// given back window by window. Disk: 24 bytes plus the attribute bytes a vertex and 12 bytes a
+// triangle, in spill_dir until the call returns.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "meshfuse/common/parallel_for.h"
+#include "meshfuse/common/status.h"
+#include "meshfuse/engine/tile_fuser.h"
+#include "meshfuse/io/ply_reader.h"
+#include "meshfuse/store/tile_store.h"
+#include "meshfuse/tiling/tiling.h"
+
+namespace meshfuse::engine {
+
+// Reads the mesh file into a sink (streamScan with the file's load options); returns the faces
+// dropped for repeating a vertex.
+using MeshReader = std::function<Result<uint64_t>(const PlyMeshSink& sink)>;
+
+struct MeshStreamSink {
+  // Once, before any input is emitted: every k-th triangle of the repaired scan (positions of
+  // its own, as chooseTiling samples a scan loaded whole) and k. It may set the lattice the
+  // triangles are then bucketed on (which the caller passes by reference).
+  std::function<Status(const ScanMesh& sample, double weight)> sampled;
+  std::function<Status(uint64_t morton, TileInput&& input)> emit;
+  // After each window: progress and cancellation (a failure ends the ingest with it).
+  std::function<Status()> window_done;
+};
+
+struct StreamedMesh {
+  bool manifold = false;  // false: the star check failed; nothing was emitted
+  ScanInfo info;          // with manifold: the scan as ingested
+};
+
+Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::string& spill_dir,
+                                        uint32_t scan_id, const TileLattice& lattice,
+                                        const MeshStreamSink& sink, uint32_t window_faces,
+                                        const ParallelFor& parallel = {});
+
+}  // namespace meshfuse::engine
