@@ -167,17 +167,22 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   vertex_spill.release();
   const auto* spilled = reinterpret_cast<const Triangle*>(face_spill.data());
 
-  // The star check, in slices whose pages go once visited.
+  // The star check, one pass over the spill per range of vertices with kStarCorners corners,
+  // in slices whose pages go once visited (on a 40 M-triangle file, ranges of 8 M corners took
+  // 16 passes and 4.9 s).
   StreamedMesh out;
   constexpr size_t kSlice = size_t{1} << 20;
+  constexpr size_t kStarCorners = size_t{1} << 25;  // 256 MB of wedges
   const auto border = manifoldBorderEdges(
-      vertex_count, [&](const std::function<void(const Triangle*, size_t)>& visit) {
+      vertex_count,
+      [&](const std::function<void(const Triangle*, size_t)>& visit) {
         for (size_t f = 0; f < faces; f += kSlice) {
           const size_t n = std::min<size_t>(kSlice, faces - f);
           visit(spilled + f, n);
           face_spill.release(f * sizeof(Triangle), (f + n) * sizeof(Triangle));
         }
-      });
+      },
+      kStarCorners, degree.data());
   if (!border) return out;  // loaded whole and repaired instead
   out.manifold = true;
 

@@ -5,10 +5,10 @@
 // tiles get the faces and vertex records bucketScan gives them for the file loaded whole and
 // repaired (engine::repairForFusion), so the fused result is the same.
 //
-// Memory: 16 bytes a vertex of the file (its degree, first face and window number, and the
-// star check's degrees), a window of faces and their vertices, and the spills' pages in use,
-// given back window by window. Disk: 24 bytes plus the attribute bytes a vertex and 12 bytes a
-// triangle, in spill_dir until the call returns.
+// Memory: 12 bytes a vertex of the file (its degree, first face and window number), up to
+// 256 MB of the star check's wedges, a window of faces and their vertices, and the spills'
+// pages in use, given back as they are passed. Disk: 24 bytes plus the attribute bytes a
+// vertex and 12 bytes a triangle, in spill_dir until the call returns.
 #pragma once
 
 #include <cstdint>

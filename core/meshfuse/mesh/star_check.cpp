@@ -52,17 +52,22 @@ int64_t openChains(const Wedge* w, size_t count, std::vector<uint8_t>& has_pred)
 }  // namespace
 
 std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlocks& faces,
-                                            size_t chunk_corners) {
-  std::vector<uint32_t> degree(vertex_count, 0);
-  bool repeats = false;
-  faces([&](const Triangle* block, size_t count) {
-    for (size_t f = 0; f < count; ++f) {
-      const Triangle& t = block[f];
-      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) repeats = true;
-      for (uint32_t v : t) ++degree[v];
-    }
-  });
-  if (repeats) return std::nullopt;
+                                            size_t chunk_corners, const uint32_t* degrees) {
+  std::vector<uint32_t> counted;
+  if (!degrees) {
+    counted.assign(vertex_count, 0);
+    bool repeats = false;
+    faces([&](const Triangle* block, size_t count) {
+      for (size_t f = 0; f < count; ++f) {
+        const Triangle& t = block[f];
+        if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) repeats = true;
+        for (uint32_t v : t) ++counted[v];
+      }
+    });
+    if (repeats) return std::nullopt;
+    degrees = counted.data();
+  }
+  const uint32_t* degree = degrees;
   uint64_t border = 0;
   std::vector<Wedge> wedges;
   std::vector<uint32_t> at;  // per vertex of the range: where its next wedge goes

@@ -32,9 +32,12 @@ std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
                                             size_t chunk_corners = size_t{1} << 23);
 
 // The same over faces given block by block: faces(visit) calls visit(first, count) on every
-// block, in order, once per call (a full pass; it is called once, then once per vertex range).
+// block, in order, once per call (a full pass; it is called once per vertex range, and once
+// before to count each vertex's faces unless `degrees` gives those counts, for faces that
+// repeat no vertex).
 using FaceBlocks = std::function<void(const std::function<void(const Triangle*, size_t)>& visit)>;
 std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlocks& faces,
-                                            size_t chunk_corners = size_t{1} << 23);
+                                            size_t chunk_corners = size_t{1} << 23,
+                                            const uint32_t* degrees = nullptr);
 
 }  // namespace meshfuse

@@ -27,11 +27,30 @@ int64_t halfedgeBorder(uint32_t n, const std::vector<Triangle>& faces,
   return static_cast<int64_t>(mesh.borderHalfedgeCount());
 }
 
-// The same answer at every chunk size.
+// The same answer at every chunk size, with the faces given in blocks of any size, and with
+// the vertices' degrees given (for faces that repeat no vertex).
 std::optional<uint64_t> check(uint32_t n, const std::vector<Triangle>& faces) {
   const auto whole = manifoldBorderEdges(n, faces);
-  for (size_t chunk : {1, 2, 7, 100})
+  bool repeats = false;
+  std::vector<uint32_t> degree(n, 0);
+  for (const Triangle& t : faces) {
+    repeats |= t[0] == t[1] || t[1] == t[2] || t[0] == t[2];
+    for (uint32_t v : t) ++degree[v];
+  }
+  for (size_t chunk : {1, 2, 7, 100}) {
     EXPECT_EQ(manifoldBorderEdges(n, faces, chunk), whole) << "chunk " << chunk;
+    for (size_t block : {1, 3}) {
+      const FaceBlocks blocks = [&](const std::function<void(const Triangle*, size_t)>& visit) {
+        for (size_t f = 0; f < faces.size(); f += block)
+          visit(faces.data() + f, std::min(block, faces.size() - f));
+      };
+      EXPECT_EQ(manifoldBorderEdges(n, blocks, chunk), whole) << chunk << " " << block;
+      if (!repeats) {
+        EXPECT_EQ(manifoldBorderEdges(n, blocks, chunk, degree.data()), whole)
+            << chunk << " " << block << " with degrees";
+      }
+    }
+  }
   return whole;
 }
 
