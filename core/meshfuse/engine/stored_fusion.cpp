@@ -406,7 +406,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         return chooseTilingFrom({sample}, weight * static_cast<double>(inputs.files - i));
       };
     sink.emit = addInput(batch, reach);
-    sink.window_done = [&] {
+    sink.tick = [&] {
       releaseIfAbove();
       if (!tell(state)) return Status::cancelled("cancelled during ingest");
       return Status::ok();

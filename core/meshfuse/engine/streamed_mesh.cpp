@@ -103,6 +103,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   uint64_t read_triangles = 0, zero_area = 0;
   uint32_t faces = 0;
   std::vector<char> buffer;
+  auto tick = [&] { return sink.tick ? sink.tick() : Status::ok(); };
   auto positionOf = [&](uint32_t v) {
     Vec3 p;
     std::memcpy(&p.x, vertex_spill.data() + size_t{v} * record, 24);
@@ -140,7 +141,10 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
     if (vertex_spill.open()) MESHFUSE_RETURN_IF_ERROR(vertex_spill.map());
     kept.clear();
     for (const Triangle& t : block) {
-      if (read_triangles++ % kReleaseEvery == 0) vertex_spill.release();
+      if (read_triangles++ % kReleaseEvery == 0) {
+        vertex_spill.release();
+        MESHFUSE_RETURN_IF_ERROR(tick());
+      }
       if (zeroArea(positionOf(t[0]), positionOf(t[1]), positionOf(t[2]))) {
         ++zero_area;
         continue;
@@ -173,16 +177,20 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   StreamedMesh out;
   constexpr size_t kSlice = size_t{1} << 20;
   constexpr size_t kStarCorners = size_t{1} << 25;  // 256 MB of wedges
+  Status ticked;  // a failed tick skips the passes left, and ends the ingest after the check
   const auto border = manifoldBorderEdges(
       vertex_count,
       [&](const std::function<void(const Triangle*, size_t)>& visit) {
+        if (!ticked.isOk()) return;
         for (size_t f = 0; f < faces; f += kSlice) {
           const size_t n = std::min<size_t>(kSlice, faces - f);
           visit(spilled + f, n);
           face_spill.release(f * sizeof(Triangle), (f + n) * sizeof(Triangle));
         }
+        ticked = tick();
       },
       kStarCorners, degree.data());
+  MESHFUSE_RETURN_IF_ERROR(ticked);
   if (!border) return out;  // loaded whole and repaired instead
   out.manifold = true;
 
@@ -266,7 +274,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
     for (uint32_t v : ids) slot[v] = kNoIndex;
     vertex_spill.release();
     face_spill.release();
-    if (sink.window_done) MESHFUSE_RETURN_IF_ERROR(sink.window_done());
+    MESHFUSE_RETURN_IF_ERROR(tick());
   }
   static_cast<ScanColumns&>(out.info) = scanColumns(head);
   out.info.vertices = vertex_count;

@@ -34,8 +34,9 @@ struct MeshStreamSink {
   // triangles are then bucketed on (which the caller passes by reference).
   std::function<Status(const ScanMesh& sample, double weight)> sampled;
   std::function<Status(uint64_t morton, TileInput&& input)> emit;
-  // After each window: progress and cancellation (a failure ends the ingest with it).
-  std::function<Status()> window_done;
+  // Now and then (after each block of 2^20 triangles read, each pass of the star check and
+  // each window bucketed): progress and cancellation (a failure ends the ingest with it).
+  std::function<Status()> tick;
 };
 
 struct StreamedMesh {

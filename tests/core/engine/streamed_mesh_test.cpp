@@ -125,7 +125,7 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
   for (uint32_t window : {977u, 1u << 18}) {
     SCOPED_TRACE(window);
     Collector got;
-    int sampled = 0, windows = 0;
+    int sampled = 0, ticks = 0;
     engine::MeshStreamSink sink;
     sink.sampled = [&](const ScanMesh& sample, double weight) {
       ++sampled;
@@ -138,15 +138,17 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
       return Status::ok();
     };
     sink.emit = [&](uint64_t m, TileInput&& in) { return got.add(m, std::move(in)); };
-    sink.window_done = [&] {
-      ++windows;
+    sink.tick = [&] {
+      ++ticks;
       return Status::ok();
     };
     auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window);
     ASSERT_TRUE(r.isOk()) << r.status().message();
     ASSERT_TRUE(r->manifold);
     EXPECT_EQ(sampled, 1);
-    EXPECT_EQ(windows, static_cast<int>((whole->triangles.size() + window - 1) / window));
+    // One tick for the triangles read (fewer than 2^20), one for the star check's one pass,
+    // one per window.
+    EXPECT_EQ(ticks, 2 + static_cast<int>((whole->triangles.size() + window - 1) / window));
     expectSameTiles(got.tiles, oracle.tiles);
     const engine::ScanInfo want = engine::scanInfo(*whole, dropped);
     EXPECT_EQ(r->info.file, want.file);
@@ -156,6 +158,21 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
     EXPECT_EQ(r->info.attributes, want.attributes);
     EXPECT_EQ(r->info.position_type, want.position_type);
     // The spills are gone.
+    EXPECT_FALSE(fs::exists(dir + "/mesh-vertices.bin"));
+    EXPECT_FALSE(fs::exists(dir + "/mesh-faces.bin"));
+  }
+  // Cancelled while reading, in the star check and between windows: the tick's status, and
+  // no spill left.
+  for (int stop : {1, 2, 3}) {
+    SCOPED_TRACE(stop);
+    engine::MeshStreamSink sink;
+    int ticks = 0;
+    sink.emit = [](uint64_t, TileInput&&) { return Status::ok(); };
+    sink.tick = [&] { return ++ticks == stop ? Status::cancelled("stop") : Status::ok(); };
+    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, 977);
+    ASSERT_FALSE(r.isOk());
+    EXPECT_EQ(r.status().code(), StatusCode::kCancelled);
+    EXPECT_EQ(ticks, stop);
     EXPECT_FALSE(fs::exists(dir + "/mesh-vertices.bin"));
     EXPECT_FALSE(fs::exists(dir + "/mesh-faces.bin"));
   }
