@@ -203,6 +203,11 @@ Status writeTileFile(TileStore& store, const std::vector<ScanInfo>& scans, uint6
 // With 1 M (the in-memory engine's) a file of 10 M triangles peaked at 1,124 MiB on 1 thread,
 // with 256 k at 808 MiB, as fast (2026-12-21, README "Performance").
 constexpr uint32_t kIngestChunkFaces = 1u << 18;
+// Faces a streamed mesh buckets at a time (engine::ingestStreamedMesh): a window's faces fall
+// into many tiles, a record each. Windows of 1 M faces were no faster on a 40 M-triangle PLY
+// (17.5 / 18.4 s against 16.8 / 19.6 s, alternated, 2026-12-22) and held more (up to 791
+// against 759 MiB).
+constexpr uint32_t kStreamWindowFaces = 1u << 18;
 
 std::string storedJobFingerprint(const std::string& inputs, const FusionOptions& o,
                                  const TiledOptions& t) {
@@ -412,7 +417,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       return Status::ok();
     };
     auto r = engine::ingestStreamedMesh(mesh.read, store_dir, static_cast<uint32_t>(c.scans.size()),
-                                        c.lattice, sink, kIngestChunkFaces, parallel);
+                                        c.lattice, sink, kStreamWindowFaces, kIngestChunkFaces,
+                                        parallel);
     if (!r.isOk()) return r.status();
     if (!r->manifold) return false;
     infos.push_back(std::move(r->info));

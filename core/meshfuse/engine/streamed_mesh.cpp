@@ -92,7 +92,7 @@ constexpr uint64_t kReleaseEvery = uint64_t{1} << 20;
 Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::string& spill_dir,
                                         uint32_t scan_id, const TileLattice& lattice,
                                         const MeshStreamSink& sink, uint32_t window_faces,
-                                        const ParallelFor& parallel) {
+                                        uint32_t max_chunk_faces, const ParallelFor& parallel) {
   namespace fs = std::filesystem;
   SpillFile vertex_spill((fs::path(spill_dir) / "mesh-vertices.bin").string());
   SpillFile face_spill((fs::path(spill_dir) / "mesh-faces.bin").string());
@@ -270,7 +270,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
       piece.first_face_of[k] = t;
     }
     MESHFUSE_RETURN_IF_ERROR(
-        bucketPiece(piece, scan_id, lattice, sink.emit, window_faces, parallel));
+        bucketPiece(piece, scan_id, lattice, sink.emit, max_chunk_faces, parallel));
     for (uint32_t v : ids) slot[v] = kNoIndex;
     vertex_spill.release();
     face_spill.release();

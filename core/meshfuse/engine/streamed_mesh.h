@@ -1,9 +1,10 @@
 // A large mesh file (a PLY with faces) ingested without holding it whole (TiledOptions::
 // stream_mesh_bytes): its vertices and triangles are spilled to two files, the triangles'
 // vertex stars are checked from the spill (manifoldBorderEdges, vertex range by vertex range),
-// and the triangles are bucketed window by window as pieces of the scan (bucketPiece). The
-// tiles get the faces and vertex records bucketScan gives them for the file loaded whole and
-// repaired (engine::repairForFusion), so the fused result is the same.
+// and the triangles are bucketed window_faces at a time as pieces of the scan (bucketPiece,
+// records of at most max_chunk_faces). The tiles get the faces and vertex records bucketScan gives
+// them for the file loaded whole and repaired (engine::repairForFusion), so the fused result is the
+// same.
 //
 // Memory: 12 bytes a vertex of the file (its degree, first face and window number), up to
 // 256 MB of the star check's wedges, a window of faces and their vertices, and the spills'
@@ -47,6 +48,6 @@ struct StreamedMesh {
 Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::string& spill_dir,
                                         uint32_t scan_id, const TileLattice& lattice,
                                         const MeshStreamSink& sink, uint32_t window_faces,
-                                        const ParallelFor& parallel = {});
+                                        uint32_t max_chunk_faces, const ParallelFor& parallel = {});
 
 }  // namespace meshfuse::engine

@@ -142,7 +142,7 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
       ++ticks;
       return Status::ok();
     };
-    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window);
+    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window, 500);
     ASSERT_TRUE(r.isOk()) << r.status().message();
     ASSERT_TRUE(r->manifold);
     EXPECT_EQ(sampled, 1);
@@ -169,7 +169,7 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
     int ticks = 0;
     sink.emit = [](uint64_t, TileInput&&) { return Status::ok(); };
     sink.tick = [&] { return ++ticks == stop ? Status::cancelled("stop") : Status::ok(); };
-    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, 977);
+    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, 977, 500);
     ASSERT_FALSE(r.isOk());
     EXPECT_EQ(r.status().code(), StatusCode::kCancelled);
     EXPECT_EQ(ticks, stop);
@@ -198,7 +198,7 @@ TEST(StreamedMesh, AMeshThatNeedsRepairIsLeftToBeLoadedWhole) {
     called = true;
     return Status::ok();
   };
-  auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100);
+  auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100, 100);
   ASSERT_TRUE(r.isOk()) << r.status().message();
   EXPECT_FALSE(r->manifold);
   EXPECT_FALSE(called);
@@ -213,7 +213,7 @@ TEST(StreamedMesh, BadFilesFailNamingTheFileAndLeaveNoSpill) {
   for (const char* bad : {"truncated_binary.ply", "nan_coordinate.ply", "index_out_of_range.ply"}) {
     SCOPED_TRACE(bad);
     const std::string path = testing::fixture(std::string("bad/") + bad);
-    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100);
+    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100, 100);
     ASSERT_FALSE(r.isOk());
     EXPECT_EQ(r.status().message(), readPly(path).status().message());
     EXPECT_FALSE(fs::exists(dir + "/mesh-vertices.bin"));
@@ -226,7 +226,7 @@ TEST(StreamedMesh, BadFilesFailNamingTheFileAndLeaveNoSpill) {
   flat.triangles = {{0, 1, 2}};
   const std::string path = dir + "/flat.ply";
   ASSERT_TRUE(writeScanPly(path, flat, {}).isOk());
-  auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100);
+  auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100, 100);
   ASSERT_FALSE(r.isOk());
   EXPECT_EQ(r.status().message(), path + ": no triangles");
   fs::remove_all(dir);
