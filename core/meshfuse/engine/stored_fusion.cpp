@@ -302,25 +302,37 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     }
     return f;
   };
+  auto atLeast = [](const std::string& path, uint64_t bytes) {
+    std::error_code ec;
+    const uint64_t size = std::filesystem::file_size(path, ec);
+    return !ec && size >= bytes;
+  };
   // A PTX file large enough to stream, or nullopt.
   auto streamed = [&](size_t i) -> std::optional<StreamedPtxInput> {
-    if (!inputs.ptx) return std::nullopt;
-    auto p = inputs.ptx(i);
-    if (!p) return std::nullopt;
-    std::error_code ec;
-    const uint64_t bytes = std::filesystem::file_size(p->path, ec);
-    if (ec || bytes < tiled.stream_ptx_bytes) return std::nullopt;
+    auto p = inputs.ptx ? inputs.ptx(i) : std::nullopt;
+    if (!p || !atLeast(p->path, tiled.stream_ptx_bytes)) return std::nullopt;
     return p;
   };
   // A mesh file large enough to stream, or nullopt.
   auto streamedMesh = [&](size_t i) -> std::optional<StreamedMeshInput> {
-    if (!inputs.mesh) return std::nullopt;
-    auto m = inputs.mesh(i);
-    if (!m) return std::nullopt;
-    std::error_code ec;
-    const uint64_t bytes = std::filesystem::file_size(m->path, ec);
-    if (ec || bytes < tiled.stream_mesh_bytes) return std::nullopt;
+    auto m = inputs.mesh ? inputs.mesh(i) : std::nullopt;
+    if (!m || !atLeast(m->path, tiled.stream_mesh_bytes)) return std::nullopt;
     return m;
+  };
+  // How file i is ingested (whole, "ptx" or "mesh" streamed) is chosen once and recorded
+  // before any of its records: a run stopped within the file and resumed with other
+  // --stream-* sizes then writes the same records again, not a second set under other chunk
+  // numbers beside them.
+  auto modeKey = [](size_t i) { return "ingest_mode/" + std::to_string(i); };
+  auto plannedMode = [&](size_t i) -> Result<std::string> {
+    auto recorded = store.meta(modeKey(i));
+    if (recorded.isOk() || recorded.status().code() != StatusCode::kNotFound) return recorded;
+    return std::string(streamed(i) ? "ptx" : streamedMesh(i) ? "mesh" : "whole");
+  };
+  auto ingestMode = [&](size_t i) -> Result<std::string> {
+    auto mode = plannedMode(i);
+    if (mode.isOk()) MESHFUSE_RETURN_IF_ERROR(store.putMeta(modeKey(i), *mode));
+    return mode;
   };
   auto chooseTilingFrom = [&](const std::vector<ScanMesh>& sample, double weight) -> Status {
     // From the first file: other files are taken to cover about the same ground.
@@ -447,12 +459,20 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       double reach = 0;
       std::vector<ScanInfo> infos;
       auto batch = store.ingest();
+      auto mode = ingestMode(i);
+      if (!mode.isOk()) return mode.status();
+      const auto ptx = *mode == "ptx" && inputs.ptx ? inputs.ptx(i) : std::nullopt;
+      const auto mesh = *mode == "mesh" && inputs.mesh ? inputs.mesh(i) : std::nullopt;
+      if ((*mode == "ptx" && !ptx) || (*mode == "mesh" && !mesh) ||
+          (*mode != "ptx" && *mode != "mesh" && *mode != "whole"))
+        return Status::invalid(store_dir + ": meta/ingest_mode/" + std::to_string(i) + " is '" +
+                               *mode + "', which this input cannot be");
       bool stored = false;
-      if (auto ptx = streamed(i)) {
+      if (ptx) {
         MESHFUSE_RETURN_IF_ERROR(streamFile(i, *ptx, batch, reach, infos));
         ++report.files_streamed;
         stored = true;
-      } else if (auto mesh = streamedMesh(i)) {
+      } else if (mesh) {
         auto streamed_mesh = streamMeshFile(i, *mesh, batch, reach, infos);
         if (!streamed_mesh.isOk()) return streamed_mesh.status();
         stored = *streamed_mesh;
@@ -463,11 +483,12 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         if (!file.status.isOk()) return file.status;
         uint64_t triangles = 0;
         for (const ScanMesh& scan : file.scans) triangles += scan.triangles.size();
-        if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles &&
-            !streamed(i + 1) && !streamedMesh(i + 1)) {
+        if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles) {
           auto next = store.meta(ingestedKey(i + 1));
           if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
-          if (!next.isOk()) {
+          auto next_mode = plannedMode(i + 1);
+          if (!next_mode.isOk()) return next_mode.status();
+          if (!next.isOk() && *next_mode == "whole") {
             ahead = std::async(std::launch::async, loadFile, i + 1);
             ahead_file = i + 1;
           }

@@ -556,6 +556,33 @@ TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
       EXPECT_TRUE(slurp(out.path) == whole_bytes);
     }
   }
+  // Stopped within the second file's streamed ingest, then resumed with every file to be
+  // loaded whole: the second file is streamed again as it began (its records under the same
+  // keys, not a second set beside them), the third loaded whole, and the bytes are the same.
+  {
+    TiledOptions t;
+    t.target_triangles = 4000;
+    t.stream_mesh_bytes = 0;
+    StoredOutput out;
+    out.path = dir + "/resumed.ply";
+    StoredReport stopped;
+    int calls = 0;  // with one file done: once after it, then from within the second
+    const Status st = fuseStored(in, b.options, t, dir + "/store_resumed", out, stopped,
+                                 [&](const TiledProgress& p) {
+                                   calls += std::string(p.phase) == "ingest" && p.done == 1;
+                                   return calls < 2;
+                                 });
+    ASSERT_EQ(st.code(), StatusCode::kCancelled) << st.message();
+    EXPECT_EQ(stopped.files_ingested, 1u);
+    EXPECT_FALSE(fs::exists(out.path));
+    t.stream_mesh_bytes = UINT64_MAX;
+    StoredReport resumed;
+    ASSERT_TRUE(fuseStored(in, b.options, t, dir + "/store_resumed", out, resumed).isOk());
+    EXPECT_EQ(resumed.files_resumed, 1u);
+    EXPECT_EQ(resumed.files_ingested, 2u);
+    EXPECT_EQ(resumed.meshes_streamed, 1u) << "the second file as it began";
+    EXPECT_TRUE(slurp(out.path) == whole_bytes);
+  }
   fs::remove_all(dir);
 }
 
