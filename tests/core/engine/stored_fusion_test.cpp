@@ -498,6 +498,29 @@ TEST(StoredFusion, PtxFilesStreamedBandByBandGiveTheMeshOfWholeOnes) {
       EXPECT_TRUE(slurp(out.path) == whole_bytes);
     }
   }
+  // Stopped within the second file's streamed ingest (after some of its bands), then resumed
+  // with PTX streaming off: the file is streamed again as it began, and the bytes are the same.
+  TiledOptions t;
+  t.tile_size = 4;
+  t.origin = Vec3{0.5, 0.5, 0.5};
+  t.stream_ptx_bytes = 0;
+  StoredOutput out;
+  out.path = dir + "/resumed.ply";
+  StoredReport stopped;
+  int calls = 0;  // with one file done: once after it, then once per band of the second
+  const Status st =
+      fuseStored(in, o, t, dir + "/store_resumed", out, stopped, [&](const TiledProgress& p) {
+        calls += std::string(p.phase) == "ingest" && p.done == 1;
+        return calls < 10;
+      });
+  ASSERT_EQ(st.code(), StatusCode::kCancelled) << st.message();
+  EXPECT_EQ(stopped.files_ingested, 1u);
+  t.stream_ptx_bytes = UINT64_MAX;
+  StoredReport resumed;
+  ASSERT_TRUE(fuseStored(in, o, t, dir + "/store_resumed", out, resumed).isOk());
+  EXPECT_EQ(resumed.files_resumed, 1u);
+  EXPECT_EQ(resumed.files_streamed, 1u) << "the second file as it began";
+  EXPECT_TRUE(slurp(out.path) == whole_bytes);
 }
 
 TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
