@@ -45,6 +45,10 @@ struct StreamedMesh {
   ScanInfo info;          // with manifold: the scan as ingested
 };
 
+// `parallel` buckets each window in pieces (bucketPiece; the inputs are emitted in the same
+// order, on the calling thread); the rest runs on the calling thread (gathering a window's
+// vertices and faces in pieces too was tried: 20.9 / 20.4 s against 21.6 / 20.9 s for a 40
+// M-triangle PLY on 2 threads, alternated, within the noise).
 Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::string& spill_dir,
                                         uint32_t scan_id, const TileLattice& lattice,
                                         const MeshStreamSink& sink, uint32_t window_faces,

@@ -15,6 +15,7 @@
 #include "meshfuse/io/ply_reader.h"
 #include "meshfuse/scan/load_scan.h"
 #include "support/test_paths.h"
+#include "support/threaded_pieces.h"
 
 namespace meshfuse {
 namespace {
@@ -122,8 +123,11 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
   options.min_gap = 0.002;
   options.max_gap = 0.01;
   const engine::Tiling want_tiling = engine::chooseTiling({*whole}, options, TiledOptions{}, 3);
-  for (uint32_t window : {977u, 1u << 18}) {
-    SCOPED_TRACE(window);
+  // (Windows of 2^18 faces: one window, which bucketPiece cuts into pieces of 2^16 faces.)
+  for (const auto& [window, threaded] :
+       {std::pair{977u, false}, std::pair{1u << 18, false}, std::pair{1u << 18, true}}) {
+    SCOPED_TRACE(std::to_string(window) + (threaded ? " in threaded pieces" : ""));
+    const ParallelFor parallel = threaded ? testing::threadedPieces(3) : ParallelFor{};
     Collector got;
     int sampled = 0, ticks = 0;
     engine::MeshStreamSink sink;
@@ -142,7 +146,8 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
       ++ticks;
       return Status::ok();
     };
-    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window, 500);
+    auto r =
+        engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window, 500, parallel);
     ASSERT_TRUE(r.isOk()) << r.status().message();
     ASSERT_TRUE(r->manifold);
     EXPECT_EQ(sampled, 1);
