@@ -759,19 +759,32 @@ Result<std::string> readWholeFile(const std::string& path) {
   return data;
 }
 
-Result<ScanMesh> parsePly(std::string_view bytes, const std::string& file,
-                          const std::function<void(size_t)>& consumed) {
+namespace {
+
+// Parses `bytes` into `mesh` (named `file`), or with a sink into it block by block (see
+// PlyParser); failures name the file.
+Status parseInto(std::string_view bytes, const std::string& file,
+                 const std::function<void(size_t)>& consumed, ScanMesh& mesh,
+                 const PlyMeshSink* sink = nullptr, uint32_t block = 0) {
   auto header = parseHeader(bytes);
   if (!header.isOk()) return header.status().withContext(file);
-  ScanMesh mesh;
   mesh.file = file;
   const size_t base = header->data_offset;
   const std::function<void(size_t)> data_consumed =
       consumed ? std::function<void(size_t)>([&](size_t at) { consumed(base + at); })
                : std::function<void(size_t)>();
-  PlyParser parser(*header, bytes.substr(base), mesh, data_consumed);
+  PlyParser parser(*header, bytes.substr(base), mesh, data_consumed, sink, block);
   Status st = parser.parse();
   if (!st.isOk()) return st.withContext(file);
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<ScanMesh> parsePly(std::string_view bytes, const std::string& file,
+                          const std::function<void(size_t)>& consumed) {
+  ScanMesh mesh;
+  MESHFUSE_RETURN_IF_ERROR(parseInto(bytes, file, consumed, mesh));
   return mesh;
 }
 
@@ -785,7 +798,7 @@ constexpr size_t kMapAbove = size_t{64} << 20;
 // A regular file mapped read-only, or nothing (then it is read whole).
 class MappedFile {
  public:
-  explicit MappedFile(const std::string& path, size_t map_above = kMapAbove) {
+  MappedFile(const std::string& path, size_t map_above) {
     fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd_ < 0) return;
     struct stat st;
@@ -826,19 +839,31 @@ class MappedFile {
   size_t size_ = 0, released_ = 0;
 };
 
-}  // namespace
-
-Result<ScanMesh> readPly(const std::string& path) {
+// Calls parse(bytes, consumed) on the file's bytes: mapped if it has at least map_above of
+// them (consumed gives the parsed pages back), else read whole (consumed empty).
+Status withFileBytes(
+    const std::string& path, size_t map_above,
+    const std::function<Status(std::string_view, const std::function<void(size_t)>&)>& parse) {
   {
     // (A file truncated by another process while it is mapped would end the run with SIGBUS;
     // the scans a fusion reads are not being written.)
-    MappedFile mapped(path);
-    if (mapped.mapped())
-      return parsePly(mapped.bytes(), path, [&](size_t at) { mapped.release(at); });
+    MappedFile mapped(path, map_above);
+    if (mapped.mapped()) return parse(mapped.bytes(), [&](size_t at) { mapped.release(at); });
   }
   auto data = readWholeFile(path);
   if (!data.isOk()) return data.status();
-  return parsePly(*data, path);
+  return parse(*data, {});
+}
+
+}  // namespace
+
+Result<ScanMesh> readPly(const std::string& path) {
+  ScanMesh mesh;
+  MESHFUSE_RETURN_IF_ERROR(withFileBytes(
+      path, kMapAbove, [&](std::string_view bytes, const std::function<void(size_t)>& consumed) {
+        return parseInto(bytes, path, consumed, mesh);
+      }));
+  return mesh;
 }
 
 bool plyIsPlainMesh(const std::string& path) {
@@ -867,29 +892,12 @@ bool plyIsPlainMesh(const std::string& path) {
 }
 
 Result<uint64_t> streamPly(const std::string& path, const PlyMeshSink& sink, uint32_t block) {
-  auto run = [&](std::string_view bytes,
-                 const std::function<void(size_t)>& consumed) -> Result<uint64_t> {
-    auto header = parseHeader(bytes);
-    if (!header.isOk()) return header.status().withContext(path);
-    ScanMesh mesh;
-    mesh.file = path;
-    const size_t base = header->data_offset;
-    const std::function<void(size_t)> data_consumed =
-        consumed ? std::function<void(size_t)>([&](size_t at) { consumed(base + at); })
-                 : std::function<void(size_t)>();
-    PlyParser parser(*header, bytes.substr(base), mesh, data_consumed, &sink,
-                     std::max<uint32_t>(block, 1));
-    Status st = parser.parse();
-    if (!st.isOk()) return st.withContext(path);
-    return mesh.dropped_degenerate_faces;
-  };
-  {
-    MappedFile mapped(path, 0);
-    if (mapped.mapped()) return run(mapped.bytes(), [&](size_t at) { mapped.release(at); });
-  }
-  auto data = readWholeFile(path);
-  if (!data.isOk()) return data.status();
-  return run(*data, {});
+  ScanMesh mesh;  // one block at a time
+  MESHFUSE_RETURN_IF_ERROR(withFileBytes(
+      path, 0, [&](std::string_view bytes, const std::function<void(size_t)>& consumed) {
+        return parseInto(bytes, path, consumed, mesh, &sink, std::max<uint32_t>(block, 1));
+      }));
+  return mesh.dropped_degenerate_faces;
 }
 
 }  // namespace meshfuse
