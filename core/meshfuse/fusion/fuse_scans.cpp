@@ -20,17 +20,16 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Adds faces in the given order; returns the mask of accepted ones and counts border edges.
-std::vector<uint8_t> acceptManifold(const ScanMesh& scan, const std::vector<uint32_t>& order,
-                                    uint64_t& border_edges) {
-  HalfedgeMesh mesh(scan.vertexCount());
+// Adds faces in the given order (vertices below vertex_count); the mask of accepted ones.
+std::vector<uint8_t> acceptManifold(uint32_t vertex_count, const std::vector<Triangle>& faces,
+                                    const std::vector<uint32_t>& order) {
+  HalfedgeMesh mesh(vertex_count);
   mesh.reserveFaces(order.size());
-  std::vector<uint8_t> ok(scan.triangles.size(), 0);
+  std::vector<uint8_t> ok(faces.size(), 0);
   for (uint32_t f : order) {
-    const Triangle& t = scan.triangles[f];
+    const Triangle& t = faces[f];
     ok[f] = mesh.addFace(VertexId(t[0]), VertexId(t[1]), VertexId(t[2])).face.valid();
   }
-  border_edges = mesh.borderHalfedgeCount();
   return ok;
 }
 
@@ -46,39 +45,74 @@ uint64_t dropZeroAreaFaces(ScanMesh& scan) {
   return dropped;
 }
 
+ContestedFaces acceptContested(const std::vector<Triangle>& contested,
+                               const std::function<Vec3(uint32_t)>& position) {
+  // The faces' own vertices, numbered 0.. in the order of their ids.
+  std::vector<uint32_t> ids;
+  ids.reserve(contested.size() * 3);
+  for (const Triangle& t : contested) ids.insert(ids.end(), t.begin(), t.end());
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  auto local = [&](uint32_t v) {
+    return static_cast<uint32_t>(std::lower_bound(ids.begin(), ids.end(), v) - ids.begin());
+  };
+  std::vector<Triangle> faces(contested.size());
+  for (size_t f = 0; f < faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) faces[f][k] = local(contested[f][k]);
+  const auto n = static_cast<uint32_t>(ids.size());
+  std::vector<uint32_t> order(faces.size());
+  for (uint32_t f = 0; f < order.size(); ++f) order[f] = f;
+  ContestedFaces out;
+  std::vector<uint8_t> ok = acceptManifold(n, faces, order);
+  if (std::find(ok.begin(), ok.end(), 0) == ok.end()) {
+    out.taken = contested;
+    return out;
+  }
+  // Refused in file order: the canonical order decides (the corners' positions, each face
+  // from its lexicographically least corner), so which faces go does not depend on the file.
+  out.reordered = true;
+  std::vector<Vec3> P(n);
+  for (uint32_t v = 0; v < n; ++v) P[v] = position(ids[v]);
+  std::vector<Triangle> canon(faces.size());
+  for (uint32_t f = 0; f < canon.size(); ++f) canon[f] = canonicalRotation(faces[f], P);
+  std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
+    for (int i = 0; i < 3; ++i) {
+      if (lexLess(P[canon[a][i]], P[canon[b][i]])) return true;
+      if (lexLess(P[canon[b][i]], P[canon[a][i]])) return false;
+    }
+    return a < b;
+  });
+  ok = acceptManifold(n, faces, order);
+  for (uint32_t f : order)
+    if (ok[f]) out.taken.push_back(contested[f]);
+  return out;
+}
+
 InputRepair repairInputMesh(ScanMesh& scan) {
-  const auto& P = scan.positions;
-  // Zero-area faces go first; duplicates and non-manifold faces are refused by the half-edge
-  // mesh below.
+  // Zero-area faces go first; duplicates and non-manifold faces are refused by a half-edge
+  // mesh below, built of the faces at a vertex whose star fails only (see checkStars; a
+  // half-edge mesh of all the faces would take ten times the memory of the check).
   InputRepair result;
   result.dropped = dropZeroAreaFaces(scan);
-  // Faces that pass the star check are all accepted, in any order: no half-edge mesh needed
-  // (it would take ten times the memory of the check).
-  if (const auto border = manifoldBorderEdges(scan.vertexCount(), scan.triangles)) {
-    result.border_edges = *border;
-    return result;
-  }
-  std::vector<uint32_t> order(scan.triangles.size());
-  for (uint32_t f = 0; f < order.size(); ++f) order[f] = f;
-  std::vector<uint8_t> ok = acceptManifold(scan, order, result.border_edges);
-  if (std::find(ok.begin(), ok.end(), 0) != ok.end()) {
-    std::vector<Triangle> canon(scan.triangles.size());
-    for (uint32_t f = 0; f < canon.size(); ++f) canon[f] = canonicalRotation(scan.triangles[f], P);
-    std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
-      for (int i = 0; i < 3; ++i) {
-        if (lexLess(P[canon[a][i]], P[canon[b][i]])) return true;
-        if (lexLess(P[canon[b][i]], P[canon[a][i]])) return false;
-      }
-      return a < b;
-    });
-    ok = acceptManifold(scan, order, result.border_edges);
-    std::vector<Triangle> accepted;
-    accepted.reserve(scan.triangles.size());
-    for (uint32_t f : order)
-      if (ok[f]) accepted.push_back(scan.triangles[f]);
-    result.dropped += scan.triangles.size() - accepted.size();
-    scan.triangles.swap(accepted);
-  }
+  const StarVerdicts stars = checkStars(scan.vertexCount(), scan.triangles);
+  result.border_edges = stars.border_halfedges;
+  if (stars.failed_count == 0) return result;
+  auto isContested = [&](const Triangle& t) {
+    return stars.failed[t[0]] || stars.failed[t[1]] || stars.failed[t[2]];
+  };
+  std::vector<Triangle> contested;
+  for (const Triangle& t : scan.triangles)
+    if (isContested(t)) contested.push_back(t);
+  const ContestedFaces taken =
+      acceptContested(contested, [&](uint32_t v) { return scan.positions[v]; });
+  if (!taken.reordered) return result;
+  size_t kept = 0;
+  for (const Triangle& t : scan.triangles)
+    if (!isContested(t)) scan.triangles[kept++] = t;
+  scan.triangles.resize(kept);
+  scan.triangles.insert(scan.triangles.end(), taken.taken.begin(), taken.taken.end());
+  result.dropped += contested.size() - taken.taken.size();
+  result.border_edges = checkStars(scan.vertexCount(), scan.triangles).border_halfedges;
   return result;
 }
 

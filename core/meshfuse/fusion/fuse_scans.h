@@ -63,16 +63,28 @@ inline uint32_t vertexOf(uint64_t gid) { return static_cast<uint32_t>(gid); }
 
 // Drops the faces a fusion cannot use and says how many: zero-area faces, duplicates (same
 // three vertices) and faces that would make the scan non-manifold (an edge with a third face,
-// or a face wound against its neighbour). Faces are tried in file order; if any is refused, in
-// a canonical order instead, so which ones go does not depend on the file's face order. The
-// faces kept are left in the order they were accepted in, so building a half-edge mesh from
-// them in that order accepts every one. fuseScans does the same (cheaper when nothing is
-// refused); tests use this to see the inputs as the fusion saw them.
+// or a face wound against its neighbour). Only faces at a vertex whose star fails
+// (checkStars) can go; those are tried in a half-edge mesh in file order, and if any is
+// refused, in a canonical order instead (acceptContested), so which ones go does not depend on
+// the file's face order. If some went, the faces left are those of passing stars in file
+// order, then the others in the order they were taken, so building a half-edge mesh from them
+// in that order accepts every one. fuseScans does the same (cheaper when nothing is refused);
+// tests use this to see the inputs as the fusion saw them.
 struct InputRepair {
   uint64_t dropped = 0;
   uint64_t border_edges = 0;  // of the repaired scan
 };
 InputRepair repairInputMesh(ScanMesh& scan);
+
+// repairInputMesh's half-edge step for the faces at a failed star (`contested`, in file order;
+// `position` gives a vertex's position, asked only if the order changes): the faces taken, in
+// the order taken. reordered: a face was refused in file order, so the canonical order decided.
+struct ContestedFaces {
+  std::vector<Triangle> taken;
+  bool reordered = false;
+};
+ContestedFaces acceptContested(const std::vector<Triangle>& contested,
+                               const std::function<Vec3(uint32_t)>& position);
 uint64_t dropZeroAreaFaces(ScanMesh& scan);
 
 // Builds the problem (global vertex numbering: scan offsets in input order).

@@ -49,29 +49,25 @@ int64_t openChains(const Wedge* w, size_t count, std::vector<uint8_t>& has_pred)
   return static_cast<int64_t>(open);
 }
 
-}  // namespace
-
-std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlocks& faces,
-                                            size_t chunk_corners, const uint32_t* degrees) {
-  std::vector<uint32_t> counted;
-  if (!degrees) {
-    counted.assign(vertex_count, 0);
-    bool repeats = false;
-    faces([&](const Triangle* block, size_t count) {
-      for (size_t f = 0; f < count; ++f) {
-        const Triangle& t = block[f];
-        if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) repeats = true;
-        for (uint32_t v : t) ++counted[v];
-      }
-    });
-    if (repeats) return std::nullopt;
-    degrees = counted.data();
-  }
-  const uint32_t* degree = degrees;
+// Wedges whose n is no wedge's p: the vertex's outgoing edges with no face on their other
+// side (w sorted by p).
+uint64_t borderOut(const Wedge* w, size_t count) {
   uint64_t border = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const Wedge* it =
+        std::lower_bound(w, w + count, w[i].n, [](const Wedge& y, uint32_t n) { return y.p < n; });
+    border += it == w + count || it->p != w[i].n;
+  }
+  return border;
+}
+
+// Calls star(v, wedges, count) for every vertex with faces, its wedges sorted by p, until it
+// returns false; false if it did. Vertex range by vertex range, as manifoldBorderEdges says.
+template <typename Star>
+bool forEachStar(uint32_t vertex_count, const FaceBlocks& faces, size_t chunk_corners,
+                 const uint32_t* degree, Star&& star) {
   std::vector<Wedge> wedges;
   std::vector<uint32_t> at;  // per vertex of the range: where its next wedge goes
-  std::vector<uint8_t> scratch;
   chunk_corners = std::max<size_t>(chunk_corners, 1);
   for (uint32_t v0 = 0; v0 < vertex_count;) {
     // The range: as many vertices as fit in chunk_corners (at least one).
@@ -95,25 +91,89 @@ std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlo
       const size_t end = at[v - v0];
       Wedge* b = wedges.data() + begin;
       std::sort(b, wedges.data() + end, [](const Wedge& x, const Wedge& y) { return x.p < y.p; });
-      const int64_t open = openChains(b, end - begin, scratch);
-      if (open < 0) return std::nullopt;
-      border += static_cast<uint64_t>(open);
+      if (end > begin && !star(v, b, end - begin)) return false;
       begin = end;
     }
     v0 = v1;
   }
+  return true;
+}
+
+// Each vertex's face count; false if a face repeats a vertex.
+bool countDegrees(uint32_t vertex_count, const FaceBlocks& faces, std::vector<uint32_t>& counted) {
+  counted.assign(vertex_count, 0);
+  bool repeats = false;
+  faces([&](const Triangle* block, size_t count) {
+    for (size_t f = 0; f < count; ++f) {
+      const Triangle& t = block[f];
+      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) repeats = true;
+      for (uint32_t v : t) ++counted[v];
+    }
+  });
+  return !repeats;
+}
+
+FaceBlocks wholeList(const std::vector<Triangle>& faces) {
+  return [&faces](const std::function<void(const Triangle*, size_t)>& visit) {
+    visit(faces.data(), faces.size());
+  };
+}
+
+}  // namespace
+
+std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlocks& faces,
+                                            size_t chunk_corners, const uint32_t* degrees) {
+  std::vector<uint32_t> counted;
+  if (!degrees) {
+    if (!countDegrees(vertex_count, faces, counted)) return std::nullopt;
+    degrees = counted.data();
+  }
+  uint64_t border = 0;
+  std::vector<uint8_t> scratch;
+  const bool pass = forEachStar(vertex_count, faces, chunk_corners, degrees,
+                                [&](uint32_t, const Wedge* w, size_t count) {
+                                  const int64_t open = openChains(w, count, scratch);
+                                  if (open < 0) return false;
+                                  border += static_cast<uint64_t>(open);
+                                  return true;
+                                });
+  if (!pass) return std::nullopt;
   return border;
+}
+
+StarVerdicts checkStars(uint32_t vertex_count, const FaceBlocks& faces, size_t chunk_corners,
+                        const uint32_t* degrees) {
+  std::vector<uint32_t> counted;
+  if (!degrees) {
+    countDegrees(vertex_count, faces, counted);
+    degrees = counted.data();
+  }
+  StarVerdicts out;
+  out.failed.assign(vertex_count, 0);
+  std::vector<uint8_t> scratch;
+  forEachStar(vertex_count, faces, chunk_corners, degrees,
+              [&](uint32_t v, const Wedge* w, size_t count) {
+                bool repeats = false;  // a face with v twice gives a wedge naming v
+                for (size_t i = 0; i < count; ++i) repeats |= w[i].p == v || w[i].n == v;
+                if (repeats || openChains(w, count, scratch) < 0) {
+                  out.failed[v] = 1;
+                  ++out.failed_count;
+                }
+                out.border_halfedges += borderOut(w, count);
+                return true;
+              });
+  return out;
+}
+
+StarVerdicts checkStars(uint32_t vertex_count, const std::vector<Triangle>& faces,
+                        size_t chunk_corners) {
+  return checkStars(vertex_count, wholeList(faces), chunk_corners, nullptr);
 }
 
 std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count,
                                             const std::vector<Triangle>& faces,
                                             size_t chunk_corners) {
-  return manifoldBorderEdges(
-      vertex_count,
-      [&faces](const std::function<void(const Triangle*, size_t)>& visit) {
-        visit(faces.data(), faces.size());
-      },
-      chunk_corners);
+  return manifoldBorderEdges(vertex_count, wholeList(faces), chunk_corners);
 }
 
 }  // namespace meshfuse

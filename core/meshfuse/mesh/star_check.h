@@ -40,4 +40,23 @@ std::optional<uint64_t> manifoldBorderEdges(uint32_t vertex_count, const FaceBlo
                                             size_t chunk_corners = size_t{1} << 23,
                                             const uint32_t* degrees = nullptr);
 
+// The check vertex by vertex, over every vertex (no early stop): which stars fail, and the
+// faces' directed edges u -> v that no face uses as v -> u (for faces a half-edge mesh took,
+// its border halfedges). A face that repeats a vertex fails that vertex.
+//
+// What a failed star implies (repairInputMesh relies on it; tests check it): a half-edge mesh
+// refuses a face only for the state of a failed vertex of it or an edge between two, and that
+// state depends only on the faces at failed vertices. So faces whose three stars pass are taken
+// in any order whatever else the mesh holds, and whether the others are taken depends only on
+// their own order.
+struct StarVerdicts {
+  std::vector<uint8_t> failed;  // per vertex: 1 if its star fails
+  uint64_t failed_count = 0;
+  uint64_t border_halfedges = 0;
+};
+StarVerdicts checkStars(uint32_t vertex_count, const FaceBlocks& faces, size_t chunk_corners,
+                        const uint32_t* degrees = nullptr);
+StarVerdicts checkStars(uint32_t vertex_count, const std::vector<Triangle>& faces,
+                        size_t chunk_corners = size_t{1} << 23);
+
 }  // namespace meshfuse

@@ -37,8 +37,19 @@ std::optional<uint64_t> check(uint32_t n, const std::vector<Triangle>& faces) {
     repeats |= t[0] == t[1] || t[1] == t[2] || t[0] == t[2];
     for (uint32_t v : t) ++degree[v];
   }
+  // checkStars: no failed star exactly when the faces pass, then the same border count.
+  const StarVerdicts verdicts = checkStars(n, faces);
+  EXPECT_EQ(verdicts.failed_count == 0, whole.has_value());
+  EXPECT_EQ(static_cast<uint64_t>(std::count(verdicts.failed.begin(), verdicts.failed.end(), 1)),
+            verdicts.failed_count);
+  if (whole) {
+    EXPECT_EQ(verdicts.border_halfedges, *whole);
+  }
   for (size_t chunk : {1, 2, 7, 100}) {
     EXPECT_EQ(manifoldBorderEdges(n, faces, chunk), whole) << "chunk " << chunk;
+    const StarVerdicts by_range = checkStars(n, faces, chunk);
+    EXPECT_EQ(by_range.failed, verdicts.failed) << "chunk " << chunk;
+    EXPECT_EQ(by_range.border_halfedges, verdicts.border_halfedges) << "chunk " << chunk;
     for (size_t block : {1, 3}) {
       const FaceBlocks blocks = [&](const std::function<void(const Triangle*, size_t)>& visit) {
         for (size_t f = 0; f < faces.size(); f += block)
@@ -48,6 +59,9 @@ std::optional<uint64_t> check(uint32_t n, const std::vector<Triangle>& faces) {
       if (!repeats) {
         EXPECT_EQ(manifoldBorderEdges(n, blocks, chunk, degree.data()), whole)
             << chunk << " " << block << " with degrees";
+        const StarVerdicts by_block = checkStars(n, blocks, chunk, degree.data());
+        EXPECT_EQ(by_block.failed, verdicts.failed) << chunk << " " << block << " with degrees";
+        EXPECT_EQ(by_block.border_halfedges, verdicts.border_halfedges) << chunk << " " << block;
       }
     }
   }
