@@ -602,9 +602,8 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--stream-ply", args->stream_ply_mb,
                   "MiB; out of core, a PLY mesh file at least this large is spilled into the "
                   "store folder and bucketed window by window instead of loaded whole (the same "
-                  "result; 12 bytes a vertex instead of some 80 a triangle); a mesh whose vertex "
-                  "stars are not all single fans is still loaded whole to be repaired; 0: every "
-                  "PLY mesh")
+                  "result, repaired alike; 13 bytes a vertex instead of some 80 a triangle); 0: "
+                  "every PLY mesh")
       ->capture_default_str()
       ->check(kNonNegative);
   cmd->add_option("--tiles-dir", args->tiles_dir,

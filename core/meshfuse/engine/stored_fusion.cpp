@@ -413,10 +413,9 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     }
     return no_triangles;
   };
-  // A mesh file streamed: false if its stars do not all form one fan (nothing was stored then:
-  // it is loaded whole and repaired instead).
+  // A mesh file streamed (and repaired, if its stars do not all form one fan).
   auto streamMeshFile = [&](size_t i, const StreamedMeshInput& mesh, TileStore::IngestBatch& batch,
-                            double& reach, std::vector<ScanInfo>& infos) -> Result<bool> {
+                            double& reach, std::vector<ScanInfo>& infos) -> Status {
     engine::MeshStreamSink sink;
     if (!have_tiling)
       sink.sampled = [&](const ScanMesh& sample, double weight) {
@@ -432,9 +431,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
                                         c.lattice, sink, kStreamWindowFaces, kIngestChunkFaces,
                                         parallel);
     if (!r.isOk()) return r.status();
-    if (!r->manifold) return false;
     infos.push_back(std::move(r->info));
-    return true;
+    return Status::ok();
   };
   // With more than one thread, the next file to ingest is loaded on a second thread while
   // this one is bucketed, if this one is small (TiledOptions::load_ahead_triangles): two files
@@ -473,10 +471,9 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         ++report.files_streamed;
         stored = true;
       } else if (mesh) {
-        auto streamed_mesh = streamMeshFile(i, *mesh, batch, reach, infos);
-        if (!streamed_mesh.isOk()) return streamed_mesh.status();
-        stored = *streamed_mesh;
-        report.meshes_streamed += stored;
+        MESHFUSE_RETURN_IF_ERROR(streamMeshFile(i, *mesh, batch, reach, infos));
+        ++report.meshes_streamed;
+        stored = true;
       }
       if (!stored) {
         LoadedFile file = ahead_file == i ? ahead.get() : loadFile(i);

@@ -58,8 +58,8 @@ struct StoredInputs {
   // Optional: for a mesh file that can be read block by block (a PLY with faces and no range
   // grid), its path and a reader of it (streamScan with the file's load options); nullopt: not
   // such a file. One of at least TiledOptions::stream_mesh_bytes is then not load()ed whole but
-  // spilled and bucketed window by window (engine::ingestStreamedMesh), to the same tile
-  // inputs; one whose vertex stars do not all form one fan is then loaded whole after all.
+  // spilled, repaired if it needs it, and bucketed window by window
+  // (engine::ingestStreamedMesh), to the same tile inputs.
   std::function<std::optional<StreamedMeshInput>(size_t file)> mesh;
 };
 

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "meshfuse/common/radix_sort.h"
+#include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/geometry/triangle_geometry.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/mesh/star_check.h"
@@ -161,7 +162,6 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   };
   auto degenerate = read(spill);
   if (!degenerate.isOk()) return degenerate.status();
-  std::vector<Triangle>().swap(kept);
   std::vector<char>().swap(buffer);
   if (read_triangles == 0)
     return Status::invalid(head.file + ": no triangles (no faces and no range_grid)");
@@ -178,21 +178,80 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   constexpr size_t kSlice = size_t{1} << 20;
   constexpr size_t kStarCorners = size_t{1} << 25;  // 256 MB of wedges
   Status ticked;  // a failed tick skips the passes left, and ends the ingest after the check
-  const auto border = manifoldBorderEdges(
+  auto slices = [&](const std::function<void(const Triangle*, size_t)>& visit) {
+    for (size_t f = 0; f < faces; f += kSlice) {
+      const size_t n = std::min<size_t>(kSlice, faces - f);
+      visit(spilled + f, n);
+      face_spill.release(f * sizeof(Triangle), (f + n) * sizeof(Triangle));
+    }
+  };
+  const StarVerdicts stars = checkStars(
       vertex_count,
       [&](const std::function<void(const Triangle*, size_t)>& visit) {
         if (!ticked.isOk()) return;
-        for (size_t f = 0; f < faces; f += kSlice) {
-          const size_t n = std::min<size_t>(kSlice, faces - f);
-          visit(spilled + f, n);
-          face_spill.release(f * sizeof(Triangle), (f + n) * sizeof(Triangle));
-        }
+        slices(visit);
         ticked = tick();
       },
       kStarCorners, degree.data());
   MESHFUSE_RETURN_IF_ERROR(ticked);
-  if (!border) return out;  // loaded whole and repaired instead
-  out.manifold = true;
+
+  // The repair (repairInputMesh, of the faces at failed stars only): if it drops faces, the
+  // faces of passing stars in file order, then the others in the order taken, go to a second
+  // spill, and the degrees and first faces are counted again.
+  SpillFile repaired_spill((fs::path(spill_dir) / "mesh-faces-repaired.bin").string());
+  uint64_t refused = 0;
+  if (stars.failed_count > 0) {
+    auto isContested = [&](const Triangle& t) {
+      return stars.failed[t[0]] || stars.failed[t[1]] || stars.failed[t[2]];
+    };
+    std::vector<Triangle> contested;
+    slices([&](const Triangle* block, size_t n) {
+      for (size_t f = 0; f < n; ++f)
+        if (isContested(block[f])) contested.push_back(block[f]);
+    });
+    // (Positions are asked in ascending vertex order: the pages behind go as it passes.)
+    uint64_t asked = 0;
+    const ContestedFaces taken = acceptContested(contested, [&](uint32_t v) {
+      if (++asked % 16384 == 0) vertex_spill.release(0, size_t{v} * record);
+      return positionOf(v);
+    });
+    vertex_spill.release();
+    if (taken.reordered) {
+      MESHFUSE_RETURN_IF_ERROR(repaired_spill.create());
+      refused = contested.size() - taken.taken.size();
+      std::vector<Triangle>().swap(contested);
+      degree.assign(vertex_count, 0);
+      first_face.assign(vertex_count, kNoIndex);
+      uint32_t placed = 0;
+      auto place = [&](const Triangle& t) {
+        for (uint32_t v : t) {
+          ++degree[v];
+          if (first_face[v] == kNoIndex) first_face[v] = placed;
+        }
+        kept.push_back(t);
+        ++placed;
+      };
+      Status wrote;
+      slices([&](const Triangle* block, size_t n) {
+        kept.clear();
+        for (size_t f = 0; f < n; ++f)
+          if (!isContested(block[f])) place(block[f]);
+        if (wrote.isOk()) wrote = repaired_spill.write(kept.data(), kept.size() * sizeof(Triangle));
+      });
+      MESHFUSE_RETURN_IF_ERROR(wrote);
+      kept.clear();
+      for (const Triangle& t : taken.taken) place(t);
+      MESHFUSE_RETURN_IF_ERROR(repaired_spill.write(kept.data(), kept.size() * sizeof(Triangle)));
+      std::vector<Triangle>().swap(kept);
+      MESHFUSE_RETURN_IF_ERROR(repaired_spill.map());
+      face_spill.release();
+      faces = placed;
+      spilled = reinterpret_cast<const Triangle*>(repaired_spill.data());
+    }
+    MESHFUSE_RETURN_IF_ERROR(tick());
+  }
+  std::vector<Triangle>().swap(kept);
+  SpillFile& final_faces = repaired_spill.data() ? repaired_spill : face_spill;
 
   // The sample chooseTiling takes of the scan whole: every stride-th face (its stride for the
   // whole is faces / 65536; for a sample of at most 2 x 65536 faces it is 1).
@@ -206,16 +265,23 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
       sample.triangles.push_back({base, base + 1, base + 2});
       if (sample.triangles.size() % 4096 == 0) {  // (the sample touches every page)
         vertex_spill.release();
-        face_spill.release();
+        final_faces.release();
       }
     }
     vertex_spill.release();
-    face_spill.release();
+    final_faces.release();
     if (sink.sampled) MESHFUSE_RETURN_IF_ERROR(sink.sampled(sample, step));
   }
 
-  // Window by window: the window's faces, their vertices and the first faces of those.
+  // Window by window: the window's faces, their vertices and the first faces of those. Faces
+  // that reach all over the scan (those a repair put last, in the canonical order) touch
+  // pages all over both spills: every kReleaseLookups reads at random, the pages go.
   window_faces = std::max<uint32_t>(window_faces, 1);
+  constexpr uint32_t kReleaseLookups = 1u << 16;
+  uint32_t lookups = 0;
+  auto lookedUp = [&](SpillFile& file, size_t behind) {
+    if (++lookups % kReleaseLookups == 0) file.release(0, behind);
+  };
   std::vector<uint32_t> ids, scratch;
   std::vector<uint32_t> slot(vertex_count, kNoIndex);  // per vertex: its window number
   ScanPiece piece;  // reused: its columns keep their memory from window to window
@@ -226,8 +292,10 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
     for (uint32_t f = b; f < e; ++f)
       for (uint32_t v : spilled[f]) {
         ids.push_back(v);
-        if (first_face[v] < b)
+        if (first_face[v] < b) {
           ids.insert(ids.end(), spilled[first_face[v]].begin(), spilled[first_face[v]].end());
+          lookedUp(final_faces, size_t{b} * sizeof(Triangle));
+        }
       }
     radixSort(ids, scratch, [](uint32_t v) { return uint64_t{v}; });
     ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
@@ -244,6 +312,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
     m.positions.resize(ids.size());
     for (size_t k = 0; k < ids.size(); ++k) {
       const char* r = vertex_spill.data() + size_t{ids[k]} * record;
+      lookedUp(vertex_spill, size_t{ids[k]} * record);  // (ids ascend: the pages behind)
       std::memcpy(&m.positions[k].x, r, 24);
       r += 24;
       for (AttributeColumn& a : m.attributes) {
@@ -263,6 +332,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
       piece.degree[k] = degree[ids[k]];
       Triangle t{kNoIndex, kNoIndex, kNoIndex};
       if (first_face[ids[k]] != kNoIndex) {
+        if (first_face[ids[k]] < b) lookedUp(final_faces, size_t{b} * sizeof(Triangle));
         const Triangle& g = spilled[first_face[ids[k]]];
         const Triangle l{local(g[0]), local(g[1]), local(g[2])};  // kNoIndex: not in the window
         if (l[0] != kNoIndex && l[1] != kNoIndex && l[2] != kNoIndex) t = l;
@@ -273,13 +343,13 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
         bucketPiece(piece, scan_id, lattice, sink.emit, max_chunk_faces, parallel));
     for (uint32_t v : ids) slot[v] = kNoIndex;
     vertex_spill.release();
-    face_spill.release();
+    final_faces.release();
     MESHFUSE_RETURN_IF_ERROR(tick());
   }
   static_cast<ScanColumns&>(out.info) = scanColumns(head);
   out.info.vertices = vertex_count;
   out.info.triangles = faces;
-  out.info.repaired_dropped = zero_area + *degenerate;
+  out.info.repaired_dropped = zero_area + *degenerate + refused;
   out.info.sensor = head.sensor;
   return out;
 }

@@ -1,15 +1,19 @@
 // A large mesh file (a PLY with faces) ingested without holding it whole (TiledOptions::
 // stream_mesh_bytes): its vertices and triangles are spilled to two files, the triangles'
-// vertex stars are checked from the spill (manifoldBorderEdges, vertex range by vertex range),
-// and the triangles are bucketed window_faces at a time as pieces of the scan (bucketPiece,
-// records of at most max_chunk_faces). The tiles get the faces and vertex records bucketScan gives
-// them for the file loaded whole and repaired (engine::repairForFusion), so the fused result is the
+// vertex stars are checked from the spill (checkStars, vertex range by vertex range), the faces
+// at stars that fail are repaired as repairInputMesh does (a half-edge mesh of those faces
+// only; if it drops some, the faces in their repaired order go to a third spill), and the
+// triangles are bucketed window_faces at a time as pieces of the scan (bucketPiece, records of
+// at most max_chunk_faces). The tiles get the faces and vertex records bucketScan gives them
+// for the file loaded whole and repaired (engine::repairForFusion), so the fused result is the
 // same.
 //
-// Memory: 12 bytes a vertex of the file (its degree, first face and window number), up to
-// 256 MB of the star check's wedges, a window of faces and their vertices, and the spills'
-// pages in use, given back as they are passed. Disk: 24 bytes plus the attribute bytes a
-// vertex and 12 bytes a triangle, in spill_dir until the call returns.
+// Memory: 13 bytes a vertex of the file (its degree, first face, window number and star
+// verdict), up to 256 MB of the star check's wedges, the faces at failed stars and their
+// half-edge mesh (about 120 bytes a face; none for a mesh whose stars all pass), a window of
+// faces and their vertices, and the spills' pages in use, given back as they are passed. Disk:
+// 24 bytes plus the attribute bytes a vertex and 12 bytes a triangle (24 if repaired), in
+// spill_dir until the call returns.
 #pragma once
 
 #include <cstdint>
@@ -35,14 +39,14 @@ struct MeshStreamSink {
   // triangles are then bucketed on (which the caller passes by reference).
   std::function<Status(const ScanMesh& sample, double weight)> sampled;
   std::function<Status(uint64_t morton, TileInput&& input)> emit;
-  // Now and then (after each block of 2^20 triangles read, each pass of the star check and
-  // each window bucketed): progress and cancellation (a failure ends the ingest with it).
+  // Now and then (after each block of 2^20 triangles read, each pass of the star check, the
+  // repair if there is one, and each window bucketed): progress and cancellation (a failure
+  // ends the ingest with it).
   std::function<Status()> tick;
 };
 
 struct StreamedMesh {
-  bool manifold = false;  // false: the star check failed; nothing was emitted
-  ScanInfo info;          // with manifold: the scan as ingested
+  ScanInfo info;  // the scan as ingested
 };
 
 // `parallel` buckets each window in pieces (bucketPiece; the inputs are emitted in the same

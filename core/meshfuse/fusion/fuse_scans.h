@@ -77,7 +77,8 @@ struct InputRepair {
 InputRepair repairInputMesh(ScanMesh& scan);
 
 // repairInputMesh's half-edge step for the faces at a failed star (`contested`, in file order;
-// `position` gives a vertex's position, asked only if the order changes): the faces taken, in
+// `position` gives a vertex's position, asked only if the order changes, once a vertex, in
+// ascending order): the faces taken, in
 // the order taken. reordered: a face was refused in file order, so the canonical order decided.
 struct ContestedFaces {
   std::vector<Triangle> taken;

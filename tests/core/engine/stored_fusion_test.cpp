@@ -525,7 +525,7 @@ TEST(StoredFusion, PtxFilesStreamedBandByBandGiveTheMeshOfWholeOnes) {
 
 TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
   // The split bunny's two halves as PLY files, binary and ascii, and a third file that needs
-  // repair (apart from the bunny), which is loaded whole even when streaming.
+  // repair (apart from the bunny), repaired alike when streamed.
   SplitBunny b = splitBunny();
   ASSERT_EQ(b.scans.size(), 2u);
   const std::string dir = testing::scratchDir();
@@ -566,10 +566,11 @@ TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
     const Status st = fuseStored(in, b.options, t, dir + "/store_" + name, out, report);
     ASSERT_TRUE(st.isOk()) << st.message();
     EXPECT_EQ(report.files_ingested, 3u);
-    EXPECT_EQ(report.meshes_streamed, stream ? 2u : 0u) << "the third is loaded whole";
+    EXPECT_EQ(report.meshes_streamed, stream ? 3u : 0u);
     EXPECT_GT(report.tiles.tiles, 10u);
     EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-vertices.bin"));
     EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-faces.bin"));
+    EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-faces-repaired.bin"));
     ASSERT_EQ(report.inputs.size(), 3u);
     EXPECT_EQ(report.inputs[2].repaired_dropped, 1u);
     if (whole_bytes.empty()) {

@@ -1,7 +1,7 @@
 // A PLY mesh ingested window by window (engine::ingestStreamedMesh) against the oracle of the
 // same file loaded whole, repaired and bucketed (bucketScan): every tile gets the same faces in
 // the same order and the same vertex records, the scan table row is the same, and so is the
-// tiling chosen from its sample; a mesh that needs repair is left to be loaded whole.
+// tiling chosen from its sample; a mesh that needs repair is repaired alike.
 #include "meshfuse/engine/streamed_mesh.h"
 
 #include <gtest/gtest.h>
@@ -149,7 +149,6 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
     auto r =
         engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window, 500, parallel);
     ASSERT_TRUE(r.isOk()) << r.status().message();
-    ASSERT_TRUE(r->manifold);
     EXPECT_EQ(sampled, 1);
     // One tick for the triangles read (fewer than 2^20), one for the star check's one pass,
     // one per window.
@@ -184,30 +183,82 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
   fs::remove_all(dir);
 }
 
-TEST(StreamedMesh, AMeshThatNeedsRepairIsLeftToBeLoadedWhole) {
+// A mesh that needs repair is repaired as when loaded whole: bow-ties only (two fans at a
+// vertex, which the half-edge mesh takes: nothing is dropped), and faces flipped, repeated and
+// on a third side of an edge (dropped, so the faces are put in the repaired order).
+TEST(StreamedMesh, AMeshThatNeedsRepairIsRepairedAsWhenLoadedWhole) {
   const std::string dir = testing::scratchDir();
-  // Two triangles that share only a vertex (a bow-tie): not one fan at vertex 0.
-  ScanMesh s;
-  s.file = "bowtie.ply";
-  s.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {-1, 0, 0}, {-1, -1, 0}};
-  s.triangles = {{0, 1, 2}, {0, 3, 4}};
-  const std::string path = dir + "/bowtie.ply";
-  ASSERT_TRUE(writeScanPly(path, s, {}).isOk());
-  engine::MeshStreamSink sink;
-  bool called = false;
-  sink.sampled = [&](const ScanMesh&, double) {
-    called = true;
-    return Status::ok();
-  };
-  sink.emit = [&](uint64_t, TileInput&&) {
-    called = true;
-    return Status::ok();
-  };
-  auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100, 100);
-  ASSERT_TRUE(r.isOk()) << r.status().message();
-  EXPECT_FALSE(r->manifold);
-  EXPECT_FALSE(called);
-  EXPECT_FALSE(fs::exists(dir + "/mesh-vertices.bin"));
+  for (const bool refusing : {false, true}) {
+    SCOPED_TRACE(refusing ? "faces refused" : "bow-ties only");
+    ScanMesh s = shuffledGrid(120, 90, 0.01, 11);
+    std::mt19937 rng(12);
+    const auto grid_faces = static_cast<uint32_t>(s.triangles.size());
+    const auto extra = static_cast<uint32_t>(s.positions.size());
+    std::vector<uint8_t> extra_intensity(4 * 40, 0);
+    for (int k = 0; k < 40; ++k) s.positions.push_back({0.3 + 0.01 * k, -0.05, 0.01});
+    s.attributes[0].bytes.insert(s.attributes[0].bytes.end(), extra_intensity.begin(),
+                                 extra_intensity.end());
+    for (uint32_t k = 0; k < 20; ++k) {
+      // A second fan at a vertex on the grid's border (a bow-tie; at an interior vertex the
+      // half-edge mesh would refuse it), over two vertices of its own.
+      s.triangles.push_back({5 * k + 3, extra + 2 * k, extra + 2 * k + 1});
+      if (refusing) {
+        const Triangle t = s.triangles[rng() % grid_faces];
+        s.triangles.push_back({t[0], t[2], t[1]});  // flipped twin
+        const Triangle u = s.triangles[rng() % grid_faces];
+        s.triangles.push_back({u[1], u[0], extra + 2 * k});  // a fin
+      }
+    }
+    std::shuffle(s.triangles.begin(), s.triangles.end(), rng);
+    const std::string path = dir + "/broken.ply";
+    ASSERT_TRUE(writeScanPly(path, s, {}).isOk());
+
+    auto whole = readPly(path);
+    ASSERT_TRUE(whole.isOk()) << whole.status().message();
+    const uint64_t dropped = engine::repairForFusion(*whole);
+    if (refusing) {
+      EXPECT_GT(dropped, 20u);
+    } else {
+      EXPECT_EQ(dropped, 1u) << "the zero-area face only";
+    }
+    const TileLattice lattice(0.25, {0.03, 0.01, 0});
+    Collector oracle;
+    ASSERT_TRUE(engine::bucketScan(*whole, 4, lattice, [&](uint64_t m, TileInput&& in) {
+                  return oracle.add(m, std::move(in));
+                }).isOk());
+    for (const auto& [window, threaded] : {std::pair{977u, false}, std::pair{1u << 18, true}}) {
+      SCOPED_TRACE(std::to_string(window) + (threaded ? " in threaded pieces" : ""));
+      const ParallelFor parallel = threaded ? testing::threadedPieces(3) : ParallelFor{};
+      Collector got;
+      int ticks = 0;
+      engine::MeshStreamSink sink;
+      sink.emit = [&](uint64_t m, TileInput&& in) { return got.add(m, std::move(in)); };
+      sink.tick = [&] {
+        ++ticks;
+        return Status::ok();
+      };
+      auto r =
+          engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window, 500, parallel);
+      ASSERT_TRUE(r.isOk()) << r.status().message();
+      // Reading, the star check, the repair, and one per window.
+      EXPECT_EQ(ticks, 3 + static_cast<int>((whole->triangles.size() + window - 1) / window));
+      expectSameTiles(got.tiles, oracle.tiles);
+      EXPECT_EQ(r->info.triangles, whole->triangles.size());
+      EXPECT_EQ(r->info.repaired_dropped, dropped);
+      for (const char* spill : {"mesh-vertices.bin", "mesh-faces.bin", "mesh-faces-repaired.bin"})
+        EXPECT_FALSE(fs::exists(dir + "/" + spill)) << spill;
+    }
+    // Cancelled at the repair: its status, and no spill left.
+    engine::MeshStreamSink sink;
+    int ticks = 0;
+    sink.emit = [](uint64_t, TileInput&&) { return Status::ok(); };
+    sink.tick = [&] { return ++ticks == 3 ? Status::cancelled("stop") : Status::ok(); };
+    auto r = engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, 977, 500);
+    ASSERT_FALSE(r.isOk());
+    EXPECT_EQ(r.status().code(), StatusCode::kCancelled);
+    for (const char* spill : {"mesh-vertices.bin", "mesh-faces.bin", "mesh-faces-repaired.bin"})
+      EXPECT_FALSE(fs::exists(dir + "/" + spill)) << spill;
+  }
   fs::remove_all(dir);
 }
 
