@@ -10,6 +10,7 @@ add_library(meshfuse_core STATIC
   meshfuse/geometry/uniform_grid.cpp
   meshfuse/geometry/box_grid.cpp
   meshfuse/io/atomic_file.cpp
+  meshfuse/io/mapped_file.cpp
   meshfuse/io/ply_reader.cpp
   meshfuse/io/conf_reader.cpp
   meshfuse/io/fused_ply_writer.cpp

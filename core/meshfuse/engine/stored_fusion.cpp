@@ -324,15 +324,39 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   // --stream-* sizes then writes the same records again, not a second set under other chunk
   // numbers beside them.
   auto modeKey = [](size_t i) { return "ingest_mode/" + std::to_string(i); };
-  auto plannedMode = [&](size_t i) -> Result<std::string> {
-    auto recorded = store.meta(modeKey(i));
-    if (recorded.isOk() || recorded.status().code() != StatusCode::kNotFound) return recorded;
-    return std::string(streamed(i) ? "ptx" : streamedMesh(i) ? "mesh" : "whole");
+  // The mode, and the streamed input it needs (asked of `inputs` once: a mesh input reads the
+  // file's header).
+  struct Plan {
+    std::string mode;
+    std::optional<StreamedPtxInput> ptx;
+    std::optional<StreamedMeshInput> mesh;
   };
-  auto ingestMode = [&](size_t i) -> Result<std::string> {
-    auto mode = plannedMode(i);
-    if (mode.isOk()) MESHFUSE_RETURN_IF_ERROR(store.putMeta(modeKey(i), *mode));
-    return mode;
+  auto plannedMode = [&](size_t i) -> Result<Plan> {
+    Plan plan;
+    auto recorded = store.meta(modeKey(i));
+    if (!recorded.isOk() && recorded.status().code() != StatusCode::kNotFound)
+      return recorded.status();
+    if (recorded.isOk()) {
+      plan.mode = *recorded;
+      if (plan.mode == "ptx" && inputs.ptx) plan.ptx = inputs.ptx(i);
+      if (plan.mode == "mesh" && inputs.mesh) plan.mesh = inputs.mesh(i);
+      if ((plan.mode == "ptx" && !plan.ptx) || (plan.mode == "mesh" && !plan.mesh) ||
+          (plan.mode != "ptx" && plan.mode != "mesh" && plan.mode != "whole"))
+        return Status::invalid(store_dir + ": meta/" + modeKey(i) + " is '" + plan.mode +
+                               "', which this input cannot be");
+    } else if ((plan.ptx = streamed(i))) {
+      plan.mode = "ptx";
+    } else if ((plan.mesh = streamedMesh(i))) {
+      plan.mode = "mesh";
+    } else {
+      plan.mode = "whole";
+    }
+    return plan;
+  };
+  auto ingestMode = [&](size_t i) -> Result<Plan> {
+    auto plan = plannedMode(i);
+    if (plan.isOk()) MESHFUSE_RETURN_IF_ERROR(store.putMeta(modeKey(i), plan->mode));
+    return plan;
   };
   auto chooseTilingFrom = [&](const std::vector<ScanMesh>& sample, double weight) -> Status {
     // From the first file: other files are taken to cover about the same ground.
@@ -457,14 +481,10 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       double reach = 0;
       std::vector<ScanInfo> infos;
       auto batch = store.ingest();
-      auto mode = ingestMode(i);
-      if (!mode.isOk()) return mode.status();
-      const auto ptx = *mode == "ptx" && inputs.ptx ? inputs.ptx(i) : std::nullopt;
-      const auto mesh = *mode == "mesh" && inputs.mesh ? inputs.mesh(i) : std::nullopt;
-      if ((*mode == "ptx" && !ptx) || (*mode == "mesh" && !mesh) ||
-          (*mode != "ptx" && *mode != "mesh" && *mode != "whole"))
-        return Status::invalid(store_dir + ": meta/ingest_mode/" + std::to_string(i) + " is '" +
-                               *mode + "', which this input cannot be");
+      auto plan = ingestMode(i);
+      if (!plan.isOk()) return plan.status();
+      const std::optional<StreamedPtxInput>& ptx = plan->ptx;
+      const std::optional<StreamedMeshInput>& mesh = plan->mesh;
       bool stored = false;
       if (ptx) {
         MESHFUSE_RETURN_IF_ERROR(streamFile(i, *ptx, batch, reach, infos));
@@ -483,11 +503,13 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         if (tiled.threads > 1 && i + 1 < inputs.files && triangles <= tiled.load_ahead_triangles) {
           auto next = store.meta(ingestedKey(i + 1));
           if (!next.isOk() && next.status().code() != StatusCode::kNotFound) return next.status();
-          auto next_mode = plannedMode(i + 1);
-          if (!next_mode.isOk()) return next_mode.status();
-          if (!next.isOk() && *next_mode == "whole") {
-            ahead = std::async(std::launch::async, loadFile, i + 1);
-            ahead_file = i + 1;
+          if (!next.isOk()) {
+            auto next_plan = plannedMode(i + 1);
+            if (!next_plan.isOk()) return next_plan.status();
+            if (next_plan->mode == "whole") {
+              ahead = std::async(std::launch::async, loadFile, i + 1);
+              ahead_file = i + 1;
+            }
           }
         }
         const std::vector<ScanMesh>& scans = file.scans;

@@ -8,28 +8,24 @@
 #include <memory>
 #include <vector>
 
-#include <fcntl.h>
-#include <sys/mman.h>
-#include <unistd.h>
-
 #include "meshfuse/common/radix_sort.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/geometry/triangle_geometry.h"
 #include "meshfuse/io/fused_ply_writer.h"
+#include "meshfuse/io/mapped_file.h"
 #include "meshfuse/mesh/star_check.h"
 
 namespace meshfuse::engine {
 
 namespace {
 
-// A file written once, front to back, then mapped read-only; removed when it goes. Its pages
-// leave the process on release() (the page cache keeps them).
+// A file written once, front to back, then mapped read-only (its pages given back on
+// release); removed when it goes.
 class SpillFile {
  public:
   explicit SpillFile(std::string path) : path_(std::move(path)) {}
   ~SpillFile() {
     if (file_) std::fclose(file_);
-    if (data_) ::munmap(const_cast<char*>(data_), size_);
     if (created_) {
       std::error_code ec;
       std::filesystem::remove(path_, ec);
@@ -48,7 +44,6 @@ class SpillFile {
   Status write(const void* p, size_t n) {
     if (n > 0 && std::fwrite(p, 1, n, file_) != n)
       return Status::ioError(path_ + ": cannot write: " + std::strerror(errno));
-    size_ += n;
     return Status::ok();
   }
   bool open() const { return file_ != nullptr; }
@@ -56,33 +51,17 @@ class SpillFile {
     const bool failed = std::fclose(file_) != 0;
     file_ = nullptr;
     if (failed) return Status::ioError(path_ + ": cannot write: " + std::strerror(errno));
-    if (size_ == 0) return Status::ok();
-    const int fd = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return Status::ioError(path_ + ": cannot open: " + std::strerror(errno));
-    void* p = ::mmap(nullptr, size_, PROT_READ, MAP_SHARED, fd, 0);
-    ::close(fd);
-    if (p == MAP_FAILED) return Status::ioError(path_ + ": cannot map: " + std::strerror(errno));
-    data_ = static_cast<const char*>(p);
-    return Status::ok();
+    return mapping_.map(path_);
   }
-  const char* data() const { return data_; }
-  void release() {
-    if (data_) ::madvise(const_cast<char*>(data_), size_, MADV_DONTNEED);
-  }
-  void release(size_t begin, size_t end) {
-    const size_t page = static_cast<size_t>(::sysconf(_SC_PAGESIZE));
-    begin = (begin + page - 1) / page * page;
-    end = std::min(end, size_) / page * page;
-    if (data_ && begin < end)
-      ::madvise(const_cast<char*>(data_) + begin, end - begin, MADV_DONTNEED);
-  }
+  const char* data() const { return mapping_.data(); }
+  void release() { mapping_.release(); }
+  void release(size_t begin, size_t end) { mapping_.release(begin, end); }
 
  private:
   std::string path_;
   std::FILE* file_ = nullptr;
   bool created_ = false;
-  const char* data_ = nullptr;
-  size_t size_ = 0;
+  MappedFile mapping_;
 };
 
 // Triangles between two releases of the vertex spill's pages while they are read at random.

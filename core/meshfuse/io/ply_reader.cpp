@@ -1,5 +1,6 @@
 #include "meshfuse/io/ply_reader.h"
 #include "meshfuse/common/huge_pages.h"
+#include "meshfuse/io/mapped_file.h"
 
 #include <algorithm>
 #include <bit>
@@ -9,11 +10,6 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
-
-#include <fcntl.h>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 namespace meshfuse {
 namespace {
@@ -795,50 +791,6 @@ namespace {
 // 10 M-triangle binary PLY is 360 MB).
 constexpr size_t kMapAbove = size_t{64} << 20;
 
-// A regular file mapped read-only, or nothing (then it is read whole).
-class MappedFile {
- public:
-  MappedFile(const std::string& path, size_t map_above) {
-    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd_ < 0) return;
-    struct stat st;
-    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size == 0 ||
-        static_cast<uint64_t>(st.st_size) < map_above)
-      return;
-    size_ = static_cast<size_t>(st.st_size);
-    void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
-    if (p == MAP_FAILED) {
-      size_ = 0;
-      return;
-    }
-    data_ = static_cast<const char*>(p);
-    ::madvise(p, size_, MADV_SEQUENTIAL);
-  }
-  ~MappedFile() {
-    if (data_) ::munmap(const_cast<char*>(data_), size_);
-    if (fd_ >= 0) ::close(fd_);
-  }
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-
-  bool mapped() const { return data_ != nullptr; }
-  std::string_view bytes() const { return {data_, size_}; }
-  // The pages wholly before `offset` leave this process (the page cache keeps them).
-  void release(size_t offset) {
-    const size_t page = static_cast<size_t>(::sysconf(_SC_PAGESIZE));
-    const size_t end = offset / page * page;
-    if (end > released_) {
-      ::madvise(const_cast<char*>(data_) + released_, end - released_, MADV_DONTNEED);
-      released_ = end;
-    }
-  }
-
- private:
-  int fd_ = -1;
-  const char* data_ = nullptr;
-  size_t size_ = 0, released_ = 0;
-};
-
 // Calls parse(bytes, consumed) on the file's bytes: mapped if it has at least map_above of
 // them (consumed gives the parsed pages back), else read whole (consumed empty).
 Status withFileBytes(
@@ -847,8 +799,9 @@ Status withFileBytes(
   {
     // (A file truncated by another process while it is mapped would end the run with SIGBUS;
     // the scans a fusion reads are not being written.)
-    MappedFile mapped(path, map_above);
-    if (mapped.mapped()) return parse(mapped.bytes(), [&](size_t at) { mapped.release(at); });
+    MappedFile mapped;
+    if (mapped.map(path, std::max<size_t>(map_above, 1)).isOk() && mapped.mapped())
+      return parse(mapped.bytes(), [&](size_t at) { mapped.releaseBefore(at); });
   }
   auto data = readWholeFile(path);
   if (!data.isOk()) return data.status();
