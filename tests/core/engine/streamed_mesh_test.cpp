@@ -97,6 +97,15 @@ void expectSameTiles(const Tiles& got, const Tiles& want) {
   }
 }
 
+// A sink that collects what is emitted into `got` and counts the ticks.
+void collectInto(engine::MeshStreamSink& sink, Collector& got, int& ticks) {
+  sink.emit = [&got](uint64_t m, TileInput&& in) { return got.add(m, std::move(in)); };
+  sink.tick = [&ticks] {
+    ++ticks;
+    return Status::ok();
+  };
+}
+
 engine::MeshReader readerOf(const std::string& path) {
   return [path](const PlyMeshSink& sink) { return streamScan(path, LoadOptions{}, sink); };
 }
@@ -141,11 +150,7 @@ TEST(StreamedMesh, TilesGetWhatBucketingTheWholeScanGivesThem) {
       EXPECT_EQ(t.origin, want_tiling.origin);
       return Status::ok();
     };
-    sink.emit = [&](uint64_t m, TileInput&& in) { return got.add(m, std::move(in)); };
-    sink.tick = [&] {
-      ++ticks;
-      return Status::ok();
-    };
+    collectInto(sink, got, ticks);
     auto r =
         engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window, 500, parallel);
     ASSERT_TRUE(r.isOk()) << r.status().message();
@@ -232,11 +237,7 @@ TEST(StreamedMesh, AMeshThatNeedsRepairIsRepairedAsWhenLoadedWhole) {
       Collector got;
       int ticks = 0;
       engine::MeshStreamSink sink;
-      sink.emit = [&](uint64_t m, TileInput&& in) { return got.add(m, std::move(in)); };
-      sink.tick = [&] {
-        ++ticks;
-        return Status::ok();
-      };
+      collectInto(sink, got, ticks);
       auto r =
           engine::ingestStreamedMesh(readerOf(path), dir, 4, lattice, sink, window, 500, parallel);
       ASSERT_TRUE(r.isOk()) << r.status().message();
