@@ -180,13 +180,10 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   SpillFile repaired_spill((fs::path(spill_dir) / "mesh-faces-repaired.bin").string());
   uint64_t refused = 0;
   if (stars.failed_count > 0) {
-    auto isContested = [&](const Triangle& t) {
-      return stars.failed[t[0]] || stars.failed[t[1]] || stars.failed[t[2]];
-    };
     std::vector<Triangle> contested;
     slices([&](const Triangle* block, size_t n) {
       for (size_t f = 0; f < n; ++f)
-        if (isContested(block[f])) contested.push_back(block[f]);
+        if (stars.atFailed(block[f])) contested.push_back(block[f]);
     });
     // (Positions are asked in ascending vertex order: the pages behind go as it passes.)
     uint64_t asked = 0;
@@ -214,7 +211,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
       slices([&](const Triangle* block, size_t n) {
         kept.clear();
         for (size_t f = 0; f < n; ++f)
-          if (!isContested(block[f])) place(block[f]);
+          if (!stars.atFailed(block[f])) place(block[f]);
         if (wrote.isOk()) wrote = repaired_spill.write(kept.data(), kept.size() * sizeof(Triangle));
       });
       MESHFUSE_RETURN_IF_ERROR(wrote);

@@ -64,10 +64,7 @@ ContestedFaces acceptContested(const std::vector<Triangle>& contested,
   for (uint32_t f = 0; f < order.size(); ++f) order[f] = f;
   ContestedFaces out;
   std::vector<uint8_t> ok = acceptManifold(n, faces, order);
-  if (std::find(ok.begin(), ok.end(), 0) == ok.end()) {
-    out.taken = contested;
-    return out;
-  }
+  if (std::find(ok.begin(), ok.end(), 0) == ok.end()) return out;  // all, in file order
   // Refused in file order: the canonical order decides (the corners' positions, each face
   // from its lexicographically least corner), so which faces go does not depend on the file.
   out.reordered = true;
@@ -97,18 +94,15 @@ InputRepair repairInputMesh(ScanMesh& scan) {
   const StarVerdicts stars = checkStars(scan.vertexCount(), scan.triangles);
   result.border_edges = stars.border_halfedges;
   if (stars.failed_count == 0) return result;
-  auto isContested = [&](const Triangle& t) {
-    return stars.failed[t[0]] || stars.failed[t[1]] || stars.failed[t[2]];
-  };
   std::vector<Triangle> contested;
   for (const Triangle& t : scan.triangles)
-    if (isContested(t)) contested.push_back(t);
+    if (stars.atFailed(t)) contested.push_back(t);
   const ContestedFaces taken =
       acceptContested(contested, [&](uint32_t v) { return scan.positions[v]; });
   if (!taken.reordered) return result;
   size_t kept = 0;
   for (const Triangle& t : scan.triangles)
-    if (!isContested(t)) scan.triangles[kept++] = t;
+    if (!stars.atFailed(t)) scan.triangles[kept++] = t;
   scan.triangles.resize(kept);
   scan.triangles.insert(scan.triangles.end(), taken.taken.begin(), taken.taken.end());
   result.dropped += contested.size() - taken.taken.size();

@@ -78,8 +78,9 @@ InputRepair repairInputMesh(ScanMesh& scan);
 
 // repairInputMesh's half-edge step for the faces at a failed star (`contested`, in file order;
 // `position` gives a vertex's position, asked only if the order changes, once a vertex, in
-// ascending order): the faces taken, in
-// the order taken. reordered: a face was refused in file order, so the canonical order decided.
+// ascending order). reordered: a face was refused in file order, so the canonical order
+// decided, and `taken` holds the faces it took, in the order taken; otherwise every face is
+// taken in file order and `taken` is empty.
 struct ContestedFaces {
   std::vector<Triangle> taken;
   bool reordered = false;

@@ -15,7 +15,7 @@ namespace {
 size_t pageSize() { return static_cast<size_t>(::sysconf(_SC_PAGESIZE)); }
 }  // namespace
 
-Status MappedFile::map(const std::string& path, size_t min_bytes) {
+Status MappedFile::map(const std::string& path, size_t min_bytes, Access access) {
   unmap();
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return Status::ioError(path + ": cannot open: " + std::strerror(errno));
@@ -35,7 +35,7 @@ Status MappedFile::map(const std::string& path, size_t min_bytes) {
   if (p == MAP_FAILED) return Status::ioError(path + ": cannot map: " + std::strerror(error));
   data_ = static_cast<const char*>(p);
   size_ = static_cast<size_t>(size);
-  ::madvise(p, size_, MADV_SEQUENTIAL);
+  if (access == Access::kSequential) ::madvise(p, size_, MADV_SEQUENTIAL);
   return Status::ok();
 }
 

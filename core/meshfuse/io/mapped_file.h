@@ -19,10 +19,14 @@ class MappedFile {
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;
 
+  // How the pages will be read: kSequential has the kernel read ahead far and drop pages
+  // behind (madvise MADV_SEQUENTIAL), for a file parsed front to back; kAsNeeded leaves the
+  // default, for a file read at random.
+  enum class Access { kAsNeeded, kSequential };
   // Maps `path` if it is a regular file of at least min_bytes (and not empty); otherwise, or
   // if it cannot be opened or mapped, nothing is mapped, and the status says why (ok for a
   // file too small or empty).
-  Status map(const std::string& path, size_t min_bytes = 1);
+  Status map(const std::string& path, size_t min_bytes = 1, Access access = Access::kAsNeeded);
   bool mapped() const { return data_ != nullptr; }
   const char* data() const { return data_; }
   size_t size() const { return size_; }

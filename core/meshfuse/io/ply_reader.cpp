@@ -800,7 +800,8 @@ Status withFileBytes(
     // (A file truncated by another process while it is mapped would end the run with SIGBUS;
     // the scans a fusion reads are not being written.)
     MappedFile mapped;
-    if (mapped.map(path, std::max<size_t>(map_above, 1)).isOk() && mapped.mapped())
+    if (mapped.map(path, std::max<size_t>(map_above, 1), MappedFile::Access::kSequential).isOk() &&
+        mapped.mapped())
       return parse(mapped.bytes(), [&](size_t at) { mapped.releaseBefore(at); });
   }
   auto data = readWholeFile(path);

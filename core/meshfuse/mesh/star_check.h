@@ -53,6 +53,8 @@ struct StarVerdicts {
   std::vector<uint8_t> failed;  // per vertex: 1 if its star fails
   uint64_t failed_count = 0;
   uint64_t border_halfedges = 0;
+  // Whether the face has a vertex whose star fails (the faces repairInputMesh tries).
+  bool atFailed(const Triangle& t) const { return failed[t[0]] || failed[t[1]] || failed[t[2]]; }
 };
 StarVerdicts checkStars(uint32_t vertex_count, const FaceBlocks& faces, size_t chunk_corners,
                         const uint32_t* degrees = nullptr);
