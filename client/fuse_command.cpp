@@ -111,6 +111,7 @@ nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
     largest.push_back({{"tile", {s.tile.x, s.tile.y, s.tile.z}},
                        {"runs", s.runs},
                        {"halo", s.halo},
+                       {"halo_sides", s.halo_sides},
                        {"loaded", s.loaded},
                        {"owned", s.owned_inputs},
                        {"widened_by", widenedJson(s.widened_by)}});

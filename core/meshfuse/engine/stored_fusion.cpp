@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <future>
 #include <list>
+#include <map>
 #include <mutex>
 #include <unordered_map>
 
@@ -49,6 +50,43 @@ Result<std::vector<double>> parseDoubles(const std::string& text, size_t n, cons
 }
 
 std::string ingestedKey(size_t file) { return "ingested/" + std::to_string(file); }
+std::string tileReachKey(size_t file) { return "tile_reach/" + std::to_string(file); }
+
+// A file's tiles and how far each one's faces reach beyond its cube: (morton u64, reach f64)
+// little-endian per tile, Morton ascending.
+std::string encodeTileReach(const std::map<uint64_t, double>& reach) {
+  std::string out;
+  out.reserve(16 * reach.size());
+  auto put = [&](uint64_t v) {
+    for (int b = 0; b < 8; ++b) out.push_back(static_cast<char>(v >> (8 * b) & 0xff));
+  };
+  for (const auto& [m, r] : reach) {
+    put(m);
+    put(std::bit_cast<uint64_t>(r));
+  }
+  return out;
+}
+
+// Merges a value of encodeTileReach into `into`; fails naming `what` if it does not decode.
+Status mergeTileReach(std::string_view value, const std::string& what,
+                      std::map<uint64_t, double>& into) {
+  if (value.size() % 16) return Status::invalid(what + ": not a list of (u64, f64)");
+  auto get = [&](size_t at) {
+    uint64_t v = 0;
+    for (int b = 0; b < 8; ++b) v |= uint64_t{static_cast<uint8_t>(value[at + b])} << (8 * b);
+    return v;
+  };
+  for (size_t at = 0; at < value.size(); at += 16) {
+    const uint64_t m = get(at);
+    const double r = std::bit_cast<double>(get(at + 8));
+    if (!(r >= 0) || !std::isfinite(r) || (at > 0 && m <= get(at - 16)))
+      return Status::invalid(what + ": entry " + std::to_string(at / 16) +
+                             " is not a finite reach >= 0 of a tile after the one before");
+    double& to = into[m];
+    to = std::max(to, r);
+  }
+  return Status::ok();
+}
 constexpr const char* kTilingKey = "tiling";
 constexpr const char* kTilesKey = "tiles";
 
@@ -370,9 +408,15 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     return Status::ok();
   };
   // Buckets a scan (or a piece of one) into `batch`, keeping the largest reach.
+  // The reach of every tile of the file being ingested (the tile's largest input reach), and
+  // of the files before it; the largest reach of files ingested without a record of theirs.
+  std::map<uint64_t, double> file_reach, tile_reach;
+  double unlisted_reach = 0;
   auto addInput = [&](TileStore::IngestBatch& batch, double& reach) {
-    return [&batch, &reach, &state](uint64_t m, TileInput&& in) {
+    return [&batch, &reach, &state, &file_reach](uint64_t m, TileInput&& in) {
       reach = std::max(reach, in.reach);
+      double& tile = file_reach[m];
+      tile = std::max(tile, in.reach);
       state.bytes += in.faces.size() * tile_store::kFaceRecordBytes +
                      in.vertices.size() * tile_store::kVertexRecordBytes +
                      in.vertex_attributes.size();
@@ -473,12 +517,20 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
                                            : engine::decodeScanTable(done->substr(nl + 1));
       if (!reach.isOk()) return reach.status();
       if (!table.isOk()) return table.status().withContext(store_dir + ": meta/" + ingestedKey(i));
-      c.max_reach = std::max(c.max_reach, (*reach)[0]);
+      if (auto tiles = store.meta(tileReachKey(i)); tiles.isOk()) {
+        MESHFUSE_RETURN_IF_ERROR(
+            mergeTileReach(*tiles, store_dir + ": meta/" + tileReachKey(i), tile_reach));
+      } else {
+        if (tiles.status().code() != StatusCode::kNotFound) return tiles.status();
+        // Ingested by a version that kept no reach per tile: the file's reach counts for all.
+        unlisted_reach = std::max(unlisted_reach, (*reach)[0]);
+      }
       c.scans.insert(c.scans.end(), table->begin(), table->end());
       ++report.files_resumed;
     } else {
       if (done.status().code() != StatusCode::kNotFound) return done.status();
       double reach = 0;
+      file_reach.clear();
       std::vector<ScanInfo> infos;
       auto batch = store.ingest();
       auto plan = ingestMode(i);
@@ -524,9 +576,14 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         infos = std::move(file.infos);
       }
       MESHFUSE_RETURN_IF_ERROR(batch.flush());
+      // The tiles' reach before the mark: a file marked ingested has it.
+      MESHFUSE_RETURN_IF_ERROR(store.putMeta(tileReachKey(i), encodeTileReach(file_reach)));
       MESHFUSE_RETURN_IF_ERROR(
           store.putMeta(ingestedKey(i), hexDouble(reach) + "\n" + engine::encodeScanTable(infos)));
-      c.max_reach = std::max(c.max_reach, reach);
+      for (const auto& [m, r] : file_reach) {
+        double& to = tile_reach[m];
+        to = std::max(to, r);
+      }
       c.scans.insert(c.scans.end(), infos.begin(), infos.end());
       ++report.files_ingested;
       releaseIfAbove();
@@ -535,37 +592,45 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     if (!tell(state)) return Status::cancelled("cancelled during ingest");
   }
   if (c.scans.size() < 2) return Status::invalid("need at least two scans");
-  if (auto tiles = store.tileList(kTilesKey); tiles.isOk()) {
-    c.tiles = std::move(*tiles);
-  } else {
-    if (tiles.status().code() != StatusCode::kNotFound) return tiles.status();
-    auto listed = store.inputTiles();
-    if (!listed.isOk()) return listed.status();
-    c.tiles = std::move(*listed);
-    MESHFUSE_RETURN_IF_ERROR(store.putScanTable(engine::encodeScanTable(c.scans)));
-    MESHFUSE_RETURN_IF_ERROR(store.putTileList(kTilesKey, c.tiles));  // ingest complete
+  {
+    std::vector<uint64_t> list;
+    if (auto tiles = store.tileList(kTilesKey); tiles.isOk()) {
+      list = std::move(*tiles);
+    } else {
+      if (tiles.status().code() != StatusCode::kNotFound) return tiles.status();
+      auto listed = store.inputTiles();
+      if (!listed.isOk()) return listed.status();
+      list = std::move(*listed);
+      MESHFUSE_RETURN_IF_ERROR(store.putScanTable(engine::encodeScanTable(c.scans)));
+      MESHFUSE_RETURN_IF_ERROR(store.putTileList(kTilesKey, list));  // ingest complete
+    }
+    std::vector<double> reach(list.size(), unlisted_reach);
+    for (size_t k = 0; k < list.size(); ++k)
+      if (auto it = tile_reach.find(list[k]); it != tile_reach.end())
+        reach[k] = std::max(reach[k], it->second);
+    c.setTiles(std::move(list), std::move(reach));
   }
   report.seconds_ingest = since(t_ingest);
   report.tiles.tile_size = c.lattice.size();
   report.tiles.tile_origin = c.lattice.origin();
   report.tiles.halo = c.halo;
-  report.tiles.tiles = c.tiles.size();
+  report.tiles.tiles = c.tiles().size();
   for (const ScanInfo& s : c.scans) report.input_triangles += s.triangles;
 
   // Tiles not done yet, in Morton order.
   const auto t_tiles = std::chrono::steady_clock::now();
   std::vector<uint64_t> todo;
-  for (uint64_t m : c.tiles) {
+  for (uint64_t m : c.tiles()) {
     auto done = store.isDone(m);
     if (!done.isOk()) return done.status();
     if (!*done) todo.push_back(m);
   }
-  report.tiles_resumed = c.tiles.size() - todo.size();
+  report.tiles_resumed = c.tiles().size() - todo.size();
   TileCache cache(store, kCacheBytes);
   c.load = [&](uint64_t m) { return cache.get(m); };
   state = {};
   state.phase = "tiles";
-  state.total = c.tiles.size();
+  state.total = c.tiles().size();
   state.done = state.resumed = report.tiles_resumed;
   Status write_failure;
   MESHFUSE_RETURN_IF_ERROR(engine::runTiles(
@@ -620,7 +685,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   report.output_vertices = used.finish();
   state = {};
   state.phase = "write";
-  state.total = c.tiles.size();
+  state.total = c.tiles().size();
   if (!output.path.empty()) {
     auto out = FusedPlyStream::create(output.path, columnsOf(c.scans), report.output_vertices,
                                       report.output_faces, output.ply);

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cassert>
 #include <cmath>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -190,9 +191,14 @@ Vec3 ownerPoint(std::array<std::pair<uint64_t, Vec3>, 3> v) {
   return (v[0].second + v[1].second + v[2].second) / 3.0;
 }
 
-bool contains(const Aabb& outer, const Aabb& inner) {
-  return outer.lo.x <= inner.lo.x && outer.lo.y <= inner.lo.y && outer.lo.z <= inner.lo.z &&
-         inner.hi.x <= outer.hi.x && inner.hi.y <= outer.hi.y && inner.hi.z <= outer.hi.z;
+// The sides of `outer` (MergeBounds' side bits) that `inner` reaches past; 0 if it contains it.
+uint8_t sidesLeft(const Aabb& outer, const Aabb& inner) {
+  uint8_t sides = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (inner.lo[a] < outer.lo[a]) sides |= MergeBounds::kLow << a;
+    if (inner.hi[a] > outer.hi[a]) sides |= MergeBounds::kHigh << a;
+  }
+  return sides;
 }
 
 Vec3 position(const TileVertexRecord& v) { return {v.x, v.y, v.z}; }
@@ -424,8 +430,32 @@ Result<LoadedChunk> prepareChunk(TileInput&& input) {
   return c;
 }
 
+void TileContext::setTiles(std::vector<uint64_t> morton, std::vector<double> reach) {
+  tiles_ = std::move(morton);
+  reach_ = std::move(reach);
+  assert(reach_.size() == tiles_.size());
+  // At most kFar tiles are checked one by one; the search around a run's region goes at least
+  // a tile farther (a tile's reach is mostly a fraction of its size).
+  constexpr size_t kFar = 1024;
+  near_reach_ = lattice.size();
+  if (reach_.size() > kFar) {
+    std::vector<double> sorted = reach_;
+    std::nth_element(sorted.begin(), sorted.begin() + kFar, sorted.end(), std::greater<>());
+    near_reach_ = std::max(near_reach_, sorted[kFar]);
+  }
+  far_.clear();
+  for (size_t i = 0; i < reach_.size(); ++i)
+    if (reach_[i] > near_reach_) far_.push_back(static_cast<uint32_t>(i));
+}
+
 bool TileContext::hasTile(uint64_t morton) const {
-  return std::binary_search(tiles.begin(), tiles.end(), morton);
+  return std::binary_search(tiles_.begin(), tiles_.end(), morton);
+}
+
+size_t TileContext::tileIndex(uint64_t morton) const {
+  const auto it = std::lower_bound(tiles_.begin(), tiles_.end(), morton);
+  return it != tiles_.end() && *it == morton ? static_cast<size_t>(it - tiles_.begin())
+                                             : tiles_.size();
 }
 
 namespace {
@@ -440,32 +470,42 @@ struct VertexRef {
 class Neighbourhood {
  public:
   // Inputs of every tile whose faces may reach `region`: the core of `center` grown by
-  // reach[side] on each side (MergeBounds' side bits).
+  // reach[side] on each side (MergeBounds' side bits). A tile is loaded only if its reach
+  // (TileContext::tileReach) takes its faces into the region.
   Status load(const TileContext& c, const TileCoord& center, const std::array<double, 6>& reach,
               const Aabb& region, std::vector<TileChunks>& hold) {
+    chunks_.clear();
+    auto take = [&](const TileCoord& n, size_t index) -> Status {
+      const Aabb box = c.lattice.box(n);
+      if (!box.inflated(c.tileReach(index)).overlaps(region)) return Status::ok();
+      const uint64_t m = c.tiles()[index];
+      auto loaded = c.load(m);
+      if (!loaded.isOk()) return loaded.status();
+      bool any = false;
+      for (const LoadedChunk& in : **loaded) {
+        if (!box.inflated(in.reach).overlaps(region)) continue;
+        chunks_.push_back({&in, m});
+        any = true;
+      }
+      if (any) hold.push_back(std::move(*loaded));
+      return Status::ok();
+    };
+    // The tiles reaching at most nearReach(): in the block of tiles within that of the region.
     std::array<int32_t, 6> r;
     for (int side = 0; side < 6; ++side)
-      r[side] = static_cast<int32_t>(std::ceil((reach[side] + c.max_reach) / c.lattice.size()));
-    chunks_.clear();
+      r[side] = static_cast<int32_t>(std::ceil((reach[side] + c.nearReach()) / c.lattice.size()));
     for (int32_t dx = -r[0]; dx <= r[3]; ++dx)
       for (int32_t dy = -r[1]; dy <= r[4]; ++dy)
         for (int32_t dz = -r[2]; dz <= r[5]; ++dz) {
           const TileCoord n{center.x + dx, center.y + dy, center.z + dz};
           auto outside = [](int32_t a) { return a < -kTileCoordLimit || a >= kTileCoordLimit; };
           if (outside(n.x) || outside(n.y) || outside(n.z)) continue;
-          const uint64_t m = mortonCode(n);
-          if (!c.hasTile(m)) continue;
-          const Aabb box = c.lattice.box(n);
-          auto loaded = c.load(m);
-          if (!loaded.isOk()) return loaded.status();
-          bool any = false;
-          for (const LoadedChunk& in : **loaded) {
-            if (!box.inflated(in.reach).overlaps(region)) continue;
-            chunks_.push_back({&in, m});
-            any = true;
-          }
-          if (any) hold.push_back(std::move(*loaded));
+          const size_t index = c.tileIndex(mortonCode(n));
+          if (index == c.tiles().size() || c.tileReach(index) > c.nearReach()) continue;
+          MESHFUSE_RETURN_IF_ERROR(take(n, index));
         }
+    for (uint32_t index : c.far())
+      MESHFUSE_RETURN_IF_ERROR(take(tileOfMorton(c.tiles()[index]), index));
     return Status::ok();
   }
   // A loaded chunk and its tile (which owns every face of it: bucketScan put them there).
@@ -587,9 +627,10 @@ class TileFuser {
       out.status = fuseOnce(coord, halo, out, why, sides);
       ++out.runs;
       out.halo = *std::max_element(halo.begin(), halo.end());
+      out.halo_sides = halo;
       if (!out.status.isOk()) return out;
       if (why == Distrust::kNone) break;
-      if (why == Distrust::kReduce || sides == 0) sides = MergeBounds::kAllSides;
+      if (sides == 0) sides = MergeBounds::kAllSides;
       for (int side = 0; side < 6; ++side) {
         if (!(sides >> side & 1) || doublings[side] < c_.tiled.max_halo_doublings) continue;
         const char* what = why == Distrust::kReduce      ? "a reduce decision depends on faces"
@@ -644,24 +685,36 @@ class TileFuser {
   // Why a run's result may differ from the in-core one (kNone: it does not).
   enum class Distrust { kNone, kReduce, kMergeEdge, kBlindGap };
 
-  // sides: for kMergeEdge and kBlindGap, the sides of the loaded region the walk or gap
-  // reached past (MergeBounds' side bits).
+  // sides: the sides of the loaded region the decision in doubt leaned past (MergeBounds' side
+  // bits): for kReduce those distrustedSides gives, for kMergeEdge and kBlindGap those the walk
+  // or gap reached past.
   Status fuseOnce(const TileCoord& coord, const std::array<double, 6>& halo, TileOutcome& out,
                   Distrust& why, uint8_t& sides) const {
     why = Distrust::kNone;
     sides = 0;
     bool trusted = false;  // reduce's decisions (set by the check runFusion calls)
+    uint8_t reduce_sides = 0;  // if not: the sides to widen (distrustedSides)
     const uint64_t morton = mortonCode(coord);
     const Aabb core = c_.lattice.box(coord);
-    // The halo counts from the owned faces' boxes, which reach beyond the core.
-    double own_reach = 0;
+    // The halo counts from the owned faces' boxes, which reach beyond the core: on each side,
+    // as far as they go on that side (a long triangle widens the region its way only).
+    std::array<double, 6> reach{};
     {
       auto own = c_.load(morton);
       if (!own.isOk()) return own.status();
-      for (const LoadedChunk& in : **own) own_reach = std::max(own_reach, in.reach);
+      for (const LoadedChunk& in : **own) {
+        if (in.reach == 0) continue;  // every face within the core
+        for (const auto& corners : in.corners)
+          for (uint32_t i : corners) {
+            const Vec3 q = position(in.vertices[i]);
+            for (int a = 0; a < 3; ++a) {
+              reach[a] = std::max(reach[a], core.lo[a] - q[a]);
+              reach[3 + a] = std::max(reach[3 + a], q[a] - core.hi[a]);
+            }
+          }
+      }
     }
-    std::array<double, 6> reach;
-    for (int side = 0; side < 6; ++side) reach[side] = halo[side] + own_reach;
+    for (int side = 0; side < 6; ++side) reach[side] += halo[side];
     const Aabb region{core.lo - Vec3{reach[0], reach[1], reach[2]},
                       core.hi + Vec3{reach[3], reach[4], reach[5]}};
     MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, reach, region, out.hold));
@@ -775,7 +828,8 @@ class TileFuser {
         for (uint32_t f = 0; f < p.faceCount(); ++f)
           for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
       }
-      trusted = decisionsTrusted(r, region, vertex_complete, checked);
+      reduce_sides = distrustedSides(r, region, vertex_complete, checked);
+      trusted = reduce_sides == 0;
       if (trusted) {
         bounds.region = region;
         bounds.reach = mergeReach(p, c_.options);
@@ -788,6 +842,7 @@ class TileFuser {
     if (!run.isOk()) return run.status();
     if (!trusted) {
       why = Distrust::kReduce;
+      sides = reduce_sides;
       return Status::ok();
     }
     const FusionProblem& p = run->problem;
@@ -846,9 +901,14 @@ class TileFuser {
   // face reduce deleted is tainted if every kept redundant partner above it is tainted (one
   // certain one suffices). A face the bow-tie repair dropped was kept by reduce and counts as
   // kept here.
-  bool decisionsTrusted(const FusionRun& run, const Aabb& region,
-                        const std::vector<uint8_t>& vertex_complete,
-                        const std::vector<uint8_t>& checked) const {
+  // Returns 0 if every decision kept is certain, else the sides of the region to widen: those
+  // that a tainting face reached past (its box grown by minGap), passed on from face to face
+  // with the taint; all sides for a face of uncertain quality (where its missing faces lie is
+  // not known). Widening those sides (doubling them, one run after another) ends the taint at
+  // its root, or another side shows up.
+  uint8_t distrustedSides(const FusionRun& run, const Aabb& region,
+                          const std::vector<uint8_t>& vertex_complete,
+                          const std::vector<uint8_t>& checked) const {
     const FusionOptions& options = c_.options;
     const FusionProblem& p = run.problem;
     const FaceFrames& frames = run.frames;
@@ -873,10 +933,12 @@ class TileFuser {
     for (uint32_t i = 0; i < order.size(); ++i) rank[order[i]] = i;
     // A checked face that is no candidate has no other scan's face within reach of its box;
     // certain only if none can be missing.
+    uint8_t sides = 0;
     for (uint32_t f = 0; f < n; ++f)
-      if (checked[f] && rank[f] == kNoIndex &&
-          !contains(region, frames.box(p, f).inflated(options.min_gap)))
-        return false;
+      if (checked[f] && rank[f] == kNoIndex)
+        sides |= sidesLeft(region, frames.box(p, f).inflated(options.min_gap));
+    if (sides) return sides;
+    // tainted[f]: the sides f's taint came from (0: certain).
     std::vector<uint8_t> tainted(n, 0), uncertain_rank(n, 0);
     const double cell = faceGridCell(options.min_gap, frames);
     // The faces tainted from the start (near the region's edge, or of uncertain quality) are
@@ -892,8 +954,10 @@ class TileFuser {
       const Aabb box = frames.box(p, f);
       bounds.extend(box);
       uncertain_rank[f] = !quality_ok[f];
-      if (!quality_ok[f] || !contains(region, box.inflated(options.min_gap))) {
-        tainted[f] = 1;
+      const uint8_t left =
+          quality_ok[f] ? sidesLeft(region, box.inflated(options.min_gap)) : MergeBounds::kAllSides;
+      if (left) {
+        tainted[f] = left;
         initial.push_back(f);
         initial_tags.push_back(p.face_scan[f]);
       }
@@ -905,8 +969,8 @@ class TileFuser {
           static_cast<uint32_t>(initial.size()),
           [&](uint32_t i) { return frames.box(p, initial[i]); }, initial_tags, cell, initial);
     }
-    auto taint = [&](uint32_t f) {
-      tainted[f] = 1;
+    auto taint = [&](uint32_t f, uint8_t from) {
+      tainted[f] = from;
       taint_grid.insert(f, frames.box(p, f), p.face_scan[f]);
     };
     const RedundancyTest test(p, frames, options);
@@ -923,10 +987,16 @@ class TileFuser {
       const bool kept = fate[f] != FaceFate::kRedundant;
       const Aabb query = frames.box(p, f).inflated(options.min_gap);
       const uint32_t scan = p.face_scan[f];
+      // The sides of the tainted partner found (one suffices: once its taint is gone, f is
+      // certain or another partner's sides show).
+      uint8_t from = 0;
       bool t = taint_grid.anyOverlapping(query, scan, [&](BoxGrid::Hit h) {
         const uint32_t g = h.id;
-        if (kept) return (rank[g] < rf || uncertain_rank[g]) && redundant(f, g);
-        return rank[g] < rf && fate[g] != FaceFate::kRedundant && redundant(f, g);
+        const bool taints =
+            kept ? (rank[g] < rf || uncertain_rank[g]) && redundant(f, g)
+                 : rank[g] < rf && fate[g] != FaceFate::kRedundant && redundant(f, g);
+        if (taints) from = tainted[g];
+        return taints;
       });
       if (t && !kept) {
         // A tainted kept partner above f: f is still certain if a certain one is too.
@@ -947,11 +1017,12 @@ class TileFuser {
           return rank[g] < rf && !tainted[g] && fate[g] != FaceFate::kRedundant && redundant(f, g);
         });
       }
-      if (t) taint(f);
+      assert(!t || from != 0);
+      if (t) taint(f, from);
     }
     for (uint32_t f : order)
-      if (tainted[f] && checked[f]) return false;
-    return true;
+      if (checked[f]) sides |= tainted[f];
+    return sides;
   }
 
   const TileContext& c_;
@@ -968,7 +1039,7 @@ void addTileRuns(TiledReport& report, uint64_t morton, const TileOutcome& o) {
   report.loaded_discarded += o.loaded_sum - o.loaded_last;
   report.widened_by += o.widened_by;
   report.noteLargest(
-      {tileOfMorton(morton), o.runs, o.halo, o.loaded, o.owned_inputs, o.widened_by});
+      {tileOfMorton(morton), o.runs, o.halo, o.loaded, o.owned_inputs, o.widened_by, o.halo_sides});
 }
 
 LoadGate::Pass::~Pass() {

@@ -101,11 +101,29 @@ struct TileContext {
   FusionOptions options;
   TiledOptions tiled;
   double halo = 0;
-  double max_reach = 0;             // the largest reach of any tile input
-  std::vector<ScanInfo> scans;      // by scan id
-  std::vector<uint64_t> tiles;      // Morton codes of the tiles holding inputs, ascending
+  std::vector<ScanInfo> scans;  // by scan id
   TileLoader load;
+  // Sets the tiles holding inputs (Morton codes, ascending) and how far each one's faces reach
+  // beyond its cube (the largest reach of its inputs; one per tile), which decides the tiles a
+  // run loads without loading the others: a triangle metres long raises its own tile's reach
+  // only. Call once `lattice` is set.
+  void setTiles(std::vector<uint64_t> morton, std::vector<double> reach);
+  const std::vector<uint64_t>& tiles() const { return tiles_; }
   bool hasTile(uint64_t morton) const;
+  // The tile's index in tiles(), or tiles().size() if it holds no inputs.
+  size_t tileIndex(uint64_t morton) const;
+  double tileReach(size_t index) const { return reach_[index]; }
+  // Tiles reaching at most nearReach() are found by searching the lattice around a run's
+  // region; the few reaching farther (far(), indices ascending, at most 1024) are checked one
+  // by one.
+  double nearReach() const { return near_reach_; }
+  const std::vector<uint32_t>& far() const { return far_; }
+
+ private:
+  std::vector<uint64_t> tiles_;
+  std::vector<double> reach_;
+  double near_reach_ = 0;
+  std::vector<uint32_t> far_;
 };
 
 struct TileOutcome {
@@ -115,6 +133,7 @@ struct TileOutcome {
   std::vector<TileChunks> hold;
   uint32_t runs = 0;
   double halo = 0;  // the last run's widest side
+  std::array<double, 6> halo_sides{};  // the last run's halo per side (MergeBounds' side bits)
   uint64_t loaded = 0, loaded_sum = 0, created = 0, owned_inputs = 0;
   uint64_t loaded_last = 0;   // by the last run (the one whose result is kept)
   WideningCounts widened_by;  // why each run after the first was needed

@@ -55,26 +55,34 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   for (uint32_t s = 0; s < scans.size(); ++s)
     MESHFUSE_RETURN_IF_ERROR(
         engine::bucketScan(scans[s], s, c.lattice, [&](uint64_t m, TileInput&& in) {
-          c.max_reach = std::max(c.max_reach, in.reach);
           auto chunk = engine::prepareChunk(std::move(in));
           if (!chunk.isOk()) return chunk.status();
           inputs[m].push_back(std::move(*chunk));
           return Status::ok();
         }));
-  for (const auto& [m, chunks] : inputs) c.tiles.push_back(m);
+  {
+    std::vector<uint64_t> tiles;
+    std::vector<double> reach;
+    for (const auto& [m, chunks] : inputs) {
+      tiles.push_back(m);
+      reach.push_back(0);
+      for (const engine::LoadedChunk& in : chunks) reach.back() = std::max(reach.back(), in.reach);
+    }
+    c.setTiles(std::move(tiles), std::move(reach));
+  }
   c.load = [&](uint64_t m) -> Result<engine::TileChunks> {
     // A view of the map's entry (the map outlives every tile run).
     return engine::TileChunks(engine::TileChunks(), &inputs.at(m));
   };
-  report.tiles = c.tiles.size();
+  report.tiles = c.tiles().size();
 
   std::map<uint64_t, std::vector<FusedFace>> kept;
   TiledProgress state;
   state.phase = "tiles";
-  state.total = c.tiles.size();
+  state.total = c.tiles().size();
   bool cancelled = false;
   MESHFUSE_RETURN_IF_ERROR(engine::runTiles(
-      c, c.tiles, tiled.threads, false,
+      c, c.tiles(), tiled.threads, false,
       [&](uint64_t m, engine::TileOutcome& o) {
         report.tile_runs += o.runs;
         report.widened += o.runs > 1;

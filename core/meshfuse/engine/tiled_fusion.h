@@ -16,6 +16,7 @@
 // another's (README, "Tiles").
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -87,6 +88,9 @@ struct TileRunSummary {
   uint64_t loaded = 0;        // most triangles one of its runs loaded
   uint64_t owned_inputs = 0;  // input triangles it owns
   WideningCounts widened_by;
+  // Its last run's halo per side: -x, -y, -z, +x, +y, +z (MergeBounds' side bits), each the
+  // halo doubled once per run that found it needed more there.
+  std::array<double, 6> halo_sides{};
 };
 
 struct TiledReport {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -28,6 +29,7 @@
 #include "meshfuse/scene/scene.h"
 #include "scan_simulator.h"
 #include "support/cli_expectations.h"
+#include "support/raw_store.h"
 #include "support/test_paths.h"
 #include "support/threaded_pieces.h"
 
@@ -610,18 +612,35 @@ TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
   fs::remove_all(dir);
 }
 
-TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
-  SplitBunny b = splitBunny();
-  ASSERT_EQ(b.scans.size(), 2u);
-  const std::string dir = testing::scratchDir();
+// The split bunny out of the store in 2 cm tiles on 2 threads, and its uninterrupted run
+// (output whole.path), for stopped and resumed runs to be compared with.
+struct SplitJob {
+  SplitBunny b;
   TiledOptions t;
-  t.tile_size = 0.02;
-  t.threads = 2;
+  std::string dir;
   StoredOutput whole;
-  whole.path = dir + "/whole.ply";
   StoredReport wr;
-  ASSERT_TRUE(fuseStored(inputsOf(b.scans, "split"), b.options, t, dir + "/whole", whole, wr)
-                  .isOk());
+};
+void runSplitJob(SplitJob& job) {
+  job.b = splitBunny();
+  ASSERT_EQ(job.b.scans.size(), 2u);
+  job.dir = testing::scratchDir();
+  job.t.tile_size = 0.02;
+  job.t.threads = 2;
+  job.whole.path = job.dir + "/whole.ply";
+  const Status st = fuseStored(inputsOf(job.b.scans, "split"), job.b.options, job.t,
+                               job.dir + "/whole", job.whole, job.wr);
+  ASSERT_TRUE(st.isOk()) << st.message();
+}
+
+TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
+  SplitJob job;
+  ASSERT_NO_FATAL_FAILURE(runSplitJob(job));
+  const SplitBunny& b = job.b;
+  const TiledOptions& t = job.t;
+  const std::string& dir = job.dir;
+  const StoredOutput& whole = job.whole;
+  const StoredReport& wr = job.wr;
 
   // Stop after the first input, then after 5 tiles, then finish.
   const std::string store = dir + "/resumed";
@@ -663,6 +682,115 @@ TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
   ASSERT_TRUE(fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r4).isOk());
   EXPECT_EQ(r4.tiles_fused, 0u);
   EXPECT_TRUE(slurp(out.path) == slurp(whole.path));
+}
+
+TEST(StoredFusion, EachFileRecordsItsTilesReachAndAStoreWithoutTheRecordsFusesTheSame) {
+  SplitJob job;
+  ASSERT_NO_FATAL_FAILURE(runSplitJob(job));
+  const SplitBunny& b = job.b;
+  const TiledOptions& t = job.t;
+  const std::string& dir = job.dir;
+  const StoredOutput& whole = job.whole;
+  auto ingestOnly = [&](const std::string& store) {
+    StoredOutput out;
+    out.path = store + ".ply";
+    StoredReport r;
+    const Status st =
+        fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r,
+                   [](const TiledProgress& p) { return p.phase != std::string("tiles"); });
+    EXPECT_EQ(st.code(), StatusCode::kCancelled) << st.message();
+  };
+  auto resume = [&](const std::string& store, StoredReport& r) {
+    StoredOutput out;
+    out.path = store + ".ply";
+    return fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r);
+  };
+
+  // meta/tile_reach/N: (morton u64, reach f64) little-endian per tile the file put inputs in,
+  // Morton ascending; the largest reach is the one meta/ingested/N gives.
+  const std::string old_store = dir + "/old";
+  ingestOnly(old_store);
+  {
+    testing::RawDb raw(old_store);
+    for (int file = 0; file < 2; ++file) {
+      const std::string value = raw.get("meta", "tile_reach/" + std::to_string(file));
+      ASSERT_GT(value.size(), 0u);
+      ASSERT_EQ(value.size() % 16, 0u);
+      double largest = 0;
+      uint64_t last = 0;
+      for (size_t at = 0; at < value.size(); at += 16) {
+        uint64_t m = 0, r = 0;
+        for (int k = 0; k < 8; ++k) {
+          m |= uint64_t{static_cast<uint8_t>(value[at + k])} << (8 * k);
+          r |= uint64_t{static_cast<uint8_t>(value[at + 8 + k])} << (8 * k);
+        }
+        if (at > 0) {
+          EXPECT_GT(m, last);
+        }
+        last = m;
+        EXPECT_GE(std::bit_cast<double>(r), 0);
+        largest = std::max(largest, std::bit_cast<double>(r));
+      }
+      const std::string ingested = raw.get("meta", "ingested/" + std::to_string(file));
+      EXPECT_EQ(largest, std::strtod(ingested.substr(0, ingested.find('\n')).c_str(), nullptr));
+      // As a store ingested before files kept their tiles' reach.
+      raw.remove("meta", "tile_reach/" + std::to_string(file));
+    }
+  }
+  // Without the records every tile counts as reaching as far as the farthest: the same bytes.
+  StoredReport r;
+  const Status resumed = resume(old_store, r);
+  ASSERT_TRUE(resumed.isOk()) << resumed.message();
+  EXPECT_EQ(r.files_resumed, 2u);
+  EXPECT_TRUE(slurp(old_store + ".ply") == slurp(whole.path));
+
+  // A record that does not decode: an error naming it, nothing written.
+  const std::string bad_store = dir + "/bad";
+  ingestOnly(bad_store);
+  {
+    testing::RawDb raw(bad_store);
+    raw.put("meta", "tile_reach/1", std::string(15, 'x'));
+  }
+  StoredReport rb;
+  const Status bad = resume(bad_store, rb);
+  EXPECT_EQ(bad.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("meta/tile_reach/1"), std::string::npos) << bad.message();
+  EXPECT_FALSE(fs::exists(bad_store + ".ply"));
+}
+
+TEST(StoredFusion, AnIngestModeThisInputCannotBeIsRefused) {
+  // A run stopped after its first file, whose store then says the second is to be streamed as
+  // PTX (or in a mode no build knows): these inputs cannot be, so the run says so, naming the
+  // key, and writes nothing.
+  SplitBunny b = splitBunny();
+  ASSERT_EQ(b.scans.size(), 2u);
+  const std::string dir = testing::scratchDir();
+  TiledOptions t;
+  t.tile_size = 0.02;
+  for (const char* mode : {"ptx", "mesh", "later"}) {
+    const std::string store = dir + "/" + mode;
+    StoredOutput out;
+    out.path = store + ".ply";
+    StoredReport r1;
+    const Status stopped = fuseStored(
+        inputsOf(b.scans, "split"), b.options, t, store, out, r1,
+        [](const TiledProgress& p) { return p.phase != std::string("ingest") || p.done < 1; });
+    ASSERT_EQ(stopped.code(), StatusCode::kCancelled) << stopped.message();
+    ASSERT_EQ(r1.files_ingested, 1u);
+    {
+      testing::RawDb raw(store);
+      EXPECT_EQ(raw.get("meta", "ingest_mode/0"), "whole");
+      raw.put("meta", "ingest_mode/1", mode);
+    }
+    StoredReport r2;
+    const Status st = fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r2);
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << mode;
+    EXPECT_NE(st.message().find("meta/ingest_mode/1 is '" + std::string(mode) +
+                                "', which this input cannot be"),
+              std::string::npos)
+        << st.message();
+    EXPECT_FALSE(fs::exists(out.path));
+  }
 }
 
 TEST(StoredFusion, FilesLoadedAheadOnTwoThreadsAreIngestedInOrderAndOnce) {

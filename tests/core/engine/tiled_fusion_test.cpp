@@ -5,10 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <map>
+#include <random>
 #include <set>
 
 #include "experiments/bunny_split.h"
 #include "experiments/tls_claim.h"
+#include "meshfuse/engine/tile_fuser.h"
 #include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/conf_reader.h"
@@ -93,6 +96,14 @@ Comparison expectSameAsInCore(const std::vector<ScanMesh>& scans, const FusionOp
     EXPECT_EQ(s.halo, std::ldexp(trep.halo, doublings));
     EXPECT_LE(doublings, static_cast<int>(s.runs) - 1);
     EXPECT_EQ(doublings > 0, s.runs > 1);
+    // Per side likewise, the widest side being the halo above.
+    EXPECT_EQ(*std::max_element(s.halo_sides.begin(), s.halo_sides.end()), s.halo);
+    for (double side : s.halo_sides) {
+      const int side_doublings = std::ilogb(side / trep.halo);
+      EXPECT_EQ(side, std::ldexp(trep.halo, side_doublings));
+      EXPECT_GE(side_doublings, 0);
+      EXPECT_LE(side_doublings, doublings);
+    }
     EXPECT_LE(s.owned_inputs, s.loaded);
   }
   // The gate (TiledOptions::loaded_in_flight) admitted the largest run, and with more than one
@@ -247,6 +258,14 @@ TEST(TiledFusion, ALongChainOfDecisionsWidensTheHalo) {
   // Merge creates nothing here, so only reduce's check can have widened.
   EXPECT_EQ(c.created_in_core, 0u);
   EXPECT_EQ(c.report.widened_by.reduce, c.report.widened_by.total());
+  // The chain leaves the loaded region along the strip (x) only: the strip is 1 cm wide and
+  // flat, within the halo across it, so its tiles widened along it and not across it.
+  ASSERT_FALSE(c.report.largest.empty());
+  for (const TileRunSummary& s : c.report.largest) {
+    ASSERT_GT(s.runs, 1u);
+    for (int side : {1, 2, 4, 5}) EXPECT_EQ(s.halo_sides[side], c.report.halo) << side;
+    EXPECT_GT(std::max(s.halo_sides[0], s.halo_sides[3]), c.report.halo);
+  }
   // With the halo it starts from and no widening allowed, a tile says so instead of guessing.
   std::vector<ScanMesh> copy = scans;
   TiledReport r;
@@ -257,8 +276,9 @@ TEST(TiledFusion, ALongChainOfDecisionsWidensTheHalo) {
       << refused.status().message();
 }
 
-TEST(TiledFusion, SimulatedHallMatchesInCore) {
-  // Two stations 20 m apart in the default hall, 0.5 degree steps (the TLS claim's setup).
+// Two stations 20 m apart in the default hall, 0.5 degree steps (the TLS claim's setup), and
+// the options the TLS claim test fuses them with (0.5 degree steps: 4 cm at 5 m).
+void simulatedHall(std::vector<ScanMesh>& scans, FusionOptions& o) {
   const std::string ptx = testing::scratchDir() + "/hall.ptx";
   experiments::TlsClaimSetup setup = experiments::defaultTlsClaimSetup(0.5, ptx);
   auto scene = Scene::tryHall(setup.hall);
@@ -277,19 +297,85 @@ TEST(TiledFusion, SimulatedHallMatchesInCore) {
     }
     ASSERT_TRUE((*writer)->commit().isOk());
   }
-  auto scans = loadScans(ptx, LoadOptions{});
-  ASSERT_TRUE(scans.isOk()) << scans.status().message();
-  FusionOptions o;  // as the TLS claim test fuses this setup (0.5 degree steps: 4 cm at 5 m)
+  auto loaded = loadScans(ptx, LoadOptions{});
+  ASSERT_TRUE(loaded.isOk()) << loaded.status().message();
+  scans = std::move(*loaded);
+  o = FusionOptions{};
   o.min_gap = 0.02;
   o.max_gap = 0.25;
   o.quality.weights = *qualityPreset("tls");
   o.quality.area_edge = o.max_gap;
   o.quality.distance_max = 30;
+}
+
+TEST(TiledFusion, SimulatedHallMatchesInCore) {
+  std::vector<ScanMesh> scans;
+  FusionOptions o;
+  ASSERT_NO_FATAL_FAILURE(simulatedHall(scans, o));
   for (const auto& [tile, threads] : {std::pair{1.5, 2}, std::pair{4.0, 1}}) {
     TiledOptions t;
     t.tile_size = tile;
     t.threads = threads;
-    expectSameAsInCore(*scans, o, t, 0);
+    expectSameAsInCore(scans, o, t, 0);
+  }
+}
+
+// Adds to `scan` up to n triangles metres long: each on a border edge of the scan (wound the
+// other way, so that edge becomes an inner one) to a border vertex min_length to max_length
+// away. Returns how many it added.
+size_t addLongTriangles(ScanMesh& scan, size_t n, double min_length, double max_length,
+                        uint32_t seed) {
+  std::map<std::pair<uint32_t, uint32_t>, int> edges;  // directed edge -> faces
+  for (const Triangle& t : scan.triangles)
+    for (int k = 0; k < 3; ++k) ++edges[{t[k], t[(k + 1) % 3]}];
+  std::vector<std::pair<uint32_t, uint32_t>> border;
+  std::vector<uint32_t> border_vertices;
+  for (const auto& [e, count] : edges)
+    if (!edges.contains({e.second, e.first})) {
+      border.push_back(e);
+      border_vertices.push_back(e.first);
+    }
+  std::mt19937 rng(seed);
+  std::set<uint32_t> used;  // a vertex in at most one added triangle
+  size_t added = 0;
+  for (int tries = 0; added < n && tries < 100000 && !border.empty(); ++tries) {
+    const auto [a, b] = border[rng() % border.size()];
+    const uint32_t c = border_vertices[rng() % border_vertices.size()];
+    if (used.contains(a) || used.contains(b) || used.contains(c)) continue;
+    const Vec3 pa = scan.positions[a], pb = scan.positions[b], pc = scan.positions[c];
+    const double length = std::max(distance(pa, pc), distance(pb, pc));
+    if (std::min(distance(pa, pc), distance(pb, pc)) < min_length || length > max_length) continue;
+    scan.triangles.push_back({b, a, c});
+    used.insert({a, b, c});
+    ++added;
+  }
+  return added;
+}
+
+TEST(TiledFusion, TrianglesMetresLongMatchInCore) {
+  // The hall with 8 triangles 2-5 m long in each scan (fins across a corner of the room, as a
+  // mesher without an edge limit makes): their tiles load far (TileLoading tests which tiles a
+  // run loads), and still decide as in core.
+  std::vector<ScanMesh> scans;
+  FusionOptions o;
+  ASSERT_NO_FATAL_FAILURE(simulatedHall(scans, o));
+  std::vector<ScanMesh>& long_scans = scans;
+  for (uint32_t s = 0; s < long_scans.size(); ++s) {
+    ASSERT_EQ(addLongTriangles(long_scans[s], 8, 2.0, 5.0, s + 1), 8u);
+    // Most of them pass input repair (a vertex with a second fan is a bow-tie, which is kept).
+    ScanMesh repaired = long_scans[s];
+    const uint64_t dropped = engine::repairForFusion(repaired);
+    size_t long_kept = 0;
+    for (const Triangle& t : repaired.triangles)
+      long_kept += distance(repaired.positions[t[0]], repaired.positions[t[2]]) >= 2.0 ||
+                   distance(repaired.positions[t[1]], repaired.positions[t[2]]) >= 2.0;
+    EXPECT_GE(long_kept, 6u) << dropped << " faces dropped by repair";
+  }
+  for (const auto& [tile, threads] : {std::pair{1.5, 2}, std::pair{4.0, 1}}) {
+    TiledOptions t;
+    t.tile_size = tile;
+    t.threads = threads;
+    expectSameAsInCore(long_scans, o, t, 0);
   }
 }
 

@@ -16,6 +16,7 @@
 #include <tuple>
 
 #include "meshfuse/store/tile_store.h"
+#include "support/raw_store.h"
 #include "support/test_paths.h"
 
 namespace meshfuse {
@@ -111,52 +112,7 @@ std::unique_ptr<TileStore> openStore(const std::string& dir, const std::string& 
 }
 
 // The store's database opened directly, to look at (or spoil) what the API wrote.
-class RawDb {
- public:
-  explicit RawDb(const std::string& dir) {
-    std::vector<rocksdb::ColumnFamilyDescriptor> families;
-    for (const char* name : {rocksdb::kDefaultColumnFamilyName.c_str(), ts::kMeta, ts::kInputs,
-                             ts::kResults, ts::kState, ts::kVertices}) {
-      families.emplace_back(name, rocksdb::ColumnFamilyOptions());
-    }
-    const auto s = rocksdb::DB::Open(rocksdb::DBOptions(), dir, families, &handles_, &db_);
-    EXPECT_TRUE(s.ok()) << s.ToString();
-  }
-  ~RawDb() {
-    if (!db_) return;
-    for (auto* h : handles_) db_->DestroyColumnFamilyHandle(h).PermitUncheckedError();
-    delete db_;
-  }
-  rocksdb::ColumnFamilyHandle* family(const std::string& name) {
-    for (auto* h : handles_) {
-      if (h->GetName() == name) return h;
-    }
-    ADD_FAILURE() << "no column family " << name;
-    return handles_[0];
-  }
-  void put(const std::string& cf, const std::string& key, const std::string& value) {
-    ASSERT_TRUE(db_->Put(rocksdb::WriteOptions(), family(cf), key, value).ok());
-  }
-  // The compression of each table file in the family (RocksDB's names: "LZ4", "ZSTD", ...).
-  std::set<std::string> tableCompressions(const std::string& cf) {
-    rocksdb::TablePropertiesCollection tables;
-    EXPECT_TRUE(db_->GetPropertiesOfAllTables(family(cf), &tables).ok());
-    std::set<std::string> out;
-    for (const auto& [file, properties] : tables) out.insert(properties->compression_name);
-    return out;
-  }
-  std::vector<std::string> keys(const std::string& cf) {
-    std::vector<std::string> out;
-    std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), family(cf)));
-    for (it->SeekToFirst(); it->Valid(); it->Next()) out.push_back(it->key().ToString());
-    EXPECT_TRUE(it->status().ok());
-    return out;
-  }
-
- private:
-  rocksdb::DB* db_ = nullptr;
-  std::vector<rocksdb::ColumnFamilyHandle*> handles_;
-};
+using testing::RawDb;
 
 TEST(TileStoreRecords, RoundTripBitForBit) {
   std::mt19937_64 rng(7);
