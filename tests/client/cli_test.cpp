@@ -379,6 +379,14 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
     EXPECT_EQ(t["tile"].size(), 3u);
     EXPECT_GE(t["runs"].get<int>(), 1);
     EXPECT_GE(t["halo"].get<double>(), tiled.stats["tiles"]["halo"].get<double>());
+    // Per side (-x -y -z +x +y +z), the widest being "halo".
+    ASSERT_EQ(t["halo_sides"].size(), 6u);
+    double widest = 0;
+    for (const nlohmann::json& side : t["halo_sides"]) {
+      EXPECT_GE(side.get<double>(), tiled.stats["tiles"]["halo"].get<double>());
+      widest = std::max(widest, side.get<double>());
+    }
+    EXPECT_EQ(widest, t["halo"].get<double>());
     EXPECT_LE(t["owned"].get<uint64_t>(), t["loaded"].get<uint64_t>());
     const nlohmann::json& w = t["widened_by"];
     EXPECT_EQ(w["reduce"].get<int>() + w["merge_edge"].get<int>() + w["blind_gap"].get<int>(),

@@ -615,8 +615,8 @@ class TileFuser {
     const TileCoord coord = tileOfMorton(morton);
     // The halo per side of the core (MergeBounds' side bits), each doubled when a run finds
     // that it may have needed more on that side: a merge walk leaves (or an unstitched gap
-    // comes in) on one or two sides, and widening only those loads far less than the cube.
-    // Reduce's check does not say where a chain of decisions leaves: all sides widen.
+    // comes in) on one or two sides, a chain of reduce decisions leaves where its uncertain
+    // faces do, and widening only those loads far less than the cube.
     std::array<double, 6> halo;
     halo.fill(c_.halo);
     std::array<int, 6> doublings{};
