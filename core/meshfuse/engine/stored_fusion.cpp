@@ -407,11 +407,12 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     have_tiling = true;
     return Status::ok();
   };
-  // Buckets a scan (or a piece of one) into `batch`, keeping the largest reach.
   // The reach of every tile of the file being ingested (the tile's largest input reach), and
   // of the files before it; the largest reach of files ingested without a record of theirs.
   std::map<uint64_t, double> file_reach, tile_reach;
   double unlisted_reach = 0;
+  // Buckets a scan (or a piece of one) into `batch`, keeping the largest reach, the file's
+  // and its tiles'.
   auto addInput = [&](TileStore::IngestBatch& batch, double& reach) {
     return [&batch, &reach, &state, &file_reach](uint64_t m, TileInput&& in) {
       reach = std::max(reach, in.reach);
