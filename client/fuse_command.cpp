@@ -32,6 +32,7 @@ struct FuseArgs {
   std::string weights;
   std::string reduce_rule = "hole-free";
   double normal_angle = 60, opposite_angle = 150, max_crease = 90;
+  double mesh_max_edge = 0;
   int quality_rings = 2;
   double max_edge = 0, max_edge_factor = 4, max_beam_angle = 85;
   double distance_max = 30, intensity_max = 1;
@@ -276,6 +277,7 @@ int runFuse(const FuseArgs& a) {
   opt.normal_angle_deg = a.normal_angle;
   opt.opposite_angle_deg = a.opposite_angle;
   opt.max_crease_deg = a.max_crease;
+  opt.max_input_edge = a.mesh_max_edge;
   opt.quality_rings = a.quality_rings;
   if (a.reduce_rule == "paper")
     opt.reduce_rule = ReduceRule::kPaper;
@@ -460,7 +462,8 @@ int runFuse(const FuseArgs& a) {
                   {"quality_rings", a.quality_rings},
                   {"normal_angle", a.normal_angle},
                   {"opposite_angle", a.opposite_angle},
-                  {"max_crease", a.max_crease}};
+                  {"max_crease", a.max_crease},
+                  {"mesh_max_edge", a.mesh_max_edge}};
   if (tiled)
     j["tiles"] = tilesJson(tiled_report, a.threads);
   j["diagnostics"] = {{"candidate_faces", report.candidate_faces},
@@ -553,6 +556,11 @@ void addFuseCommand(CLI::App& app, int& exit_code) {
                   "range grids: max edge = factor x median neighbour spacing")
       ->capture_default_str()
       ->check(kPositive);
+  cmd->add_option("--mesh-max-edge", args->mesh_max_edge,
+                  "metres; triangles of meshes read with their faces (PLY) with a longer edge "
+                  "are dropped before fusing, in core and in tiles alike (0: keep all)")
+      ->capture_default_str()
+      ->check(kNonNegative);
   cmd->add_option("--max-beam-angle", args->max_beam_angle,
                   "degrees; range-grid triangles more oblique to the beam are rejected")
       ->capture_default_str()

@@ -60,7 +60,8 @@ TEST(Cli, HelpListsEveryOption) {
                              "--stream-ptx",
                              "--stream-ply",
                              "--in-flight",
-                             "--quality-rings"})
+                             "--quality-rings",
+                             "--mesh-max-edge"})
     EXPECT_NE(fuse.out.find(option), std::string::npos) << option << " missing from\n" << fuse.out;
   EXPECT_TRUE(fuse.err.empty()) << fuse.err;
 
@@ -153,6 +154,7 @@ TEST(Cli, BadOptionsFailWithOneLine) {
       {{"--tile-origin", "1,2,nan"}, {"--tile-origin", "'1,2,nan'"}},
       {{"--tile-origin", "1,2,3,4"}, {"--tile-origin", "'1,2,3,4'"}},
       {{"--store-compression", "snappy"}, {"--store-compression", "'snappy'"}},
+      {{"--mesh-max-edge", "-0.1"}, {"--mesh-max-edge", "-0.1"}},
   };
   for (const auto& [extra, mention] : cases) {
     std::vector<std::string> args = {"fuse", "-o", out};
@@ -163,6 +165,18 @@ TEST(Cli, BadOptionsFailWithOneLine) {
     expectOneLineFailure(args, 2, mention, dir);
   }
   expectOneLineFailure({"fuse", gridA(), gridB()}, 2, {"--output"}, dir);
+  // An edge cap below the grids' 1.4 mm diagonals leaves the first input nothing, in core and
+  // out of the store alike.
+  for (const bool stored : {false, true}) {
+    std::vector<std::string> args = {"fuse", "-o", out, "--mesh-max-edge", "0.0012"};
+    if (stored) args.insert(args.end(), {"--store", dir + "/store"});
+    args.push_back(gridA());
+    args.push_back(gridB());
+    SCOPED_TRACE(stored ? "stored" : "in core");
+    expectOneLineFailure(args, 2, {"grid_a.ply", "no triangles left", "all 200 dropped"}, dir,
+                         stored ? std::vector<std::string>{"store"} : std::vector<std::string>{});
+  }
+  std::filesystem::remove_all(dir + "/store");
   expectOneLineFailure({}, 2, {"subcommand"}, dir);
 }
 

@@ -15,6 +15,7 @@
 
 #include "meshfuse/common/allocator.h"
 #include "meshfuse/engine/tile_fuser.h"
+#include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/ptx_spill.h"
 #include "meshfuse/store/tile_store.h"
 
@@ -265,6 +266,7 @@ std::string storedJobFingerprint(const std::string& inputs, const FusionOptions&
        hexDouble(q.weights.intensity) + " " + hexDouble(q.weights.area) + " " +
        hexDouble(q.weights.pointedness) + " distance_max " + hexDouble(q.distance_max) +
        " intensity_max " + hexDouble(q.intensity_max) + " area_edge " + hexDouble(q.area_edge);
+  if (o.max_input_edge > 0) s += "\nmax_input_edge " + hexDouble(o.max_input_edge);
   s += "\ntile " + hexDouble(t.tile_size) + " target " + std::to_string(t.target_triangles) +
        " halo " + hexDouble(t.halo) + " origin " +
        (t.origin
@@ -322,7 +324,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   };
   // For triangulating (in inputs.load) and bucketing: one arena of tiled.threads threads.
   const ParallelFor parallel = tbbParallelFor(tiled.threads);
-  auto loadFile = [&inputs, &parallel](size_t i) {
+  auto loadFile = [&inputs, &parallel, &options](size_t i) {
     LoadedFile f;
     auto scans = inputs.load(i, parallel);
     if (!scans.isOk()) {
@@ -331,9 +333,9 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     }
     f.scans = std::move(*scans);
     for (ScanMesh& s : f.scans) {
-      const uint64_t dropped = engine::repairForFusion(s);
+      const uint64_t dropped = engine::repairForFusion(s, options.max_input_edge);
       if (s.triangles.empty()) {
-        f.status = Status::invalid(s.file + ": no triangles");
+        f.status = noTrianglesLeft(s.file, dropped);
         return f;
       }
       f.infos.push_back(engine::scanInfo(s, dropped));
@@ -498,7 +500,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     };
     auto r = engine::ingestStreamedMesh(mesh.read, store_dir, static_cast<uint32_t>(c.scans.size()),
                                         c.lattice, sink, kStreamWindowFaces, kIngestChunkFaces,
-                                        parallel);
+                                        parallel, options.max_input_edge);
     if (!r.isOk()) return r.status();
     infos.push_back(std::move(r->info));
     return Status::ok();

@@ -72,7 +72,8 @@ constexpr uint64_t kReleaseEvery = uint64_t{1} << 20;
 Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::string& spill_dir,
                                         uint32_t scan_id, const TileLattice& lattice,
                                         const MeshStreamSink& sink, uint32_t window_faces,
-                                        uint32_t max_chunk_faces, const ParallelFor& parallel) {
+                                        uint32_t max_chunk_faces, const ParallelFor& parallel,
+                                        double max_input_edge) {
   namespace fs = std::filesystem;
   SpillFile vertex_spill((fs::path(spill_dir) / "mesh-vertices.bin").string());
   SpillFile face_spill((fs::path(spill_dir) / "mesh-faces.bin").string());
@@ -125,8 +126,9 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
         vertex_spill.release();
         MESHFUSE_RETURN_IF_ERROR(tick());
       }
-      if (zeroArea(positionOf(t[0]), positionOf(t[1]), positionOf(t[2]))) {
-        ++zero_area;
+      if (zeroArea(positionOf(t[0]), positionOf(t[1]), positionOf(t[2])) ||
+          edgeLongerThan(positionOf(t[0]), positionOf(t[1]), positionOf(t[2]), max_input_edge)) {
+        ++zero_area;  // and faces too long: dropped before the repair, as repairForFusion does
         continue;
       }
       if (faces == kNoIndex) return Status::invalid(head.file + ": too many triangles");
@@ -144,7 +146,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   std::vector<char>().swap(buffer);
   if (read_triangles == 0)
     return Status::invalid(head.file + ": no triangles (no faces and no range_grid)");
-  if (faces == 0) return Status::invalid(head.file + ": no triangles");
+  if (faces == 0) return noTrianglesLeft(head.file, read_triangles);
   if (vertex_spill.open()) MESHFUSE_RETURN_IF_ERROR(vertex_spill.map());
   MESHFUSE_RETURN_IF_ERROR(face_spill.map());
   vertex_spill.release();

@@ -49,13 +49,15 @@ struct StreamedMesh {
   ScanInfo info;  // the scan as ingested
 };
 
-// `parallel` buckets each window in pieces (bucketPiece; the inputs are emitted in the same
-// order, on the calling thread); the rest runs on the calling thread (gathering a window's
-// vertices and faces in pieces too was tried: 20.9 / 20.4 s against 21.6 / 20.9 s for a 40
-// M-triangle PLY on 2 threads, alternated, within the noise).
+// max_input_edge: faces with a longer edge are dropped as they are read, as repairForFusion
+// drops them (FusionOptions::max_input_edge). `parallel` buckets each window in pieces
+// (bucketPiece; the inputs are emitted in the same order, on the calling thread); the rest runs on
+// the calling thread (gathering a window's vertices and faces in pieces too was tried: 20.9 / 20.4
+// s against 21.6 / 20.9 s for a 40 M-triangle PLY on 2 threads, alternated, within the noise).
 Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::string& spill_dir,
                                         uint32_t scan_id, const TileLattice& lattice,
                                         const MeshStreamSink& sink, uint32_t window_faces,
-                                        uint32_t max_chunk_faces, const ParallelFor& parallel = {});
+                                        uint32_t max_chunk_faces, const ParallelFor& parallel = {},
+                                        double max_input_edge = 0);
 
 }  // namespace meshfuse::engine

@@ -88,12 +88,13 @@ Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text) {
   return out;
 }
 
-uint64_t repairForFusion(ScanMesh& scan) {
+uint64_t repairForFusion(ScanMesh& scan, double max_input_edge) {
   // A range grid's own triangulation (ScanMesh::grid_manifold) is edge-manifold and wound alike
   // whatever is dropped from it: of the repair only the zero-area faces can go, and the
   // half-edge mesh that checks the rest (a tenth of a stored run's ingest) is not built.
+  const uint64_t long_faces = dropLongInputFaces(scan, max_input_edge);
   const uint64_t dropped =
-      scan.grid_manifold ? dropZeroAreaFaces(scan) : repairInputMesh(scan).dropped;
+      long_faces + (scan.grid_manifold ? dropZeroAreaFaces(scan) : repairInputMesh(scan).dropped);
   return dropped + scan.dropped_degenerate_faces;
 }
 

@@ -41,9 +41,9 @@ ScanInfo scanInfo(const ScanMesh& repaired, uint64_t repaired_dropped);
 std::string encodeScanTable(const std::vector<ScanInfo>& scans);
 Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text);
 
-// Drops what fuseScans drops before fusing (zero-area and non-manifold faces); returns how
-// many faces went.
-uint64_t repairForFusion(ScanMesh& scan);
+// Drops what fuseScans drops before fusing (faces longer than max_input_edge, see
+// FusionOptions, zero-area and non-manifold faces); returns how many faces went.
+uint64_t repairForFusion(ScanMesh& scan, double max_input_edge = 0);
 
 // Tile size, halo and lattice origin for these scans (a sample of the job, each of whose
 // triangles stands for `weight` of the job's): TiledOptions' values, or the defaults: the halo

@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "meshfuse/engine/tile_fuser.h"
+#include "meshfuse/fusion/fuse_scans.h"
 
 namespace meshfuse {
 
@@ -37,8 +38,8 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   // The inputs as fuseScans sees them.
   engine::TileContext c;
   for (ScanMesh& s : scans) {
-    const uint64_t dropped = engine::repairForFusion(s);
-    if (s.triangles.empty()) return Status::invalid(s.file + ": no triangles");
+    const uint64_t dropped = engine::repairForFusion(s, options.max_input_edge);
+    if (s.triangles.empty()) return noTrianglesLeft(s.file, dropped);
     c.scans.push_back(engine::scanInfo(s, dropped));
   }
   const engine::Tiling tiling = engine::chooseTiling(scans, options, tiled);

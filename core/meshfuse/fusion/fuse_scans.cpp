@@ -45,6 +45,24 @@ uint64_t dropZeroAreaFaces(ScanMesh& scan) {
   return dropped;
 }
 
+uint64_t dropLongInputFaces(ScanMesh& scan, double max_edge) {
+  if (scan.grid_manifold || !(max_edge > 0)) return 0;
+  const auto& P = scan.positions;
+  size_t kept = 0;
+  for (const Triangle& t : scan.triangles)
+    if (!edgeLongerThan(P[t[0]], P[t[1]], P[t[2]], max_edge)) scan.triangles[kept++] = t;
+  const uint64_t dropped = scan.triangles.size() - kept;
+  scan.triangles.resize(kept);
+  return dropped;
+}
+
+Status noTrianglesLeft(const std::string& file, uint64_t dropped) {
+  if (dropped == 0) return Status::invalid(file + ": no triangles");
+  return Status::invalid(file + ": no triangles left: all " + std::to_string(dropped) +
+                         " dropped before fusing (zero area, not manifold, or an edge longer "
+                         "than the input edge cap)");
+}
+
 ContestedFaces acceptContested(const std::vector<Triangle>& contested,
                                const std::function<Vec3(uint32_t)>& position) {
   // The faces' own vertices, numbered 0.. in the order of their ids.
@@ -242,8 +260,9 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   report.inputs.resize(scans.size());
   for (size_t s = 0; s < scans.size(); ++s) {
     report.inputs[s].file = scans[s].file;
-    report.inputs[s].repaired_dropped =
-        dropZeroAreaFaces(scans[s]) + scans[s].dropped_degenerate_faces;
+    report.inputs[s].repaired_dropped = dropLongInputFaces(scans[s], options.max_input_edge) +
+                                        dropZeroAreaFaces(scans[s]) +
+                                        scans[s].dropped_degenerate_faces;
   }
   FusionRun run;
   std::vector<uint32_t>& offsets = run.offsets;
@@ -274,7 +293,8 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   for (size_t s = 0; s < scans.size(); ++s) {
     report.inputs[s].vertices = scans[s].vertexCount();
     report.inputs[s].triangles = scans[s].triangles.size();
-    if (scans[s].triangles.empty()) return Status::invalid(scans[s].file + ": no triangles");
+    if (scans[s].triangles.empty())
+      return noTrianglesLeft(scans[s].file, report.inputs[s].repaired_dropped);
   }
   report.border_edges_input = checks.border_halfedges;
   report.seconds_frames = frames_s;

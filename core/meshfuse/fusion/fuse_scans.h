@@ -88,6 +88,13 @@ struct ContestedFaces {
 ContestedFaces acceptContested(const std::vector<Triangle>& contested,
                                const std::function<Vec3(uint32_t)>& position);
 uint64_t dropZeroAreaFaces(ScanMesh& scan);
+// Drops the faces of a scan read with its faces (not ScanMesh::grid_manifold) that have an
+// edge longer than max_edge (FusionOptions::max_input_edge; nothing for max_edge <= 0), in
+// order; returns how many went.
+uint64_t dropLongInputFaces(ScanMesh& scan, double max_edge);
+// The error for an input with no triangles once `dropped` of them went before fusing (zero
+// area, not manifold, or an edge over FusionOptions::max_input_edge).
+Status noTrianglesLeft(const std::string& file, uint64_t dropped);
 
 // Builds the problem (global vertex numbering: scan offsets in input order).
 FusionProblem buildProblem(const std::vector<ScanMesh>& scans, std::vector<uint32_t>& offsets);

@@ -45,6 +45,12 @@ struct FusionOptions {
   // of about equal quality meet, so the seam is a line, not a patchwork of islands and holes.
   int quality_rings = 2;
   QualityOptions quality;
+  // Metres; > 0: input triangles of meshes read with their faces (not triangulated from a
+  // range grid here, which has its own limit) with an edge longer than this are dropped, in
+  // core and in tiles alike, before the input repair. A triangle metres long (a mesher's fin
+  // across a room) has a fate resting on every triangle along it, which makes a tile load
+  // that much of the job. 0: every triangle is kept.
+  double max_input_edge = 0;
 };
 
 }  // namespace meshfuse

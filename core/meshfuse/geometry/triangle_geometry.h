@@ -34,6 +34,14 @@ inline bool zeroArea(const Vec3& a, const Vec3& b, const Vec3& c) {
   return cross(b - a, c - a) == Vec3{0, 0, 0};
 }
 
+// Whether an edge of the triangle is longer than max_edge (false for max_edge <= 0: no limit).
+// FusionOptions::max_input_edge drops such input faces.
+inline bool edgeLongerThan(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge) {
+  if (!(max_edge > 0)) return false;
+  const double m2 = max_edge * max_edge;
+  return squaredNorm(b - a) > m2 || squaredNorm(c - b) > m2 || squaredNorm(a - c) > m2;
+}
+
 // Triangle normal, unit length (zero for a degenerate triangle).
 inline Vec3 triangleNormal(const Vec3& a, const Vec3& b, const Vec3& c) {
   return normalized(cross(b - a, c - a));

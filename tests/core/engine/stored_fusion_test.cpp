@@ -13,6 +13,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <random>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -612,6 +613,106 @@ TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
   fs::remove_all(dir);
 }
 
+TEST(StoredFusion, AnEdgeLengthCapDropsTheSameFacesStreamedOrWhole) {
+  // The split bunny's halves as PLY files with 12 faces across the bunny each (5-15 cm edges,
+  // as a mesher without an edge limit makes), fused with FusionOptions::max_input_edge = 2 cm:
+  // streamed window by window or loaded whole, on 1 and 2 threads, the mesh of the in-core run
+  // of the files with the long faces filtered out by hand, those counted as dropped.
+  SplitBunny b = splitBunny();
+  ASSERT_EQ(b.scans.size(), 2u);
+  const std::string dir = testing::scratchDir();
+  const std::vector<std::string> files = {dir + "/bottom.ply", dir + "/top.ply"};
+  const double cap = 0.02;
+  auto tooLong = [cap](const ScanMesh& m, const Triangle& t) {
+    const auto& P = m.positions;
+    return distance(P[t[0]], P[t[1]]) > cap || distance(P[t[1]], P[t[2]]) > cap ||
+           distance(P[t[2]], P[t[0]]) > cap;
+  };
+  std::vector<ScanMesh> filtered;
+  std::vector<uint64_t> long_faces;
+  for (size_t s = 0; s < 2; ++s) {
+    ScanMesh m = b.scans[s];
+    std::mt19937 rng(static_cast<uint32_t>(s + 7));
+    for (int added = 0; added < 12;) {
+      const Triangle t = {static_cast<uint32_t>(rng() % m.vertexCount()),
+                          static_cast<uint32_t>(rng() % m.vertexCount()),
+                          static_cast<uint32_t>(rng() % m.vertexCount())};
+      const auto& P = m.positions;
+      const double shortest = std::min(
+          {distance(P[t[0]], P[t[1]]), distance(P[t[1]], P[t[2]]), distance(P[t[2]], P[t[0]])});
+      if (shortest < 0.05 || !tooLong(m, t) ||
+          std::max({distance(P[t[0]], P[t[1]]), distance(P[t[1]], P[t[2]]),
+                    distance(P[t[2]], P[t[0]])}) > 0.15)
+        continue;
+      m.triangles.insert(m.triangles.begin() + static_cast<std::ptrdiff_t>(rng() % 1000), t);
+      ++added;
+    }
+    PlyWriteOptions w;
+    w.ascii = s == 1;
+    ASSERT_TRUE(writeScanPly(files[s], m, w).isOk());
+    auto read = loadScans(files[s], LoadOptions{});
+    ASSERT_TRUE(read.isOk()) << read.status().message();
+    ScanMesh f = std::move((*read)[0]);
+    const size_t before = f.triangles.size();
+    std::erase_if(f.triangles, [&](const Triangle& t) { return tooLong(f, t); });
+    long_faces.push_back(before - f.triangles.size());
+    EXPECT_GE(long_faces.back(), 12u);
+    filtered.push_back(std::move(f));
+  }
+  FuseReport by_hand;
+  auto in_core = fuseScans(filtered, b.options, by_hand);
+  ASSERT_TRUE(in_core.isOk()) << in_core.status().message();
+  ASSERT_TRUE(writeFusedPly(dir + "/in_core.ply", filtered, *in_core, {}).isOk());
+  auto a = readPly(dir + "/in_core.ply");
+  ASSERT_TRUE(a.isOk());
+
+  FusionOptions o = b.options;
+  o.max_input_edge = cap;
+  StoredInputs in;
+  in.files = files.size();
+  in.fingerprint = "split bunny with long faces";
+  in.load = [&](size_t i, const ParallelFor&) { return loadScans(files[i], LoadOptions{}); };
+  in.mesh = [&](size_t i) -> std::optional<StreamedMeshInput> {
+    const std::string path = files[i];
+    return StreamedMeshInput{
+        path, [path](const PlyMeshSink& sink) { return streamScan(path, LoadOptions{}, sink); }};
+  };
+  std::string whole_bytes;
+  for (const auto& [stream_bytes, threads] :
+       {std::pair{UINT64_MAX, 1}, std::pair{uint64_t{0}, 1}, std::pair{uint64_t{0}, 2}}) {
+    const bool stream = stream_bytes == 0;
+    SCOPED_TRACE((stream ? "streamed, " : "whole, ") + std::to_string(threads) + " threads");
+    TiledOptions t;
+    t.tile_size = 0.02;
+    t.origin = Vec3{0, 0, 0};  // not chosen from the data: the same tiles streamed or not
+    t.threads = threads;
+    t.stream_mesh_bytes = stream_bytes;
+    StoredOutput out;
+    const std::string name = (stream ? "streamed" : "whole") + std::to_string(threads);
+    out.path = dir + "/" + name + ".ply";
+    StoredReport report;
+    const Status st = fuseStored(in, o, t, dir + "/store_" + name, out, report);
+    ASSERT_TRUE(st.isOk()) << st.message();
+    EXPECT_EQ(report.meshes_streamed, stream ? 2u : 0u);
+    auto s = readPly(out.path);
+    ASSERT_TRUE(s.isOk());
+    ASSERT_EQ(s->vertexCount(), a->vertexCount());
+    EXPECT_TRUE(headerAndVertices(slurp(out.path), *s) ==
+                headerAndVertices(slurp(dir + "/in_core.ply"), *a));
+    EXPECT_EQ(provenanceFaces(*s), provenanceFaces(*a));
+    ASSERT_EQ(report.inputs.size(), 2u);
+    for (size_t k = 0; k < 2; ++k)
+      EXPECT_EQ(report.inputs[k].repaired_dropped,
+                by_hand.inputs[k].repaired_dropped + long_faces[k]);
+    if (whole_bytes.empty()) {
+      whole_bytes = slurp(out.path);
+    } else {
+      EXPECT_TRUE(slurp(out.path) == whole_bytes);
+    }
+  }
+  fs::remove_all(dir);
+}
+
 // The split bunny out of the store in 2 cm tiles on 2 threads, and its uninterrupted run
 // (output whole.path), for stopped and resumed runs to be compared with.
 struct SplitJob {
@@ -889,9 +990,11 @@ TEST(StoredFusion, AStoreOfOtherInputsOrOptionsIsRefused) {
   other.min_gap *= 2;
   TiledOptions other_tiles = t;
   other_tiles.tile_size = 0.05;
+  FusionOptions capped = o;  // an edge-length cap longer than every edge: still another job
+  capped.max_input_edge = 1;
   for (const auto& [opt, til, fp] :
        {std::tuple{other, t, std::string("a b")}, std::tuple{o, other_tiles, std::string("a b")},
-        std::tuple{o, t, std::string("a c")}}) {
+        std::tuple{o, t, std::string("a c")}, std::tuple{capped, t, std::string("a b")}}) {
     StoredReport rr;
     const Status st = fuseStored(inputsOf(scans, fp), opt, til, dir + "/store", out, rr);
     EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);

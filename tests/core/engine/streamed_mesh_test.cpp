@@ -11,6 +11,7 @@
 #include <map>
 #include <random>
 
+#include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/io/ply_reader.h"
 #include "meshfuse/scan/load_scan.h"
@@ -285,7 +286,25 @@ TEST(StreamedMesh, BadFilesFailNamingTheFileAndLeaveNoSpill) {
   ASSERT_TRUE(writeScanPly(path, flat, {}).isOk());
   auto r = engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100, 100);
   ASSERT_FALSE(r.isOk());
-  EXPECT_EQ(r.status().message(), path + ": no triangles");
+  EXPECT_EQ(r.status().message(), noTrianglesLeft(path, 1).message());
+  EXPECT_NE(r.status().message().find("all 1 dropped"), std::string::npos);
+  // Faces all longer than the input edge cap: likewise; one shorter: it is kept.
+  ScanMesh wide;
+  wide.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0.1, 0, 0}, {0, 0.1, 0}};
+  wide.triangles = {{0, 1, 2}, {0, 3, 4}};
+  ASSERT_TRUE(writeScanPly(path, wide, {}).isOk());
+  for (const double cap : {0.1, 0.5}) {
+    auto w =
+        engine::ingestStreamedMesh(readerOf(path), dir, 0, TileLattice(1), sink, 100, 100, {}, cap);
+    if (cap < 0.14) {
+      ASSERT_FALSE(w.isOk());
+      EXPECT_EQ(w.status().message(), noTrianglesLeft(path, 2).message());
+    } else {
+      ASSERT_TRUE(w.isOk()) << w.status().message();
+      EXPECT_EQ(w->info.triangles, 1u);
+      EXPECT_EQ(w->info.repaired_dropped, 1u);
+    }
+  }
   fs::remove_all(dir);
 }
 

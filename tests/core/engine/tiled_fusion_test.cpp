@@ -379,6 +379,62 @@ TEST(TiledFusion, TrianglesMetresLongMatchInCore) {
   }
 }
 
+TEST(TiledFusion, AnEdgeLengthCapDropsTheLongTrianglesAsIfTheyWereNeverThere) {
+  // The hall with long triangles as meshes read with their faces (PLY, not range grids) and
+  // FusionOptions::max_input_edge = 1 m: in core, the same mesh as for the scans without the
+  // faces longer than 1 m (filtered here by hand), with them counted as dropped by repair; in
+  // tiles, the same as in core, the long triangles' reach gone from the tiles.
+  std::vector<ScanMesh> scans;
+  FusionOptions o;
+  ASSERT_NO_FATAL_FAILURE(simulatedHall(scans, o));
+  std::vector<ScanMesh> filtered;
+  std::vector<uint64_t> long_faces;
+  for (uint32_t s = 0; s < scans.size(); ++s) {
+    ASSERT_EQ(addLongTriangles(scans[s], 8, 2.0, 5.0, s + 1), 8u);
+    scans[s].grid_manifold = false;
+    ScanMesh f = scans[s];
+    const auto& P = f.positions;
+    std::erase_if(f.triangles, [&P](const Triangle& t) {
+      return distance(P[t[0]], P[t[1]]) > 1 || distance(P[t[1]], P[t[2]]) > 1 ||
+             distance(P[t[2]], P[t[0]]) > 1;
+    });
+    long_faces.push_back(scans[s].triangles.size() - f.triangles.size());
+    EXPECT_GE(long_faces.back(), 8u);  // the added ones, and any the scan had
+    filtered.push_back(std::move(f));
+  }
+  FusionOptions capped = o;
+  capped.max_input_edge = 1.0;
+  std::vector<ScanMesh> a = scans, b = filtered;
+  FuseReport with_cap, by_hand;
+  auto x = fuseScans(a, capped, with_cap);
+  auto y = fuseScans(b, o, by_hand);
+  ASSERT_TRUE(x.isOk()) << x.status().message();
+  ASSERT_TRUE(y.isOk()) << y.status().message();
+  ASSERT_EQ(x->size(), y->size());
+  for (size_t i = 0; i < x->size(); ++i) ASSERT_TRUE((*x)[i].v == (*y)[i].v) << "face " << i;
+  ASSERT_EQ(with_cap.inputs.size(), scans.size());
+  for (size_t s = 0; s < scans.size(); ++s)
+    EXPECT_EQ(with_cap.inputs[s].repaired_dropped,
+              by_hand.inputs[s].repaired_dropped + long_faces[s]);
+  // Nothing changes for a cap longer than every edge.
+  FusionOptions loose = o;
+  loose.max_input_edge = 10;
+  std::vector<ScanMesh> c = scans, d = scans;
+  FuseReport r1, r2;
+  auto u = fuseScans(c, loose, r1);
+  auto w = fuseScans(d, o, r2);
+  ASSERT_TRUE(u.isOk() && w.isOk());
+  EXPECT_EQ(setsOf(*u).kept, setsOf(*w).kept);
+  EXPECT_EQ(setsOf(*u).created, setsOf(*w).created);
+
+  TiledOptions t;
+  t.tile_size = 1.5;
+  t.threads = 2;
+  const Comparison capped_tiles = expectSameAsInCore(scans, capped, t, 0);
+  const Comparison uncapped_tiles = expectSameAsInCore(scans, o, t, 0);
+  EXPECT_LT(capped_tiles.report.loaded, uncapped_tiles.report.loaded);
+}
+
 TEST(TiledFusion, WalksFromSeedsBeyondTheHaloAreSeen) {
   // The four stations of scripts/scale-bench.sh's 10 M hall, one PTX file each (as that
   // script writes them), at 0.7 degree steps. Along a gap between two scans' borders whose
