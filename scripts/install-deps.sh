@@ -12,6 +12,7 @@ packages=(
   libtbb-dev                          # the tiled engine's workers
   librocksdb-dev                      # the tile store
   libjemalloc-dev                     # malloc with huge pages (CMakeLists.txt says why)
+  python3-numpy                       # scripts/break-ply.py (benchmark inputs)
 )
 missing=()
 for p in "${packages[@]}"; do
