@@ -9,6 +9,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string_view>
 
 #include "cli_common.h"
 #include "meshfuse/engine/stored_fusion.h"
@@ -105,6 +106,43 @@ nlohmann::ordered_json widenedJson(const WideningCounts& w) {
   return {{"reduce", w.reduce}, {"merge_edge", w.merge_edge}, {"blind_gap", w.blind_gap}};
 }
 
+// At the tiles phase's first call, once: a note when input faces reach far beyond the halo
+// (triangles metres long), since the tiles around them load far (README, Performance).
+void noteFarReach(const FuseArgs& a, const TiledProgress& p, TerminalProgress& progress,
+                  bool& noted) {
+  // Reach over halo: 0.46 on scale-bench.sh's 10 M hall, 18 on fins-bench.sh's PLYs (0.57 with
+  // --mesh-max-edge 0.25; 2026-12-25).
+  constexpr double kFar = 8;
+  if (noted || a.quiet || std::string_view(p.phase) != "tiles" || !(p.max_reach > kFar * p.halo))
+    return;
+  noted = true;
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "note: input faces reach up to %.3g m beyond their tiles, %.0fx the halo (%.3g "
+                "m): the tiles around them load far and run long; if these are triangles metres "
+                "long, --mesh-max-edge drops them",
+                p.max_reach, p.max_reach / p.halo, p.halo);
+  progress.note(line);
+}
+
+// The "options" section of --stats-json: the fusion options the run used.
+nlohmann::ordered_json optionsJson(const FuseArgs& a, const FusionOptions& opt) {
+  return {{"min_gap", a.min_gap},
+          {"max_gap", a.max_gap},
+          {"weights",
+           {{"distance", opt.quality.weights.distance},
+            {"orientation", opt.quality.weights.orientation},
+            {"intensity", opt.quality.weights.intensity},
+            {"area", opt.quality.weights.area},
+            {"pointedness", opt.quality.weights.pointedness}}},
+          {"reduce_rule", a.reduce_rule},
+          {"quality_rings", a.quality_rings},
+          {"normal_angle", a.normal_angle},
+          {"opposite_angle", a.opposite_angle},
+          {"max_crease", a.max_crease},
+          {"mesh_max_edge", a.mesh_max_edge}};
+}
+
 // The "tiles" section of --stats-json, in memory or out of core.
 nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
   nlohmann::ordered_json largest = nlohmann::ordered_json::array();
@@ -118,6 +156,7 @@ nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
                        {"widened_by", widenedJson(s.widened_by)}});
   return {{"tile_size", t.tile_size},
           {"halo", t.halo},
+          {"max_reach", t.max_reach},
           {"origin", {t.tile_origin.x, t.tile_origin.y, t.tile_origin.z}},
           {"tiles", t.tiles},
           {"runs", t.tile_runs},
@@ -175,7 +214,9 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
   StoredReport report;
   std::string phase;
   auto phase_start = std::chrono::steady_clock::now();
+  bool noted = false;
   const Status st = fuseStored(in, opt, to, store, out, report, [&](const TiledProgress& p) {
+    noteFarReach(a, p, progress, noted);
     if (phase != p.phase) {
       if (!phase.empty()) progress.endPhase();
       phase = p.phase;
@@ -236,6 +277,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
                   {"tiles", report.seconds_tiles},
                   {"write", report.seconds_write},
                   {"total", since(t_start)}};
+  j["options"] = optionsJson(a, opt);
   j["tiles"] = tilesJson(t, a.threads);
   j["store"] = {{"dir", store},
                 {"kept", !own_store},
@@ -385,17 +427,21 @@ int runFuse(const FuseArgs& a) {
     fused = fuseScans(scans, opt, report, &progress);
   } else {
     progress.beginPhase("tiles", 0);
+    bool noted = false;
     fused = fuseTiled(scans, opt, to, tiled_report, [&](const TiledProgress& p) {
+      noteFarReach(a, p, progress, noted);
       if (p.done == 1) progress.beginPhase("tiles", p.total);
       progress.advance(p.done);
       return true;
     });
     progress.endPhase();
     if (fused.isOk()) {
-      // What the tiles kept, per input (deleted includes the bow-tie repair's drops).
+      // What the tiles kept, per input (what the input repair drops, bow-ties too, is in
+      // repaired_dropped).
       report.inputs.resize(scans.size());
       for (size_t s = 0; s < scans.size(); ++s) {
         report.inputs[s].file = scans[s].file;
+        report.inputs[s].repaired_dropped = tiled_report.repaired_dropped.at(s);
         report.inputs[s].vertices = scans[s].vertexCount();
         report.inputs[s].triangles = scans[s].triangles.size();
       }
@@ -450,20 +496,7 @@ int runFuse(const FuseArgs& a) {
                   {"merge", report.seconds_merge},
                   {"write", write_s},
                   {"total", since(t_start)}};
-  j["options"] = {{"min_gap", a.min_gap},
-                  {"max_gap", a.max_gap},
-                  {"weights",
-                   {{"distance", opt.quality.weights.distance},
-                    {"orientation", opt.quality.weights.orientation},
-                    {"intensity", opt.quality.weights.intensity},
-                    {"area", opt.quality.weights.area},
-                    {"pointedness", opt.quality.weights.pointedness}}},
-                  {"reduce_rule", a.reduce_rule},
-                  {"quality_rings", a.quality_rings},
-                  {"normal_angle", a.normal_angle},
-                  {"opposite_angle", a.opposite_angle},
-                  {"max_crease", a.max_crease},
-                  {"mesh_max_edge", a.mesh_max_edge}};
+  j["options"] = optionsJson(a, opt);
   if (tiled)
     j["tiles"] = tilesJson(tiled_report, a.threads);
   j["diagnostics"] = {{"candidate_faces", report.candidate_faces},

@@ -33,6 +33,13 @@ void TerminalProgress::endPhase() {
   if (std::chrono::steady_clock::now() - start_ > std::chrono::seconds(1)) draw(true);
 }
 
+void TerminalProgress::note(const std::string& text) {
+  if (drawn_) std::fputs("\r\033[K", stderr);
+  std::fprintf(stderr, "meshfuse: %s\n", text.c_str());
+  std::fflush(stderr);
+  drawn_ = false;
+}
+
 void TerminalProgress::draw(bool final) {
   if (!enabled_) return;
   const double secs =

@@ -18,6 +18,9 @@ class TerminalProgress final : public ProgressSink {
   void endPhase() override;
   // Shown instead of the percentage (e.g. "12/40 tiles, 1.2 M triangles/s, ETA 30 s").
   void setDetail(std::string detail) { detail_ = std::move(detail); }
+  // A line of its own on stderr ("meshfuse: " + text), terminal or not; the bar is drawn again
+  // below it at the next update.
+  void note(const std::string& text);
 
  private:
   void draw(bool final);

@@ -432,6 +432,69 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
   EXPECT_TRUE(slurp(dir + "/streamed.ply") == slurp(dir + "/stored.ply"));
 }
 
+TEST(Cli, FacesReachingFarBeyondTheHaloGetANoteAndTheEdgeCapDropsThem) {
+  // grid_a with a triangle 1 m long of its own, beside it: it reaches about 0.665 m beyond its
+  // 3 mm tile (from its centroid at x = 0.633 to x = 1.3), 27 times the 2.5 cm halo.
+  const std::string dir = scratchDir();
+  const std::string long_ply = dir + "/long.ply";
+  {
+    const std::string grid = slurp(gridA());
+    const size_t header = grid.find("end_header\n") + 11;
+    std::string body = grid.substr(header);
+    const size_t faces = [&] {  // where the vertex rows end: after 121 lines
+      size_t at = 0;
+      for (int line = 0; line < 121; ++line) at = body.find('\n', at) + 1;
+      return at;
+    }();
+    std::string out = grid.substr(0, header);
+    out.replace(out.find("element vertex 121"), 18, "element vertex 124");
+    out.replace(out.find("element face 200"), 16, "element face 201");
+    out += body.substr(0, faces) + "0.3 0 0\n1.3 0 0\n0.3 0.01 0\n" + body.substr(faces) +
+           "3 121 122 123\n";
+    std::ofstream(long_ply) << out;
+  }
+  auto run = [&](const std::string& name, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"fuse",
+                                     "-o",
+                                     dir + "/" + name + ".ply",
+                                     "--stats-json",
+                                     dir + "/" + name + ".json",
+                                     "--tile-size",
+                                     "0.003"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    args.push_back(long_ply);
+    args.push_back(gridB());
+    const CommandResult r = runMeshfuse(args);
+    EXPECT_EQ(r.exit_code, 0) << describe(args, r);
+    return std::pair{r, nlohmann::json::parse(slurp(dir + "/" + name + ".json"))};
+  };
+  for (const auto& [name, extra] :
+       {std::pair{std::string("threads"), std::vector<std::string>{"--threads", "2"}},
+        std::pair{std::string("stored"), std::vector<std::string>{"--store", dir + "/store"}}}) {
+    SCOPED_TRACE(name);
+    const auto [r, stats] = run(name, extra);
+    EXPECT_NE(r.err.find("note: input faces reach up to 0.66"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("--mesh-max-edge"), std::string::npos) << r.err;
+    EXPECT_NEAR(stats["tiles"]["max_reach"].get<double>(), 1.3 - 1.9 / 3, 0.0031);
+    // Quiet: nothing.
+    std::vector<std::string> quiet = extra;
+    quiet.push_back("-q");
+    fs::remove_all(dir + "/store");
+    EXPECT_EQ(run(name + "_quiet", quiet).first.err, "");
+    // Capped: the long triangle goes, and with it the note.
+    std::vector<std::string> capped = extra;
+    capped.insert(capped.end(), {"--mesh-max-edge", "0.01"});
+    fs::remove_all(dir + "/store");
+    const auto [c, cstats] = run(name + "_capped", capped);
+    EXPECT_EQ(c.err.find("note:"), std::string::npos) << c.err;
+    EXPECT_LT(cstats["tiles"]["max_reach"].get<double>(), 0.0015);
+    EXPECT_EQ(cstats["inputs"][0]["repaired_dropped"], 1);
+    EXPECT_EQ(cstats["inputs"][0]["triangles"], 200);
+    EXPECT_EQ(cstats["options"]["mesh_max_edge"], 0.01);
+    fs::remove_all(dir + "/store");
+  }
+}
+
 TEST(Cli, AsciiOutputIsTheSameMesh) {
   const std::string dir = scratchDir();
   const RunOutput binary = runOnGrids(dir, "binary", false);

@@ -611,6 +611,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     for (size_t k = 0; k < list.size(); ++k)
       if (auto it = tile_reach.find(list[k]); it != tile_reach.end())
         reach[k] = std::max(reach[k], it->second);
+    for (double r : reach) report.tiles.max_reach = std::max(report.tiles.max_reach, r);
     c.setTiles(std::move(list), std::move(reach));
   }
   report.seconds_ingest = since(t_ingest);
@@ -635,6 +636,9 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
   state.phase = "tiles";
   state.total = c.tiles().size();
   state.done = state.resumed = report.tiles_resumed;
+  state.halo = c.halo;
+  state.max_reach = report.tiles.max_reach;
+  if (!tell(state)) return Status::cancelled("cancelled; finished tiles are kept in " + store_dir);
   Status write_failure;
   MESHFUSE_RETURN_IF_ERROR(engine::runTiles(
       c, todo, tiled.threads, true,

@@ -40,6 +40,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   for (ScanMesh& s : scans) {
     const uint64_t dropped = engine::repairForFusion(s, options.max_input_edge);
     if (s.triangles.empty()) return noTrianglesLeft(s.file, dropped);
+    report.repaired_dropped.push_back(dropped);
     c.scans.push_back(engine::scanInfo(s, dropped));
   }
   const engine::Tiling tiling = engine::chooseTiling(scans, options, tiled);
@@ -68,6 +69,7 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
       tiles.push_back(m);
       reach.push_back(0);
       for (const engine::LoadedChunk& in : chunks) reach.back() = std::max(reach.back(), in.reach);
+      report.max_reach = std::max(report.max_reach, reach.back());
     }
     c.setTiles(std::move(tiles), std::move(reach));
   }
@@ -81,6 +83,9 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
   TiledProgress state;
   state.phase = "tiles";
   state.total = c.tiles().size();
+  state.halo = halo;
+  state.max_reach = report.max_reach;
+  if (progress && !progress(state)) return Status::cancelled("cancelled");
   bool cancelled = false;
   MESHFUSE_RETURN_IF_ERROR(engine::runTiles(
       c, c.tiles(), tiled.threads, false,

@@ -95,6 +95,12 @@ struct TileRunSummary {
 
 struct TiledReport {
   double tile_size = 0, halo = 0;
+  // How far the farthest-reaching tile's input faces reach beyond its cube (metres; less than
+  // the longest input edge). Far above the halo, tiles around such faces load far
+  // (FusionOptions::max_input_edge drops long faces).
+  double max_reach = 0;
+  // fuseTiled: per input, the faces dropped before fusing (as FuseReport's repaired_dropped).
+  std::vector<uint64_t> repaired_dropped;
   Vec3 tile_origin;
   uint64_t tiles = 0;       // tiles holding triangles
   uint64_t tile_runs = 0;   // fusions run (a widened tile runs again)
@@ -130,6 +136,9 @@ struct TiledProgress {
   uint64_t triangles_in = 0;   // input triangles the tiles done so far own
   uint64_t triangles_out = 0;  // triangles they keep or create
   uint64_t bytes = 0;          // ingest: input bytes stored; write: output bytes written
+  // tiles (from its first call, made before any tile runs): the halo, and how far the
+  // farthest-reaching tile's faces reach beyond its cube (TiledReport::max_reach).
+  double halo = 0, max_reach = 0;
 };
 // Called from one thread at a time; return false to cancel the run (it stops at the next tile
 // and fails with kCancelled; a stored run keeps what it finished).

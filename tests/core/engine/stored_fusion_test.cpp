@@ -761,11 +761,12 @@ TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
   EXPECT_EQ(r2.files_ingested, 1u);
   EXPECT_EQ(r2.tiles_fused, 5u);
   EXPECT_FALSE(fs::exists(out.path));
-  // The third run is told about 5 tiles found done and fuses only the rest.
-  uint64_t first_done = 0;
+  // The third run is told about 5 tiles found done (its first call of the tiles phase, before
+  // any tile runs, with the halo and reach) and fuses only the rest.
+  std::vector<TiledProgress> tiles_calls;
   st = fuseStored(inputsOf(b.scans, "split"), b.options, t, store, out, r3,
                   [&](const TiledProgress& p) {
-                    if (std::string(p.phase) == "tiles" && !first_done) first_done = p.done;
+                    if (std::string(p.phase) == "tiles") tiles_calls.push_back(p);
                     return true;
                   });
   ASSERT_TRUE(st.isOk()) << st.message();
@@ -773,7 +774,13 @@ TEST(StoredFusion, AStoppedRunResumesWithoutRedoingWorkAndWritesTheSameBytes) {
   EXPECT_EQ(r3.files_ingested, 0u);
   EXPECT_EQ(r3.tiles_resumed, 5u);
   EXPECT_EQ(r3.tiles_fused, wr.tiles.tiles - 5);
-  EXPECT_EQ(first_done, 6u);
+  ASSERT_EQ(tiles_calls.size(), wr.tiles.tiles - 5 + 1);
+  EXPECT_EQ(tiles_calls[0].done, 5u);
+  EXPECT_EQ(tiles_calls[0].resumed, 5u);
+  EXPECT_EQ(tiles_calls[0].halo, wr.tiles.halo);
+  EXPECT_EQ(tiles_calls[0].max_reach, wr.tiles.max_reach);
+  EXPECT_GT(wr.tiles.max_reach, 0);
+  EXPECT_EQ(tiles_calls[1].done, 6u);
   EXPECT_TRUE(slurp(out.path) == slurp(whole.path)) << "resumed output differs";
   EXPECT_EQ(r3.tiles.tile_runs, wr.tiles.tile_runs);
   EXPECT_EQ(r3.tiles.created, wr.tiles.created);

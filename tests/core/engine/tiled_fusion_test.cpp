@@ -433,6 +433,12 @@ TEST(TiledFusion, AnEdgeLengthCapDropsTheLongTrianglesAsIfTheyWereNeverThere) {
   const Comparison capped_tiles = expectSameAsInCore(scans, capped, t, 0);
   const Comparison uncapped_tiles = expectSameAsInCore(scans, o, t, 0);
   EXPECT_LT(capped_tiles.report.loaded, uncapped_tiles.report.loaded);
+  // A face reaches beyond its tile's cube less than its longest edge.
+  EXPECT_LE(capped_tiles.report.max_reach, 1.0);
+  EXPECT_GT(uncapped_tiles.report.max_reach, capped_tiles.report.max_reach);
+  ASSERT_EQ(capped_tiles.report.repaired_dropped.size(), scans.size());
+  for (size_t s = 0; s < scans.size(); ++s)
+    EXPECT_EQ(capped_tiles.report.repaired_dropped[s], with_cap.inputs[s].repaired_dropped);
 }
 
 TEST(TiledFusion, WalksFromSeedsBeyondTheHaloAreSeen) {
