@@ -98,9 +98,14 @@ TEST(Resume, SigkilledRunsResumeWithoutRedoingTilesAndWriteTheSameBytes) {
       const bool sent = ::kill(pid, SIGKILL) == 0;
       int status = 0;
       ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-      if (sent && WIFSIGNALED(status)) {
+      if (sent && WIFSIGNALED(status) && !fs::exists(out)) {
         ++killed;
-        EXPECT_FALSE(fs::exists(out)) << "a killed run must not leave an output";
+      } else if (sent && WIFSIGNALED(status)) {
+        // Killed after its output was renamed into place (writing the stats, say): the
+        // output is whole, never a part of one. The kill came too late: as if finished.
+        EXPECT_TRUE(slurp(out) == slurp(dir + "/whole.ply"))
+            << "a killed run left a partial output";
+        finished = true;
       } else {
         finished = true;
       }

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <random>
@@ -526,6 +527,56 @@ TEST(StoredFusion, PtxFilesStreamedBandByBandGiveTheMeshOfWholeOnes) {
   EXPECT_TRUE(slurp(out.path) == whole_bytes);
 }
 
+// PLY files as stored inputs: plain meshes may be streamed window by window, as the CLI has it.
+StoredInputs plyInputs(const std::vector<std::string>& files, const std::string& fingerprint) {
+  StoredInputs in;
+  in.files = files.size();
+  in.fingerprint = fingerprint;
+  in.load = [files](size_t i, const ParallelFor&) { return loadScans(files[i], LoadOptions{}); };
+  in.mesh = [files](size_t i) -> std::optional<StreamedMeshInput> {
+    if (!plyIsPlainMesh(files[i])) return std::nullopt;
+    const std::string path = files[i];
+    return StreamedMeshInput{
+        path, [path](const PlyMeshSink& sink) { return streamScan(path, LoadOptions{}, sink); }};
+  };
+  return in;
+}
+
+// Fuses `in` out of `dir`/store_NAME with t's settings, PLY meshes loaded whole on 1 thread,
+// then streamed on 1 and 2 threads: `check` looks at each run (its report, its output path,
+// whether streamed), and all three must write the same bytes, which are returned.
+std::string fuseWholeAndStreamed(
+    const StoredInputs& in, const FusionOptions& o, const TiledOptions& base,
+    const std::string& dir,
+    const std::function<void(const StoredReport&, const std::string&, bool)>& check) {
+  std::string whole_bytes;
+  for (const auto& [stream_bytes, threads] :
+       {std::pair{UINT64_MAX, 1}, std::pair{uint64_t{0}, 1}, std::pair{uint64_t{0}, 2}}) {
+    const bool stream = stream_bytes == 0;
+    SCOPED_TRACE((stream ? "streamed, " : "whole, ") + std::to_string(threads) + " threads");
+    TiledOptions t = base;
+    t.threads = threads;
+    t.stream_mesh_bytes = stream_bytes;
+    StoredOutput out;
+    const std::string name = (stream ? "streamed" : "whole") + std::to_string(threads);
+    out.path = dir + "/" + name + ".ply";
+    StoredReport report;
+    const Status st = fuseStored(in, o, t, dir + "/store_" + name, out, report);
+    EXPECT_TRUE(st.isOk()) << st.message();
+    if (!st.isOk()) return "";
+    EXPECT_EQ(report.meshes_streamed, stream ? in.files : 0u);
+    for (const char* spill : {"mesh-vertices.bin", "mesh-faces.bin", "mesh-faces-repaired.bin"})
+      EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/" + spill)) << spill;
+    check(report, out.path, stream);
+    if (whole_bytes.empty()) {
+      whole_bytes = slurp(out.path);
+    } else {
+      EXPECT_TRUE(slurp(out.path) == whole_bytes);
+    }
+  }
+  return whole_bytes;
+}
+
 TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
   // The split bunny's two halves as PLY files, binary and ascii, and a third file that needs
   // repair (apart from the bunny), repaired alike when streamed.
@@ -543,46 +594,17 @@ TEST(StoredFusion, PlyMeshesStreamedWindowByWindowGiveTheMeshOfWholeOnes) {
       {1, 1, 1}, {1.001, 1, 1}, {1.0005, 1.001, 1}, {1.0005, 0.999, 1}, {1.0005, 1, 1.001}};
   repair.triangles = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
   ASSERT_TRUE(writeScanPly(files[2], repair, {}).isOk());
-  StoredInputs in;
-  in.files = files.size();
-  in.fingerprint = "split bunny files";
-  in.load = [&](size_t i, const ParallelFor&) { return loadScans(files[i], LoadOptions{}); };
-  in.mesh = [&](size_t i) -> std::optional<StreamedMeshInput> {
-    if (!plyIsPlainMesh(files[i])) return std::nullopt;
-    const std::string path = files[i];
-    return StreamedMeshInput{
-        path, [path](const PlyMeshSink& sink) { return streamScan(path, LoadOptions{}, sink); }};
-  };
-  std::string whole_bytes;
-  for (const auto& [stream_bytes, threads] :
-       {std::pair{UINT64_MAX, 1}, std::pair{uint64_t{0}, 1}, std::pair{uint64_t{0}, 2}}) {
-    const bool stream = stream_bytes == 0;
-    SCOPED_TRACE((stream ? "streamed, " : "whole, ") + std::to_string(threads) + " threads");
-    TiledOptions t;  // tiles chosen from the first file: from its sample when streamed
-    t.target_triangles = 4000;
-    t.threads = threads;
-    t.stream_mesh_bytes = stream_bytes;
-    StoredOutput out;
-    const std::string name = (stream ? "streamed" : "whole") + std::to_string(threads);
-    out.path = dir + "/" + name + ".ply";
-    StoredReport report;
-    const Status st = fuseStored(in, b.options, t, dir + "/store_" + name, out, report);
-    ASSERT_TRUE(st.isOk()) << st.message();
-    EXPECT_EQ(report.files_ingested, 3u);
-    EXPECT_EQ(report.meshes_streamed, stream ? 3u : 0u);
-    EXPECT_GT(report.tiles.tiles, 10u);
-    EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-vertices.bin"));
-    EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-faces.bin"));
-    EXPECT_FALSE(fs::exists(dir + "/store_" + name + "/mesh-faces-repaired.bin"));
-    ASSERT_EQ(report.inputs.size(), 3u);
-    EXPECT_EQ(report.inputs[2].repaired_dropped, 1u);
-    if (whole_bytes.empty()) {
-      whole_bytes = slurp(out.path);
-      EXPECT_GT(whole_bytes.size(), 500000u);
-    } else {
-      EXPECT_TRUE(slurp(out.path) == whole_bytes);
-    }
-  }
+  const StoredInputs in = plyInputs(files, "split bunny files");
+  TiledOptions base;  // tiles chosen from the first file: from its sample when streamed
+  base.target_triangles = 4000;
+  const std::string whole_bytes = fuseWholeAndStreamed(
+      in, b.options, base, dir, [](const StoredReport& report, const std::string&, bool) {
+        EXPECT_EQ(report.files_ingested, 3u);
+        EXPECT_GT(report.tiles.tiles, 10u);
+        ASSERT_EQ(report.inputs.size(), 3u);
+        EXPECT_EQ(report.inputs[2].repaired_dropped, 1u);
+      });
+  EXPECT_GT(whole_bytes.size(), 500000u);
   // Stopped within the second file's streamed ingest, then resumed with every file to be
   // loaded whole: the second file is streamed again as it began (its records under the same
   // keys, not a second set beside them), the third loaded whole, and the bytes are the same.
@@ -668,48 +690,24 @@ TEST(StoredFusion, AnEdgeLengthCapDropsTheSameFacesStreamedOrWhole) {
 
   FusionOptions o = b.options;
   o.max_input_edge = cap;
-  StoredInputs in;
-  in.files = files.size();
-  in.fingerprint = "split bunny with long faces";
-  in.load = [&](size_t i, const ParallelFor&) { return loadScans(files[i], LoadOptions{}); };
-  in.mesh = [&](size_t i) -> std::optional<StreamedMeshInput> {
-    const std::string path = files[i];
-    return StreamedMeshInput{
-        path, [path](const PlyMeshSink& sink) { return streamScan(path, LoadOptions{}, sink); }};
-  };
-  std::string whole_bytes;
-  for (const auto& [stream_bytes, threads] :
-       {std::pair{UINT64_MAX, 1}, std::pair{uint64_t{0}, 1}, std::pair{uint64_t{0}, 2}}) {
-    const bool stream = stream_bytes == 0;
-    SCOPED_TRACE((stream ? "streamed, " : "whole, ") + std::to_string(threads) + " threads");
-    TiledOptions t;
-    t.tile_size = 0.02;
-    t.origin = Vec3{0, 0, 0};  // not chosen from the data: the same tiles streamed or not
-    t.threads = threads;
-    t.stream_mesh_bytes = stream_bytes;
-    StoredOutput out;
-    const std::string name = (stream ? "streamed" : "whole") + std::to_string(threads);
-    out.path = dir + "/" + name + ".ply";
-    StoredReport report;
-    const Status st = fuseStored(in, o, t, dir + "/store_" + name, out, report);
-    ASSERT_TRUE(st.isOk()) << st.message();
-    EXPECT_EQ(report.meshes_streamed, stream ? 2u : 0u);
-    auto s = readPly(out.path);
+  TiledOptions base;
+  base.tile_size = 0.02;
+  base.origin = Vec3{0, 0, 0};  // not chosen from the data: the same tiles streamed or not
+  auto check = [&](const StoredReport& report, const std::string& path, bool) {
+    auto s = readPly(path);
     ASSERT_TRUE(s.isOk());
     ASSERT_EQ(s->vertexCount(), a->vertexCount());
-    EXPECT_TRUE(headerAndVertices(slurp(out.path), *s) ==
+    EXPECT_TRUE(headerAndVertices(slurp(path), *s) ==
                 headerAndVertices(slurp(dir + "/in_core.ply"), *a));
     EXPECT_EQ(provenanceFaces(*s), provenanceFaces(*a));
     ASSERT_EQ(report.inputs.size(), 2u);
     for (size_t k = 0; k < 2; ++k)
       EXPECT_EQ(report.inputs[k].repaired_dropped,
                 by_hand.inputs[k].repaired_dropped + long_faces[k]);
-    if (whole_bytes.empty()) {
-      whole_bytes = slurp(out.path);
-    } else {
-      EXPECT_TRUE(slurp(out.path) == whole_bytes);
-    }
-  }
+  };
+  EXPECT_FALSE(
+      fuseWholeAndStreamed(plyInputs(files, "split bunny with long faces"), o, base, dir, check)
+          .empty());
   fs::remove_all(dir);
 }
 
