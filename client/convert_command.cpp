@@ -16,6 +16,7 @@ struct ConvertArgs {
   std::string input, output, conf;
   bool points_only = false, ascii = false, quiet = false;
   double max_edge = 0, max_edge_factor = 4, max_beam_angle = 85;
+  double mesh_max_edge = 0;
 };
 
 int runConvert(const ConvertArgs& a) {
@@ -44,6 +45,7 @@ int runConvert(const ConvertArgs& a) {
   uint64_t repaired = 0;
   for (uint32_t s = 0; s < in.scans.size(); ++s) {
     if (a.points_only) continue;
+    repaired += dropLongInputFaces(in.scans[s], a.mesh_max_edge);
     repaired += repairInputMesh(in.scans[s]).dropped;
     for (const Triangle& t : in.scans[s].triangles)
       faces.push_back({{globalVertexId(s, t[0]), globalVertexId(s, t[1]), globalVertexId(s, t[2])},
@@ -57,7 +59,7 @@ int runConvert(const ConvertArgs& a) {
   if (!st.isOk()) return fail("convert", exitCodeFor(st), st.message());
   if (!a.quiet) {
     const std::string dropped =
-        repaired ? ", " + std::to_string(repaired) + " dropped by input repair" : std::string();
+        repaired ? ", " + std::to_string(repaired) + " dropped before fusing" : std::string();
     std::fprintf(stderr, "meshfuse: %zu scan%s; wrote %s (%llu vertices, %zu faces%s)\n",
                  in.scans.size(), in.scans.size() == 1 ? "" : "s", a.output.c_str(),
                  (unsigned long long)vertices, faces.size(), dropped.c_str());
@@ -84,6 +86,9 @@ void addConvertCommand(CLI::App& app, int& exit_code) {
                 "triangulated");
   cmd->add_option("--max-edge", args->max_edge, "metres; see `fuse --help`")->capture_default_str()->check(kNonNegative);
   cmd->add_option("--max-edge-factor", args->max_edge_factor, "see `fuse --help`")->capture_default_str()->check(kPositive);
+  cmd->add_option("--mesh-max-edge", args->mesh_max_edge, "metres; see `fuse --help`")
+      ->capture_default_str()
+      ->check(kNonNegative);
   cmd->add_option("--max-beam-angle", args->max_beam_angle, "degrees; see `fuse --help`")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 90.0));

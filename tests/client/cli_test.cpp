@@ -436,23 +436,7 @@ TEST(Cli, FacesReachingFarBeyondTheHaloGetANoteAndTheEdgeCapDropsThem) {
   // grid_a with a triangle 1 m long of its own, beside it: it reaches about 0.665 m beyond its
   // 3 mm tile (from its centroid at x = 0.633 to x = 1.3), 27 times the 2.5 cm halo.
   const std::string dir = scratchDir();
-  const std::string long_ply = dir + "/long.ply";
-  {
-    const std::string grid = slurp(gridA());
-    const size_t header = grid.find("end_header\n") + 11;
-    std::string body = grid.substr(header);
-    const size_t faces = [&] {  // where the vertex rows end: after 121 lines
-      size_t at = 0;
-      for (int line = 0; line < 121; ++line) at = body.find('\n', at) + 1;
-      return at;
-    }();
-    std::string out = grid.substr(0, header);
-    out.replace(out.find("element vertex 121"), 18, "element vertex 124");
-    out.replace(out.find("element face 200"), 16, "element face 201");
-    out += body.substr(0, faces) + "0.3 0 0\n1.3 0 0\n0.3 0.01 0\n" + body.substr(faces) +
-           "3 121 122 123\n";
-    std::ofstream(long_ply) << out;
-  }
+  const std::string long_ply = fixture("good/grid_a_fin.ply");
   auto run = [&](const std::string& name, std::vector<std::string> extra) {
     std::vector<std::string> args = {"fuse",
                                      "-o",

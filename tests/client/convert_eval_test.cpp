@@ -257,6 +257,25 @@ TEST(ConvertPly, MeshComesOutWithProvenanceAndTheSameBits) {
   }
 }
 
+TEST(ConvertPly, TheEdgeCapDropsTheFacesFuseDrops) {
+  // grid_a with a 1 m triangle beside it: kept without a cap, dropped with one (and its
+  // vertices, used by no face, not written), as `fuse --mesh-max-edge` drops it.
+  const std::string dir = scratchDir();
+  const std::string in = fixture("good/grid_a_fin.ply");
+  const ScanMesh src = readOutput(in);
+  ASSERT_EQ(src.triangles.size(), 201u);
+  const std::string plain = dir + "/plain.ply", capped = dir + "/capped.ply";
+  runOk({"convert", "-q", in, "-o", plain});
+  EXPECT_EQ(readOutput(plain).triangles, src.triangles);
+  const CommandResult r = runOk({"convert", in, "-o", capped, "--mesh-max-edge", "0.5"});
+  EXPECT_NE(r.err.find("200 faces, 1 dropped before fusing"), std::string::npos) << r.err;
+  const ScanMesh m = readOutput(capped);
+  EXPECT_EQ(m.vertexCount(), 121u);
+  EXPECT_EQ(m.triangles, std::vector<Triangle>(src.triangles.begin(), src.triangles.end() - 1));
+  expectOneLineFailure({"convert", in, "-o", dir + "/bad.ply", "--mesh-max-edge", "-1"}, 2,
+                       {"--mesh-max-edge"}, dir, {"capped.ply", "plain.ply"});
+}
+
 TEST(ConvertRefuses, MissingAndMalformedInputsWithOneLineAndNoFile) {
   const std::string dir = scratchDir();
   const std::string out_dir = dir + "/out";
@@ -315,7 +334,7 @@ TEST(ConvertRefuses, OverwritingItsInputOrConf) {
 TEST(ConvertAndEval, HelpNamesEveryOption) {
   const CommandResult convert = runOk({"convert", "--help"});
   for (const char* option : {"--output", "--conf", "--points-only", "--ascii", "--max-edge",
-                             "--max-edge-factor", "--max-beam-angle", "--quiet"})
+                             "--max-edge-factor", "--max-beam-angle", "--mesh-max-edge", "--quiet"})
     EXPECT_NE(convert.out.find(option), std::string::npos) << option << "\n" << convert.out;
   const CommandResult eval = runOk({"eval", "--help"});
   for (const char* option : {"--scene", "--station", "X,Y,Z", "--visibility-tolerance", "--cell",
