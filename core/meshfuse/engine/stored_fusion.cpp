@@ -53,41 +53,14 @@ Result<std::vector<double>> parseDoubles(const std::string& text, size_t n, cons
 std::string ingestedKey(size_t file) { return "ingested/" + std::to_string(file); }
 std::string tileReachKey(size_t file) { return "tile_reach/" + std::to_string(file); }
 
-// A file's tiles and how far each one's faces reach beyond its cube: (morton u64, reach f64)
-// little-endian per tile, Morton ascending.
-std::string encodeTileReach(const std::map<uint64_t, double>& reach) {
-  std::string out;
-  out.reserve(16 * reach.size());
-  auto put = [&](uint64_t v) {
-    for (int b = 0; b < 8; ++b) out.push_back(static_cast<char>(v >> (8 * b) & 0xff));
-  };
+// Keeps in `into` the larger reach of each tile of `reach`.
+void keepLargest(const std::map<uint64_t, double>& reach, std::map<uint64_t, double>& into) {
   for (const auto& [m, r] : reach) {
-    put(m);
-    put(std::bit_cast<uint64_t>(r));
-  }
-  return out;
-}
-
-// Merges a value of encodeTileReach into `into`; fails naming `what` if it does not decode.
-Status mergeTileReach(std::string_view value, const std::string& what,
-                      std::map<uint64_t, double>& into) {
-  if (value.size() % 16) return Status::invalid(what + ": not a list of (u64, f64)");
-  auto get = [&](size_t at) {
-    uint64_t v = 0;
-    for (int b = 0; b < 8; ++b) v |= uint64_t{static_cast<uint8_t>(value[at + b])} << (8 * b);
-    return v;
-  };
-  for (size_t at = 0; at < value.size(); at += 16) {
-    const uint64_t m = get(at);
-    const double r = std::bit_cast<double>(get(at + 8));
-    if (!(r >= 0) || !std::isfinite(r) || (at > 0 && m <= get(at - 16)))
-      return Status::invalid(what + ": entry " + std::to_string(at / 16) +
-                             " is not a finite reach >= 0 of a tile after the one before");
     double& to = into[m];
     to = std::max(to, r);
   }
-  return Status::ok();
 }
+
 constexpr const char* kTilingKey = "tiling";
 constexpr const char* kTilesKey = "tiles";
 
@@ -520,9 +493,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
                                            : engine::decodeScanTable(done->substr(nl + 1));
       if (!reach.isOk()) return reach.status();
       if (!table.isOk()) return table.status().withContext(store_dir + ": meta/" + ingestedKey(i));
-      if (auto tiles = store.meta(tileReachKey(i)); tiles.isOk()) {
-        MESHFUSE_RETURN_IF_ERROR(
-            mergeTileReach(*tiles, store_dir + ": meta/" + tileReachKey(i), tile_reach));
+      if (auto tiles = store.tileReach(tileReachKey(i)); tiles.isOk()) {
+        keepLargest(*tiles, tile_reach);
       } else {
         if (tiles.status().code() != StatusCode::kNotFound) return tiles.status();
         // Ingested by a version that kept no reach per tile: the file's reach counts for all.
@@ -580,13 +552,10 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       }
       MESHFUSE_RETURN_IF_ERROR(batch.flush());
       // The tiles' reach before the mark: a file marked ingested has it.
-      MESHFUSE_RETURN_IF_ERROR(store.putMeta(tileReachKey(i), encodeTileReach(file_reach)));
+      MESHFUSE_RETURN_IF_ERROR(store.putTileReach(tileReachKey(i), file_reach));
       MESHFUSE_RETURN_IF_ERROR(
           store.putMeta(ingestedKey(i), hexDouble(reach) + "\n" + engine::encodeScanTable(infos)));
-      for (const auto& [m, r] : file_reach) {
-        double& to = tile_reach[m];
-        to = std::max(to, r);
-      }
+      keepLargest(file_reach, tile_reach);
       c.scans.insert(c.scans.end(), infos.begin(), infos.end());
       ++report.files_ingested;
       releaseIfAbove();
@@ -611,8 +580,8 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     for (size_t k = 0; k < list.size(); ++k)
       if (auto it = tile_reach.find(list[k]); it != tile_reach.end())
         reach[k] = std::max(reach[k], it->second);
-    for (double r : reach) report.tiles.max_reach = std::max(report.tiles.max_reach, r);
     c.setTiles(std::move(list), std::move(reach));
+    report.tiles.max_reach = c.maxReach();
   }
   report.seconds_ingest = since(t_ingest);
   report.tiles.tile_size = c.lattice.size();

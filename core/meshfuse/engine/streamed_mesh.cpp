@@ -81,7 +81,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   uint32_t vertex_count = 0;
   size_t stride = 0, record = 0;  // attribute bytes, and all bytes, of a vertex record
   std::vector<uint32_t> degree, first_face;
-  uint64_t read_triangles = 0, zero_area = 0;
+  uint64_t read_triangles = 0, dropped_at_read = 0;  // zero area, or an edge over the cap
   uint32_t faces = 0;
   std::vector<char> buffer;
   auto tick = [&] { return sink.tick ? sink.tick() : Status::ok(); };
@@ -128,7 +128,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
       }
       if (zeroArea(positionOf(t[0]), positionOf(t[1]), positionOf(t[2])) ||
           edgeLongerThan(positionOf(t[0]), positionOf(t[1]), positionOf(t[2]), max_input_edge)) {
-        ++zero_area;  // and faces too long: dropped before the repair, as repairForFusion does
+        ++dropped_at_read;  // before the repair, as repairForFusion drops them
         continue;
       }
       if (faces == kNoIndex) return Status::invalid(head.file + ": too many triangles");
@@ -327,7 +327,7 @@ Result<StreamedMesh> ingestStreamedMesh(const MeshReader& read, const std::strin
   static_cast<ScanColumns&>(out.info) = scanColumns(head);
   out.info.vertices = vertex_count;
   out.info.triangles = faces;
-  out.info.repaired_dropped = zero_area + *degenerate + refused;
+  out.info.repaired_dropped = dropped_at_read + *degenerate + refused;
   out.info.sensor = head.sensor;
   return out;
 }

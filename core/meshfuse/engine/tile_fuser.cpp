@@ -445,8 +445,11 @@ void TileContext::setTiles(std::vector<uint64_t> morton, std::vector<double> rea
     near_reach_ = std::max(near_reach_, sorted[kFar]);
   }
   far_.clear();
-  for (size_t i = 0; i < reach_.size(); ++i)
+  max_reach_ = 0;
+  for (size_t i = 0; i < reach_.size(); ++i) {
     if (reach_[i] > near_reach_) far_.push_back(static_cast<uint32_t>(i));
+    max_reach_ = std::max(max_reach_, reach_[i]);
+  }
 }
 
 bool TileContext::hasTile(uint64_t morton) const {

@@ -113,6 +113,7 @@ struct TileContext {
   // The tile's index in tiles(), or tiles().size() if it holds no inputs.
   size_t tileIndex(uint64_t morton) const;
   double tileReach(size_t index) const { return reach_[index]; }
+  double maxReach() const { return max_reach_; }  // the largest tileReach (0 without tiles)
   // Tiles reaching at most nearReach() are found by searching the lattice around a run's
   // region; the few reaching farther (far(), indices ascending, at most 1024) are checked one
   // by one.
@@ -122,7 +123,7 @@ struct TileContext {
  private:
   std::vector<uint64_t> tiles_;
   std::vector<double> reach_;
-  double near_reach_ = 0;
+  double near_reach_ = 0, max_reach_ = 0;
   std::vector<uint32_t> far_;
 };
 

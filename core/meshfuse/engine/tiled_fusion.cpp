@@ -69,9 +69,9 @@ Result<std::vector<FusedFace>> fuseTiled(std::vector<ScanMesh>& scans, const Fus
       tiles.push_back(m);
       reach.push_back(0);
       for (const engine::LoadedChunk& in : chunks) reach.back() = std::max(reach.back(), in.reach);
-      report.max_reach = std::max(report.max_reach, reach.back());
     }
     c.setTiles(std::move(tiles), std::move(reach));
+    report.max_reach = c.maxReach();
   }
   c.load = [&](uint64_t m) -> Result<engine::TileChunks> {
     // A view of the map's entry (the map outlives every tile run).

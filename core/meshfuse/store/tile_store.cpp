@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <bit>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 
@@ -450,6 +451,33 @@ Result<std::vector<uint64_t>> TileStore::tileList(const std::string& key) {
   std::vector<uint64_t> tiles(value->size() / 8);
   for (size_t k = 0; k < tiles.size(); ++k) tiles[k] = ts::getLe64(value->data() + 8 * k);
   return tiles;
+}
+
+Status TileStore::putTileReach(const std::string& key, const std::map<uint64_t, double>& reach) {
+  std::string value;
+  value.reserve(16 * reach.size());
+  for (const auto& [m, r] : reach) {
+    ts::putLe64(m, value);
+    ts::putF64(r, value);
+  }
+  return putMeta(key, value);
+}
+
+Result<std::map<uint64_t, double>> TileStore::tileReach(const std::string& key) {
+  auto value = meta(key);
+  if (!value.isOk()) return value.status();
+  const std::string what = dir_ + ": " + ts::keyName(ts::kMeta, key);
+  if (value->size() % 16) return Status::invalid(what + ": not a list of (u64, f64)");
+  std::map<uint64_t, double> reach;
+  for (size_t at = 0; at < value->size(); at += 16) {
+    const uint64_t m = ts::getLe64(value->data() + at);
+    const double r = ts::getF64(value->data() + at + 8);
+    if (!(r >= 0) || !std::isfinite(r) || (!reach.empty() && m <= reach.rbegin()->first))
+      return Status::invalid(what + ": entry " + std::to_string(at / 16) +
+                             " is not a finite reach >= 0 of a tile after the one before");
+    reach.emplace_hint(reach.end(), m, r);
+  }
+  return reach;
 }
 
 // IngestBatch

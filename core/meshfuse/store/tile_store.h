@@ -27,6 +27,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -177,6 +178,12 @@ class TileStore {
   // A list of tiles under another meta key, u64 little-endian each (the engine's tile list).
   Status putTileList(const std::string& key, const std::vector<uint64_t>& tiles);  // synced
   Result<std::vector<uint64_t>> tileList(const std::string& key);  // kNotFound if none was put
+  // How far each tile's faces reach beyond its cube, under another meta key: (morton u64,
+  // reach f64) little-endian per tile, Morton ascending (the engine's reach per input file).
+  Status putTileReach(const std::string& key, const std::map<uint64_t, double>& reach);  // synced
+  // kNotFound if none was put; invalid, naming the key, unless the Mortons ascend and every
+  // reach is finite and >= 0.
+  Result<std::map<uint64_t, double>> tileReach(const std::string& key);
 
   // Collects input chunks into one RocksDB write batch, written when its size passes
   // flush_bytes and on flush(). Chunks not flushed when the batch is destroyed are dropped.

@@ -2,6 +2,7 @@
 // resumes with its fingerprint and refuses another one or another schema version, bad values
 // give errors naming their key, and a tile's result and done mark are written together.
 #include <gtest/gtest.h>
+
 #include <rocksdb/db.h>
 #include <rocksdb/options.h>
 #include <rocksdb/table_properties.h>
@@ -10,6 +11,7 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <random>
 #include <set>
 #include <thread>
@@ -504,6 +506,43 @@ TEST(TileStore, TileListsRoundTripLittleEndianAndABadLengthIsRefused) {
   const auto odd = store->tileList("odd");
   EXPECT_EQ(odd.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(odd.status().message().find("not a list of u64"), std::string::npos);
+}
+
+TEST(TileStore, TileReachRoundTripsLittleEndianAndBadRecordsAreRefusedNamingTheKey) {
+  const auto dir = testing::scratchDir() + "/store";
+  const std::map<uint64_t, double> reach = {{0, 0}, {5, 0.25}, {0x0102030405060708ull, 3.5}};
+  auto entry = [](uint64_t m, double r) {
+    std::string e;
+    for (int b = 0; b < 8; ++b) e.push_back(static_cast<char>(m >> (8 * b)));
+    const auto bits = std::bit_cast<uint64_t>(r);
+    for (int b = 0; b < 8; ++b) e.push_back(static_cast<char>(bits >> (8 * b)));
+    return e;
+  };
+  {
+    auto store = openStore(dir, "job");
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->putTileReach("reach/0", reach).isOk());
+    ASSERT_TRUE(store->putMeta("short", std::string(15, '\0')).isOk());
+    ASSERT_TRUE(store->putMeta("descending", entry(5, 1) + entry(4, 1)).isOk());
+    ASSERT_TRUE(store->putMeta("repeated", entry(5, 1) + entry(5, 1)).isOk());
+    ASSERT_TRUE(store->putMeta("negative", entry(5, -1)).isOk());
+    ASSERT_TRUE(store->putMeta("nan", entry(5, std::nan(""))).isOk());
+    ASSERT_TRUE(store->putMeta("infinite", entry(5, HUGE_VAL)).isOk());
+  }
+  auto store = openStore(dir, "job");
+  ASSERT_TRUE(store);
+  EXPECT_EQ(store->tileReach("reach/0").value(), reach);
+  // The bytes: (morton, reach) per tile, least significant first, Morton ascending.
+  EXPECT_EQ(store->meta("reach/0").value(),
+            entry(0, 0) + entry(5, 0.25) + entry(0x0102030405060708ull, 3.5));
+  EXPECT_EQ(store->tileReach("none").status().code(), StatusCode::kNotFound);
+  for (const char* key : {"short", "descending", "repeated", "negative", "nan", "infinite"}) {
+    SCOPED_TRACE(key);
+    const auto bad = store->tileReach(key);
+    EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(bad.status().message().find(std::string("meta/") + key), std::string::npos)
+        << bad.status().message();
+  }
 }
 
 TEST(TileStore, VerticesLandWithTheirResultAndReadBackInGidOrder) {
