@@ -45,8 +45,7 @@ int runConvert(const ConvertArgs& a) {
   uint64_t repaired = 0;
   for (uint32_t s = 0; s < in.scans.size(); ++s) {
     if (a.points_only) continue;
-    repaired += dropLongInputFaces(in.scans[s], a.mesh_max_edge);
-    repaired += repairInputMesh(in.scans[s]).dropped;
+    repaired += repairScan(in.scans[s], a.mesh_max_edge);
     for (const Triangle& t : in.scans[s].triangles)
       faces.push_back({{globalVertexId(s, t[0]), globalVertexId(s, t[1]), globalVertexId(s, t[2])},
                        static_cast<int32_t>(s)});

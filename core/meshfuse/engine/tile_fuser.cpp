@@ -89,13 +89,7 @@ Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text) {
 }
 
 uint64_t repairForFusion(ScanMesh& scan, double max_input_edge) {
-  // A range grid's own triangulation (ScanMesh::grid_manifold) is edge-manifold and wound alike
-  // whatever is dropped from it: of the repair only the zero-area faces can go, and the
-  // half-edge mesh that checks the rest (a tenth of a stored run's ingest) is not built.
-  const uint64_t long_faces = dropLongInputFaces(scan, max_input_edge);
-  const uint64_t dropped =
-      long_faces + (scan.grid_manifold ? dropZeroAreaFaces(scan) : repairInputMesh(scan).dropped);
-  return dropped + scan.dropped_degenerate_faces;
+  return repairScan(scan, max_input_edge) + scan.dropped_degenerate_faces;
 }
 
 namespace {

@@ -41,8 +41,8 @@ ScanInfo scanInfo(const ScanMesh& repaired, uint64_t repaired_dropped);
 std::string encodeScanTable(const std::vector<ScanInfo>& scans);
 Result<std::vector<ScanInfo>> decodeScanTable(std::string_view text);
 
-// Drops what fuseScans drops before fusing (faces longer than max_input_edge, see
-// FusionOptions, zero-area and non-manifold faces); returns how many faces went.
+// Drops what fuseScans drops before fusing (repairScan); returns how many faces went, with
+// those dropped at read as degenerate (the count the report gives).
 uint64_t repairForFusion(ScanMesh& scan, double max_input_edge = 0);
 
 // Tile size, halo and lattice origin for these scans (a sample of the job, each of whose

@@ -56,6 +56,12 @@ uint64_t dropLongInputFaces(ScanMesh& scan, double max_edge) {
   return dropped;
 }
 
+uint64_t repairScan(ScanMesh& scan, double max_input_edge) {
+  const uint64_t long_faces = dropLongInputFaces(scan, max_input_edge);
+  return long_faces +
+         (scan.grid_manifold ? dropZeroAreaFaces(scan) : repairInputMesh(scan).dropped);
+}
+
 Status noTrianglesLeft(const std::string& file, uint64_t dropped) {
   if (dropped == 0) return Status::invalid(file + ": no triangles");
   return Status::invalid(file + ": no triangles left: all " + std::to_string(dropped) +

@@ -92,6 +92,13 @@ uint64_t dropZeroAreaFaces(ScanMesh& scan);
 // edge longer than max_edge (FusionOptions::max_input_edge; nothing for max_edge <= 0), in
 // order; returns how many went.
 uint64_t dropLongInputFaces(ScanMesh& scan, double max_edge);
+// The input repair of one scan on its own, as the tiled engines and `meshfuse convert` apply
+// it: the faces over max_input_edge (dropLongInputFaces), then for a range grid's own
+// triangulation (ScanMesh::grid_manifold: edge-manifold and wound alike whatever is dropped
+// from it) its zero-area faces only, for any other scan repairInputMesh. Returns how many
+// faces went (not counting ScanMesh::dropped_degenerate_faces, which went at read). fuseScans
+// drops the same faces, building the half-edge meshes only once.
+uint64_t repairScan(ScanMesh& scan, double max_input_edge);
 // The error for an input with no triangles once `dropped` of them went before fusing (zero
 // area, not manifold, or an edge over FusionOptions::max_input_edge).
 Status noTrianglesLeft(const std::string& file, uint64_t dropped);

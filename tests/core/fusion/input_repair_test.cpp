@@ -275,5 +275,27 @@ TEST(InputRepair, FlippedTwinAndANeighbourGoTheCanonicalWay) {
   }
 }
 
+// repairScan, exactly: on a scan read with its faces, the cap goes first (the 5 m face), then
+// repairInputMesh (the zero-area face and a repeat of a face); a range grid's own triangulation
+// keeps its long face (the cap is for meshes) and loses only its zero-area face.
+TEST(InputRepair, RepairScanCapsMeshesThenRepairsThemAndOnlyDropsZeroAreaFromGrids) {
+  ScanMesh m;
+  m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {5, 0, 0}, {2, 0, 0}};
+  const Triangle a{0, 1, 2}, b{1, 3, 2}, repeat{1, 2, 0}, flat{0, 1, 5}, long_face{1, 4, 3};
+  m.triangles = {a, b, repeat, flat, long_face};
+  ScanMesh mesh = m;
+  EXPECT_EQ(repairScan(mesh, 2.0), 3u);
+  EXPECT_EQ(mesh.triangles.size(), 2u);
+  for (const Triangle& t : mesh.triangles) EXPECT_NE(t, long_face);
+  ScanMesh uncapped = m;
+  EXPECT_EQ(repairScan(uncapped, 0), 2u);  // no cap: the long face stays
+  EXPECT_EQ(uncapped.triangles.size(), 3u);
+  ScanMesh grid = m;
+  grid.triangles = {a, b, flat, long_face};
+  grid.grid_manifold = true;
+  EXPECT_EQ(repairScan(grid, 2.0), 1u);
+  EXPECT_EQ(grid.triangles, (std::vector<Triangle>{a, b, long_face}));
+}
+
 }  // namespace
 }  // namespace meshfuse
