@@ -802,14 +802,20 @@ class TileFuser {
     auto checkReduce = [&](const FusionRun& r, const MergeBounds*& merge_bounds) {
       const FusionProblem& p = r.problem;
       auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(r, v); };
-      // Vertices all of whose faces are loaded.
-      std::vector<uint8_t> vertex_complete(p.vertexCount(), 0);
+      // Per vertex, 0 if all its faces are loaded, else the sides of the region where those
+      // missing lie: a face is loaded if its box meets the region, so a vertex with faces
+      // missing lies beyond the region, on the sides its position leaves it by. Every side if
+      // that shows none (on the region's face, or faces the fusion's repair dropped).
+      std::vector<uint8_t> vertex_missing(p.vertexCount(), 0);
       {
         std::vector<uint32_t> loaded_degree(p.vertexCount(), 0);
         for (const Triangle& t : p.faces)
           for (uint32_t v : t) ++loaded_degree[v];
-        for (uint32_t v = 0; v < p.vertexCount(); ++v)
-          vertex_complete[v] = loaded_degree[v] == ref(v).rec->degree;
+        for (uint32_t v = 0; v < p.vertexCount(); ++v) {
+          if (loaded_degree[v] == ref(v).rec->degree) continue;
+          const uint8_t beyond = sidesLeft(region, Aabb{p.positions[v], p.positions[v]});
+          vertex_missing[v] = beyond ? beyond : MergeBounds::kAllSides;
+        }
       }
       owned.assign(p.faceCount(), 0);
       std::vector<uint8_t> checked(p.faceCount(), 0);
@@ -826,11 +832,11 @@ class TileFuser {
         for (uint32_t f = 0; f < p.faceCount(); ++f)
           for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
       }
-      reduce_sides = distrustedSides(r, region, vertex_complete, checked);
+      reduce_sides = distrustedSides(r, region, vertex_missing, checked);
       trusted = reduce_sides == 0;
       if (trusted) {
         bounds.region = region;
-        bounds.reach = mergeReach(p, c_.options);
+        bounds.reach_sides = mergeReachSides(p, c_.options, region);
         bounds.core = core;
         merge_bounds = &bounds;
       }
@@ -905,7 +911,7 @@ class TileFuser {
   // not known). Widening those sides (doubling them, one run after another) ends the taint at
   // its root, or another side shows up.
   uint8_t distrustedSides(const FusionRun& run, const Aabb& region,
-                          const std::vector<uint8_t>& vertex_complete,
+                          const std::vector<uint8_t>& vertex_missing,
                           const std::vector<uint8_t>& checked) const {
     const FusionOptions& options = c_.options;
     const FusionProblem& p = run.problem;
@@ -913,18 +919,19 @@ class TileFuser {
     const std::vector<uint32_t>& order = run.reduce.order;
     const std::vector<FaceFate>& fate = run.reduce.fate;
     const uint32_t n = p.faceCount();
-    // quality_ok[f]: every vertex within quality_rings - 1 rings of f is complete.
-    std::vector<uint8_t> quality_ok(n, 1);
+    // quality_sides[f]: the sides where faces lie that f's quality needs and the run lacks
+    // (those of vertex_missing within quality_rings - 1 rings of f); 0: its quality is certain.
+    std::vector<uint8_t> quality_sides(n, 0);
     if (options.quality_rings > 0) {
       for (uint32_t f = 0; f < n; ++f)
-        for (uint32_t v : p.faces[f]) quality_ok[f] &= vertex_complete[v];
-      std::vector<uint8_t> vertex_ok(p.vertexCount());
+        for (uint32_t v : p.faces[f]) quality_sides[f] |= vertex_missing[v];
+      std::vector<uint8_t> vertex_sides(p.vertexCount());
       for (int k = 1; k < options.quality_rings; ++k) {
-        std::fill(vertex_ok.begin(), vertex_ok.end(), 1);
+        std::fill(vertex_sides.begin(), vertex_sides.end(), 0);
         for (uint32_t f = 0; f < n; ++f)
-          for (uint32_t v : p.faces[f]) vertex_ok[v] &= quality_ok[f];
+          for (uint32_t v : p.faces[f]) vertex_sides[v] |= quality_sides[f];
         for (uint32_t f = 0; f < n; ++f)
-          for (uint32_t v : p.faces[f]) quality_ok[f] &= vertex_ok[v];
+          for (uint32_t v : p.faces[f]) quality_sides[f] |= vertex_sides[v];
       }
     }
     std::vector<uint32_t> rank(n, kNoIndex);
@@ -951,9 +958,8 @@ class TileFuser {
       if (rank[f] == kNoIndex) continue;
       const Aabb box = frames.box(p, f);
       bounds.extend(box);
-      uncertain_rank[f] = !quality_ok[f];
-      const uint8_t left =
-          quality_ok[f] ? sidesLeft(region, box.inflated(options.min_gap)) : MergeBounds::kAllSides;
+      uncertain_rank[f] = quality_sides[f] != 0;
+      const uint8_t left = sidesLeft(region, box.inflated(options.min_gap)) | quality_sides[f];
       if (left) {
         tainted[f] = left;
         initial.push_back(f);

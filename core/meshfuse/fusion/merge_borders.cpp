@@ -51,7 +51,6 @@ class Merger {
     };
     findBorderVertices();
     r_.border_edges_before = countBorderEdges();
-    if (bounds_) findEdgeVertices();
     lap(r_.seconds_setup);
     auto seeds = findSeeds();
     r_.seed_pairs = seeds.size();
@@ -105,6 +104,8 @@ class Merger {
     return false;
   }
   uint32_t scan(VertexId v) const { return p_.vertex_scan[v.index]; }
+  // With bounds: the sides of the region that merge's reach around v leaves by.
+  uint8_t edgeSides(uint32_t v) const { return bounds_->reach_sides[v]; }
 
   bool alive(size_t created) const {
     return !mesh_.isDeleted(FaceId(n_input_ + static_cast<uint32_t>(created)));
@@ -338,7 +339,7 @@ class Merger {
     const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
     if (bounds_ && f.valid())
       for (const auto& c : cands)
-        for (const VertexId v : c) created_edge_.back() |= edge_[v.index];
+        for (const VertexId v : c) created_edge_.back() |= edgeSides(v.index);
     return f;
   }
 
@@ -351,8 +352,8 @@ class Merger {
       const HalfedgeId hn = mesh_.next(h), hp = mesh_.prev(h);
       const VertexId w = mesh_.head(hn), w2 = mesh_.tail(hp);
       if (bounds_)
-        near_edge = static_cast<uint8_t>(near_edge | edge_[s.index] | edge_[t.index] |
-                                         edge_[w.index] | edge_[w2.index]);
+        near_edge = static_cast<uint8_t>(near_edge | edgeSides(s.index) | edgeSides(t.index) |
+                                         edgeSides(w.index) | edgeSides(w2.index));
       double qa = -1, qb = -1;
       const bool a_ok = w != s && evaluate(s, t, w, qa);
       const bool b_ok = w2 != t && w2 != w && evaluate(w2, s, t, qb);
@@ -475,7 +476,7 @@ class Merger {
     for (uint32_t k = 0; k < n; ++k) {
       if (!open(k)) continue;
       const uint32_t v = border_[k], root = find(k);
-      sides[root] |= edge_[v];
+      sides[root] |= edgeSides(v);
       if (near_core.overlaps(Aabb{p_.positions[v], p_.positions[v]})) near[root] = 1;
     }
     uint8_t blind = 0;
@@ -484,23 +485,7 @@ class Merger {
     return blind;
   }
 
-  // edge_[v]: the sides of the bounds' region that v's reach leaves it by (MergeBounds::kLow,
-  // kHigh).
-  void findEdgeVertices() {
-    edge_.assign(p_.vertexCount(), 0);
-    const Aabb& region = bounds_->region;
-    for (uint32_t v = 0; v < p_.vertexCount(); ++v) {
-      const Vec3& q = p_.positions[v];
-      const double r = bounds_->reach[v];
-      for (int a = 0; a < 3; ++a) {
-        if (q[a] - r < region.lo[a]) edge_[v] |= MergeBounds::kLow << a;
-        if (q[a] + r > region.hi[a]) edge_[v] |= MergeBounds::kHigh << a;
-      }
-    }
-  }
-
   const MergeBounds* bounds_;
-  std::vector<uint8_t> edge_;          // per vertex (with bounds)
   // With bounds and a core (findBlindGap), per border_ index: its nearest border vertex of
   // another scan within maxGap (a border_ index, or kNoIndex) and the next vertex
   // along its border loop (a border_ index, or kNoIndex), both before merge.
@@ -535,19 +520,37 @@ MergeResult mergeBorders(const FusionProblem& problem, const FaceFrames& frames,
   return m.run();
 }
 
-std::vector<double> mergeReach(const FusionProblem& problem, const FusionOptions& options) {
-  std::vector<double> longest2(problem.vertexCount(), options.max_gap * options.max_gap);
+std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionOptions& options,
+                                     const Aabb& region) {
+  const uint32_t n = problem.vertexCount();
+  std::vector<double> longest2(n, options.max_gap * options.max_gap);
+  std::vector<Aabb> ends(n);  // v and the other ends of its edges
+  for (uint32_t v = 0; v < n; ++v) ends[v].extend(problem.positions[v]);
   for (const Triangle& t : problem.faces)
     for (int i = 0; i < 3; ++i) {
       const uint32_t a = t[i], b = t[(i + 1) % 3];
-      const double d2 = squaredDistance(problem.positions[a], problem.positions[b]);
+      const Vec3 &pa = problem.positions[a], &pb = problem.positions[b];
+      const double d2 = squaredDistance(pa, pb);
       longest2[a] = std::max(longest2[a], d2);
       longest2[b] = std::max(longest2[b], d2);
+      ends[a].extend(pb);
+      ends[b].extend(pa);
     }
-  std::vector<double> reach(problem.vertexCount());
-  for (size_t v = 0; v < reach.size(); ++v)
-    reach[v] = (std::sqrt(longest2[v]) + std::sqrt(3.0) * options.min_gap) * (1 + 1e-9) + 1e-12;
-  return reach;
+  const double around = std::sqrt(3.0) * options.min_gap;
+  auto widen = [](double r) { return r * (1 + 1e-9) + 1e-12; };
+  std::vector<uint8_t> sides(n, 0);
+  for (uint32_t v = 0; v < n; ++v) {
+    const Vec3& q = problem.positions[v];
+    const double ball = widen(std::sqrt(longest2[v]) + around);
+    const double grow = widen(options.max_gap + around);
+    for (int a = 0; a < 3; ++a) {
+      if (std::max(q[a] - ball, ends[v].lo[a] - grow) < region.lo[a])
+        sides[v] |= MergeBounds::kLow << a;
+      if (std::min(q[a] + ball, ends[v].hi[a] + grow) > region.hi[a])
+        sides[v] |= MergeBounds::kHigh << a;
+    }
+  }
+  return sides;
 }
 
 }  // namespace meshfuse

@@ -59,9 +59,10 @@ struct MergeResult {
 };
 
 // For a merge run on a piece of a larger job (a tile and its halo): the space in which the
-// piece has every face (every face meeting it), and how far merge looks around each vertex it
-// uses as a corner (mergeReach). A created triangle whose seed placement or walk, up to that
-// triangle, used a vertex whose reach leaves the space may differ from the whole job's (the
+// piece has every face (every face meeting it), and per vertex the sides of it that the space
+// merge looks at around the vertex when it uses it as a corner leaves by (mergeReachSides). A
+// created triangle whose seed placement or walk, up to that triangle, used a vertex whose reach
+// leaves the space may differ from the whole job's (the
 // walk there may have needed more than the piece holds); MergeResult::near_edge says which.
 // A walk the piece does not see at all (its seed lies beyond the region: along a gap whose
 // border vertices are too far apart in normal to seed, at a crease say, one walk from a far
@@ -77,14 +78,18 @@ struct MergeBounds {
   // for the one at region.hi[axis].
   static constexpr uint8_t kLow = 1, kHigh = 8, kAllSides = 63;
   Aabb region;
-  std::vector<double> reach;  // per vertex
+  std::vector<uint8_t> reach_sides;  // per vertex (mergeReachSides)
   std::optional<Aabb> core;   // the part the caller keeps, for blind_gap
 };
-// How far merge looks around a vertex v it uses as a corner: max(maxGap, the longest edge at
-// v) - a candidate's other corners lie within that of v, its edges at v being edges of the
-// mesh or new ones of at most maxGap - plus the sqrt(3) minGap its clash test looks across, and
-// a little for rounding.
-std::vector<double> mergeReach(const FusionProblem& problem, const FusionOptions& options);
+// Where merge looks around a vertex v it uses as a corner: a candidate's other corners are
+// joined to v by edges of the mesh or by new ones of at most maxGap, so they lie in the box of
+// v and the other ends of its edges grown by maxGap, and within max(maxGap, the longest edge at
+// v) of v; around that, the sqrt(3) minGap its clash test looks across, and a little for
+// rounding. Returns per vertex the sides of `region` (MergeBounds' side bits) that the box of
+// both bounds leaves it by. (A box, not a ball: a triangle metres long reaches far along
+// itself, not every way.)
+std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionOptions& options,
+                                     const Aabb& region);
 
 // grid: over the kept input faces (tag = scan, id = face index); merge adds the faces it
 // creates to it. mesh: the reduced half-edge mesh (face ids = face indices); merge adds the

@@ -362,13 +362,42 @@ MergeResult mergeInPiece(std::vector<ScanMesh>& scans, const FusionOptions& o, d
   FuseReport rep;
   auto run = runFusion(scans, o, rep, nullptr, [&](const FusionRun& r, const MergeBounds*& b) {
     bounds.region = Aabb{{x_lo, -10, -10}, {x_hi, 10, 10}};
-    bounds.reach = mergeReach(r.problem, o);
+    bounds.reach_sides = mergeReachSides(r.problem, o, bounds.region);
     bounds.core = core;
     b = &bounds;
     return true;
   });
   EXPECT_TRUE(run.isOk()) << run.status().message();
   return run.isOk() ? std::move(run->merge) : MergeResult{};
+}
+
+// mergeReachSides, exactly: a vertex reaches max(maxGap, its longest edge) + sqrt(3) minGap
+// around it, and no farther than its edges' far ends + maxGap + sqrt(3) minGap: a triangle 20 m
+// long from the middle of a 2 m region reaches past its high x side only, where a ball of its
+// length would leave by all six; a short triangle reaches past the side it lies within
+// maxGap + sqrt(3) minGap (0.08 + 0.035) of, and one in the middle past none.
+TEST(Merge, ReachSidesFollowLongEdgesTheirWayOnly) {
+  ScanMesh s;
+  s.positions = {{0, 0, 0},     {20, 0, 0},     {20, 0.1, 0},     // the long one
+                 {0.9, 0.5, 0}, {0.89, 0.5, 0}, {0.9, 0.51, 0},   // 0.1 from x = 1
+                 {0.8, 0.5, 0}, {0.79, 0.5, 0}, {0.8, 0.51, 0}};  // 0.2 from x = 1
+  s.triangles = {{0, 1, 2}, {3, 4, 5}, {6, 7, 8}};
+  std::vector<uint32_t> offsets;
+  const FusionProblem p = buildProblem({s}, offsets);
+  FusionOptions o = unitOptions(0.02, 0.08);
+  const Aabb region{{-1, -1, -1}, {1, 1, 1}};
+  const std::vector<uint8_t> sides = mergeReachSides(p, o, region);
+  const uint8_t high_x = MergeBounds::kHigh << 0;
+  EXPECT_EQ(sides, (std::vector<uint8_t>{high_x, high_x, high_x, high_x, high_x, high_x, 0, 0, 0}));
+  // Without the long triangle's far ends the ball decides: the same vertex 0 with edges of
+  // 0.9 m every way reaches past every side of a region 1.4 m wide.
+  ScanMesh star;
+  star.positions = {{0, 0, 0},    {0.9, 0, 0}, {0, 0.9, 0}, {-0.9, 0, 0},
+                    {0, -0.9, 0}, {0, 0, 0.9}, {0, 0, -0.9}};
+  star.triangles = {{0, 1, 2}, {0, 3, 4}, {0, 5, 1}, {0, 6, 3}};
+  const FusionProblem q = buildProblem({star}, offsets);
+  EXPECT_EQ(mergeReachSides(q, o, Aabb{{-0.7, -0.7, -0.7}, {0.7, 0.7, 0.7}})[0],
+            MergeBounds::kAllSides);
 }
 
 TEST(Merge, NearEdgeNamesTheSideOfThePieceAWalkCameNear) {
