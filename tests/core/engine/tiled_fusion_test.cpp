@@ -176,6 +176,28 @@ TEST(TiledFusion, BunnySplitMatchesInCoreForTileSizesAndThreads) {
   }
 }
 
+// A face's quality is averaged over its quality rings, so a halo that holds a core face's
+// min-gap partners may still cut its rings short; the tile must then distrust its quality and
+// widen toward the faces missing (the sides beyond which their vertices lie). The noisy split
+// bunny with 4 rings, 2 cm tiles and a 4 mm halo: with quality's doubt ignored (vertices with
+// faces not loaded counted as complete), 4 kept input triangles differ from the in-core set.
+TEST(TiledFusion, QualityRingsCutByTheHaloWidenIt) {
+  const std::string dir = testing::bunnyDir();
+  if (dir.empty()) return;
+  auto z = readPly(dir + "/reconstruction/bun_zipper.ply");
+  ASSERT_TRUE(z.isOk());
+  auto split = experiments::splitBunny(*z);
+  ASSERT_TRUE(split.isOk());
+  FusionOptions o = bunnyOptions(ReduceRule::kHoleFree);
+  o.quality_rings = 4;
+  TiledOptions t;
+  t.tile_size = 0.02;
+  t.halo = 0.004;
+  t.threads = 2;
+  const Comparison c = expectSameAsInCore({split->bottom_noisy, split->top}, o, t, 0);
+  EXPECT_GT(c.report.widened_by.reduce, 0u);
+}
+
 TEST(TiledFusion, TenBunnyScansMatchInCore) {
   const std::string dir = testing::bunnyDir();
   if (dir.empty()) return;
