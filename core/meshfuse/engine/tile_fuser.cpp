@@ -186,16 +186,6 @@ Vec3 ownerPoint(std::array<std::pair<uint64_t, Vec3>, 3> v) {
   return (v[0].second + v[1].second + v[2].second) / 3.0;
 }
 
-// The sides of `outer` (MergeBounds' side bits) that `inner` reaches past; 0 if it contains it.
-uint8_t sidesLeft(const Aabb& outer, const Aabb& inner) {
-  uint8_t sides = 0;
-  for (int a = 0; a < 3; ++a) {
-    if (inner.lo[a] < outer.lo[a]) sides |= MergeBounds::kLow << a;
-    if (inner.hi[a] > outer.hi[a]) sides |= MergeBounds::kHigh << a;
-  }
-  return sides;
-}
-
 Vec3 position(const TileVertexRecord& v) { return {v.x, v.y, v.z}; }
 
 }  // namespace
@@ -798,6 +788,8 @@ class TileFuser {
     // more halo skips its merge. Merge is told where the loaded faces end (MergeBounds).
     std::vector<uint8_t> owned;
     MergeBounds bounds;
+    std::vector<uint8_t> doubt_sides;  // per face of the run (distrustedSides)
+    BoxGrid doubt_grid;
     FuseReport report;
     auto checkReduce = [&](const FusionRun& r, const MergeBounds*& merge_bounds) {
       const FusionProblem& p = r.problem;
@@ -832,12 +824,27 @@ class TileFuser {
         for (uint32_t f = 0; f < p.faceCount(); ++f)
           for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
       }
-      reduce_sides = distrustedSides(r, region, vertex_missing, checked);
+      reduce_sides = distrustedSides(r, region, vertex_missing, checked, doubt_sides);
       trusted = reduce_sides == 0;
       if (trusted) {
         bounds.region = region;
-        bounds.reach_sides = mergeReachSides(p, c_.options, region);
+        bounds.reach = mergeReach(p, c_.options);
         bounds.core = core;
+        // The faces whose decisions this run cannot vouch for (those not checked above, in
+        // the halo): merge must not lean on them either.
+        std::vector<uint32_t> ids;
+        for (uint32_t f = 0; f < p.faceCount(); ++f)
+          if (doubt_sides[f]) ids.push_back(f);
+        bounds.doubt = nullptr;
+        if (!ids.empty()) {
+          const std::vector<uint32_t> tags(ids.size(), 0);
+          doubt_grid.buildWith(
+              static_cast<uint32_t>(ids.size()),
+              [&](uint32_t i) { return r.frames.box(p, ids[i]); }, tags,
+              faceGridCell(c_.options.min_gap, r.frames), ids);
+          bounds.doubt = &doubt_grid;
+          bounds.doubt_sides = &doubt_sides;
+        }
         merge_bounds = &bounds;
       }
       return trusted;
@@ -855,6 +862,22 @@ class TileFuser {
     auto tileOfTriangle = [&](const Triangle& t) { return tileIn(*run, t); };
     // A created triangle whose owner point lies in a tile without input faces (a tile inside
     // a gap) goes to the tile owning the first input face of its vertex of smallest id.
+    // A created triangle that may compete with one the core owns: one on the same edge (a, b)
+    // has a new edge of at most maxGap from a or b to its third corner c (a seed's two new
+    // edges, a stitch's one; not counted: a stitch whose new edge is (a, b) itself, its c
+    // joined to both by border edges), so its owner point (a + b + c) / 3 lies in the box of
+    // (a + b + a or b) / 3 grown by maxGap / 3. (A triangle merge made in doubt, owned by a
+    // neighbour, may have taken the edge of a triangle the whole job makes here.)
+    const double third_gap = c_.options.max_gap / 3 * (1 + 1e-9) + 1e-12;
+    auto competesInCore = [&](const Triangle& t) {
+      for (int i = 0; i < 3; ++i) {
+        const Vec3 &a = p.positions[t[i]], &b = p.positions[t[(i + 1) % 3]];
+        Aabb owner{(a + b + a) / 3.0, (a + b + a) / 3.0};
+        owner.extend((a + b + b) / 3.0);
+        if (owner.inflated(third_gap).overlaps(core)) return true;
+      }
+      return false;
+    };
     auto ownedCreated = [&](const Triangle& t) {
       const uint64_t tile = tileOfTriangle(t);
       if (c_.hasTile(tile)) return tile == morton;
@@ -865,12 +888,17 @@ class TileFuser {
     };
 
     // A created triangle this tile owns whose seed placement or walk came near the edge of the
-    // loaded faces (MergeBounds): the walk may have needed more than the halo holds.
-    for (size_t i = 0; i < run->merge.created.size(); ++i)
-      if (run->merge.near_edge[i] && ownedCreated(run->merge.created[i])) {
+    // loaded faces or leaned on a face in doubt (MergeBounds): the walk may have needed more
+    // than the halo holds. One leaning on doubt may also have taken the edge of a triangle
+    // the core owns (competesInCore).
+    for (size_t i = 0; i < run->merge.created.size(); ++i) {
+      const Triangle& t = run->merge.created[i];
+      const uint8_t edge = run->merge.near_edge[i], doubt = run->merge.near_doubt[i];
+      if (((edge | doubt) && ownedCreated(t)) || (doubt && competesInCore(t))) {
         why = Distrust::kMergeEdge;
-        sides |= run->merge.near_edge[i];
+        sides |= edge | doubt;
       }
+    }
     if (why != Distrust::kNone) return Status::ok();
     // A gap left unstitched here that runs from beyond the loaded faces into the core: a walk
     // from a seed this tile does not see may stitch it (MergeResult::blind_gap).
@@ -912,7 +940,7 @@ class TileFuser {
   // its root, or another side shows up.
   uint8_t distrustedSides(const FusionRun& run, const Aabb& region,
                           const std::vector<uint8_t>& vertex_missing,
-                          const std::vector<uint8_t>& checked) const {
+                          const std::vector<uint8_t>& checked, std::vector<uint8_t>& doubt) const {
     const FusionOptions& options = c_.options;
     const FusionProblem& p = run.problem;
     const FaceFrames& frames = run.frames;
@@ -939,9 +967,12 @@ class TileFuser {
     // A checked face that is no candidate has no other scan's face within reach of its box;
     // certain only if none can be missing.
     uint8_t sides = 0;
+    doubt.assign(n, 0);
     for (uint32_t f = 0; f < n; ++f)
-      if (checked[f] && rank[f] == kNoIndex)
-        sides |= sidesLeft(region, frames.box(p, f).inflated(options.min_gap));
+      if (rank[f] == kNoIndex) {
+        doubt[f] = sidesLeft(region, frames.box(p, f).inflated(options.min_gap));
+        if (checked[f]) sides |= doubt[f];
+      }
     if (sides) return sides;
     // tainted[f]: the sides f's taint came from (0: certain).
     std::vector<uint8_t> tainted(n, 0), uncertain_rank(n, 0);
@@ -1024,8 +1055,10 @@ class TileFuser {
       assert(!t || from != 0);
       if (t) taint(f, from);
     }
-    for (uint32_t f : order)
+    for (uint32_t f : order) {
       if (checked[f]) sides |= tainted[f];
+      doubt[f] = tainted[f];
+    }
     return sides;
   }
 

@@ -51,6 +51,7 @@ class Merger {
     };
     findBorderVertices();
     r_.border_edges_before = countBorderEdges();
+    if (bounds_) findEdgeVertices();
     lap(r_.seconds_setup);
     auto seeds = findSeeds();
     r_.seed_pairs = seeds.size();
@@ -65,7 +66,7 @@ class Merger {
       HalfedgeId hs[3] = {h0, mesh_.next(h0), mesh_.next(mesh_.next(h0))};
       for (HalfedgeId h : hs) {
         const HalfedgeId out = HalfedgeMesh::twin(h);
-        if (mesh_.isBorder(out)) walk(out, bounds_ ? created_edge_[f.index - n_input_] : 0);
+        if (mesh_.isBorder(out)) walk(out, bounds_ ? created_edge_[f.index - n_input_] : Flags{0});
       }
     }
     lap(r_.seconds_stitch);
@@ -76,7 +77,10 @@ class Merger {
       r_.created.push_back(created_[i]);
       r_.kind.push_back(created_kind_[i]);
       (created_kind_[i] == CreatedKind::kSeed ? r_.seeds : r_.stitched)++;
-      if (bounds_) r_.near_edge.push_back(created_edge_[i]);
+      if (bounds_) {
+        r_.near_edge.push_back(static_cast<uint8_t>(created_edge_[i] & kSidesMask));
+        r_.near_doubt.push_back(static_cast<uint8_t>(created_edge_[i] >> kDoubtShift));
+      }
     }
     r_.border_edges_after = countBorderEdges();
     if (bounds_ && bounds_->core) r_.blind_gap = findBlindGap(*bounds_->core);
@@ -104,8 +108,16 @@ class Merger {
     return false;
   }
   uint32_t scan(VertexId v) const { return p_.vertex_scan[v.index]; }
-  // With bounds: the sides of the region that merge's reach around v leaves by.
-  uint8_t edgeSides(uint32_t v) const { return bounds_->reach_sides[v]; }
+  // With bounds: the sides of the region that merge's reach around v leaves by, or past which
+  // lies the doubt of an input face within it (findEdgeVertices).
+  // Both kinds in one Flags value: the reach's sides in the low byte, the doubt's above.
+  using Flags = uint16_t;
+  static constexpr int kDoubtShift = 8;
+  static constexpr Flags kSidesMask = MergeBounds::kAllSides;
+  Flags edgeSides(uint32_t v) const { return edge_[v]; }
+  static uint8_t anySides(Flags f) {
+    return static_cast<uint8_t>((f | f >> kDoubtShift) & kSidesMask);
+  }
 
   bool alive(size_t created) const {
     return !mesh_.isDeleted(FaceId(n_input_ + static_cast<uint32_t>(created)));
@@ -304,7 +316,7 @@ class Merger {
     const uint32_t idx = static_cast<uint32_t>(created_.size());
     created_.push_back({a.index, b.index, c.index});
     created_kind_.push_back(kind);
-    if (bounds_) created_edge_.push_back(0);
+    if (bounds_) created_edge_.push_back(Flags{0});
     const Vec3 &pa = pos(a), &pb = pos(b), &pc = pos(c);
     grid_.insert(n_input_ + idx, triangleBox(pa, pb, pc), kCreatedTag);
     return res.face;
@@ -337,23 +349,38 @@ class Merger {
     }
     if (best < 0) return FaceId();
     const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
-    if (bounds_ && f.valid())
+    if (bounds_ && f.valid()) {
+      Flags& flags = created_edge_.back();
       for (const auto& c : cands)
-        for (const VertexId v : c) created_edge_.back() |= edgeSides(v.index);
+        for (const VertexId v : c) flags = static_cast<Flags>(flags | edgeSides(v.index));
+    }
     return f;
   }
 
   // near_edge: the sides of the bounds' region that the vertices of the walk's seed triangle
-  // reach past (every triangle of the walk counts them too).
-  void walk(HalfedgeId h, uint8_t near_edge) {
+  // reach past (every triangle of the walk counts them too). A walk that comes near the
+  // region's edge may be one the whole job does not make from here: the next seed along the
+  // gap may lie beyond the region, and a walk from it, placed before this one, would zip the
+  // same stretch from the other end. So every triangle of such a walk, from its first on,
+  // counts the sides its later ones came near.
+  void walk(HalfedgeId h, Flags near_edge) {
+    const size_t first = created_.size();
+    walkFrom(h, near_edge);
+    if (!bounds_) return;
+    Flags sides = 0;
+    for (size_t i = first; i < created_.size(); ++i)
+      sides = static_cast<Flags>(sides | created_edge_[i]);
+    for (size_t i = first; i < created_.size(); ++i) created_edge_[i] = sides;
+  }
+  void walkFrom(HalfedgeId h, Flags near_edge) {
     while (mesh_.isBorder(h)) {
       const VertexId s = mesh_.tail(h), t = mesh_.head(h);
       if (scan(s) == scan(t)) return;
       const HalfedgeId hn = mesh_.next(h), hp = mesh_.prev(h);
       const VertexId w = mesh_.head(hn), w2 = mesh_.tail(hp);
       if (bounds_)
-        near_edge = static_cast<uint8_t>(near_edge | edgeSides(s.index) | edgeSides(t.index) |
-                                         edgeSides(w.index) | edgeSides(w2.index));
+        near_edge = static_cast<Flags>(near_edge | edgeSides(s.index) | edgeSides(t.index) |
+                                       edgeSides(w.index) | edgeSides(w2.index));
       double qa = -1, qb = -1;
       const bool a_ok = w != s && evaluate(s, t, w, qa);
       const bool b_ok = w2 != t && w2 != w && evaluate(w2, s, t, qb);
@@ -365,7 +392,7 @@ class Merger {
         if (!addCreated(w2, s, t, CreatedKind::kStitch).valid()) return;
         h = mesh_.findHalfedge(w2, t);
       }
-      if (near_edge) created_edge_.back() |= near_edge;
+      if (near_edge) created_edge_.back() = static_cast<Flags>(created_edge_.back() | near_edge);
       if (!h.valid()) return;
     }
   }
@@ -476,7 +503,7 @@ class Merger {
     for (uint32_t k = 0; k < n; ++k) {
       if (!open(k)) continue;
       const uint32_t v = border_[k], root = find(k);
-      sides[root] |= edgeSides(v);
+      sides[root] |= anySides(edgeSides(v));
       if (near_core.overlaps(Aabb{p_.positions[v], p_.positions[v]})) near[root] = 1;
     }
     uint8_t blind = 0;
@@ -485,12 +512,36 @@ class Merger {
     return blind;
   }
 
+  // edge_[v]: see edgeSides. The doubt is asked for border vertices only (merge's corners).
+  void findEdgeVertices() {
+    edge_.resize(p_.vertexCount());
+    for (uint32_t v = 0; v < p_.vertexCount(); ++v)
+      edge_[v] = sidesLeft(bounds_->region, bounds_->reach[v]);
+    if (!bounds_->doubt) return;
+    // A corner's border, normal and nearest partners rest on the faces at it and at the
+    // border vertices within maxGap of it: faces meeting that box.
+    for (uint32_t v : slot_vertex_) {
+      const Vec3& q = p_.positions[v];
+      const Flags doubt = doubtIn(Aabb{q, q}.inflated(o_.max_gap * (1 + 1e-9) + 1e-12));
+      edge_[v] = static_cast<Flags>(edge_[v] | doubt << kDoubtShift);
+    }
+  }
+  // The sides of the doubt of the faces within `query` (0 without doubt).
+  uint8_t doubtIn(const Aabb& query) const {
+    if (!bounds_ || !bounds_->doubt) return 0;
+    uint8_t sides = 0;
+    bounds_->doubt->forEachOverlapping(
+        query, [&](BoxGrid::Hit h) { sides |= (*bounds_->doubt_sides)[h.id]; });
+    return sides;
+  }
+
   const MergeBounds* bounds_;
+  std::vector<Flags> edge_;  // per vertex (with bounds)
   // With bounds and a core (findBlindGap), per border_ index: its nearest border vertex of
   // another scan within maxGap (a border_ index, or kNoIndex) and the next vertex
   // along its border loop (a border_ index, or kNoIndex), both before merge.
   std::vector<uint32_t> gap_partner_, loop_next_;
-  std::vector<uint8_t> created_edge_;  // per created_ (with bounds)
+  std::vector<Flags> created_edge_;  // per created_ (with bounds)
   const FusionProblem& p_;
   const FaceFrames& frames_;
   BoxGrid& grid_;
@@ -520,8 +571,7 @@ MergeResult mergeBorders(const FusionProblem& problem, const FaceFrames& frames,
   return m.run();
 }
 
-std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionOptions& options,
-                                     const Aabb& region) {
+std::vector<Aabb> mergeReach(const FusionProblem& problem, const FusionOptions& options) {
   const uint32_t n = problem.vertexCount();
   std::vector<double> longest2(n, options.max_gap * options.max_gap);
   std::vector<Aabb> ends(n);  // v and the other ends of its edges
@@ -538,18 +588,33 @@ std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionO
     }
   const double around = std::sqrt(3.0) * options.min_gap;
   auto widen = [](double r) { return r * (1 + 1e-9) + 1e-12; };
-  std::vector<uint8_t> sides(n, 0);
+  const double grow = widen(options.max_gap + around);
   for (uint32_t v = 0; v < n; ++v) {
     const Vec3& q = problem.positions[v];
     const double ball = widen(std::sqrt(longest2[v]) + around);
-    const double grow = widen(options.max_gap + around);
+    Aabb& box = ends[v];
     for (int a = 0; a < 3; ++a) {
-      if (std::max(q[a] - ball, ends[v].lo[a] - grow) < region.lo[a])
-        sides[v] |= MergeBounds::kLow << a;
-      if (std::min(q[a] + ball, ends[v].hi[a] + grow) > region.hi[a])
-        sides[v] |= MergeBounds::kHigh << a;
+      box.lo[a] = std::max(q[a] - ball, box.lo[a] - grow);
+      box.hi[a] = std::min(q[a] + ball, box.hi[a] + grow);
     }
   }
+  return ends;
+}
+
+uint8_t sidesLeft(const Aabb& region, const Aabb& box) {
+  uint8_t sides = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (box.lo[a] < region.lo[a]) sides |= MergeBounds::kLow << a;
+    if (box.hi[a] > region.hi[a]) sides |= MergeBounds::kHigh << a;
+  }
+  return sides;
+}
+
+std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionOptions& options,
+                                     const Aabb& region) {
+  const std::vector<Aabb> reach = mergeReach(problem, options);
+  std::vector<uint8_t> sides(reach.size());
+  for (size_t v = 0; v < reach.size(); ++v) sides[v] = sidesLeft(region, reach[v]);
   return sides;
 }
 

@@ -49,6 +49,9 @@ struct MergeResult {
   // kHigh) that the vertices its seed placement or walk used, up to and including it, reach
   // past; 0 if none does.
   std::vector<uint8_t> near_edge;
+  // With MergeBounds::doubt, per created triangle: the sides of the doubt of the input faces
+  // its seed placement or walk leaned on, up to and including it (0: none).
+  std::vector<uint8_t> near_doubt;
   // With MergeBounds::core: the sides of the region past which a stretch of gap that this
   // merge left unstitched reaches, for the stretches that run to within maxGap of the core
   // (see MergeBounds); 0 if none does.
@@ -59,11 +62,16 @@ struct MergeResult {
 };
 
 // For a merge run on a piece of a larger job (a tile and its halo): the space in which the
-// piece has every face (every face meeting it), and per vertex the sides of it that the space
-// merge looks at around the vertex when it uses it as a corner leaves by (mergeReachSides). A
-// created triangle whose seed placement or walk, up to that triangle, used a vertex whose reach
-// leaves the space may differ from the whole job's (the
-// walk there may have needed more than the piece holds); MergeResult::near_edge says which.
+// piece has every face (every face meeting it), and per vertex the box merge looks at around it
+// when it uses it as a corner (mergeReach). A created triangle whose seed placement or walk, up
+// to that triangle, used a vertex whose reach leaves the space may differ from the whole job's
+// (the walk there may have needed more than the piece holds); MergeResult::near_edge says which
+// sides. So may one with a corner within maxGap of an input face whose reduce decision the
+// piece cannot vouch for (`doubt`: a grid of those faces, id = face index, with the sides of
+// the region the doubt comes from in doubt_sides): a vertex's border, normal and nearest
+// partners rest on the faces around it and around the border vertices within maxGap of it;
+// MergeResult::near_doubt says which sides. A walk that comes near the edge counts as near it from its
+// first triangle on (a walk from a seed beyond the region may zip the same stretch first).
 // A walk the piece does not see at all (its seed lies beyond the region: along a gap whose
 // border vertices are too far apart in normal to seed, at a crease say, one walk from a far
 // seed may zip the whole gap) is caught where it would enter: with `core` given,
@@ -78,18 +86,22 @@ struct MergeBounds {
   // for the one at region.hi[axis].
   static constexpr uint8_t kLow = 1, kHigh = 8, kAllSides = 63;
   Aabb region;
-  std::vector<uint8_t> reach_sides;  // per vertex (mergeReachSides)
+  std::vector<Aabb> reach;    // per vertex (mergeReach)
   std::optional<Aabb> core;   // the part the caller keeps, for blind_gap
+  const BoxGrid* doubt = nullptr;                     // may be null: no doubt
+  const std::vector<uint8_t>* doubt_sides = nullptr;  // per face index
 };
 // Where merge looks around a vertex v it uses as a corner: a candidate's other corners are
 // joined to v by edges of the mesh or by new ones of at most maxGap, so they lie in the box of
 // v and the other ends of its edges grown by maxGap, and within max(maxGap, the longest edge at
 // v) of v; around that, the sqrt(3) minGap its clash test looks across, and a little for
-// rounding. Returns per vertex the sides of `region` (MergeBounds' side bits) that the box of
-// both bounds leaves it by. (A box, not a ball: a triangle metres long reaches far along
-// itself, not every way.)
+// rounding. Returns per vertex the box of both bounds (a box, not a ball: a triangle metres
+// long reaches far along itself, not every way).
+std::vector<Aabb> mergeReach(const FusionProblem& problem, const FusionOptions& options);
+// The sides of `region` (MergeBounds' side bits) that each vertex's mergeReach leaves it by.
 std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionOptions& options,
                                      const Aabb& region);
+uint8_t sidesLeft(const Aabb& region, const Aabb& box);  // the sides of region box reaches past
 
 // grid: over the kept input faces (tag = scan, id = face index); merge adds the faces it
 // creates to it. mesh: the reduced half-edge mesh (face ids = face indices); merge adds the

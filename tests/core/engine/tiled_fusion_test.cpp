@@ -198,6 +198,36 @@ TEST(TiledFusion, QualityRingsCutByTheHaloWidenIt) {
   EXPECT_GT(c.report.widened_by.reduce, 0u);
 }
 
+// Merge in a tile leans on reduce's decisions in its halo too: a vertex's border, normal and
+// nearest partners rest on the faces around it. The noisy split bunny with 3 quality rings in
+// 2 cm tiles: with a 5 mm halo, a tile whose own decisions were all certain paired a seed
+// differently from the in-core run (a border vertex 1 mm beyond its core, whose faces' fates
+// it could not vouch for, was not on its border), and its walk took the border edges of
+// triangles the in-core run makes there: one created triangle missing, with 7 mm two (a
+// neighbour's triangles took them). Now merge counts a corner within maxGap of a face in
+// doubt (MergeResult::near_doubt), and a tile distrusts such a triangle of a neighbour's too
+// when a triangle it owns could share an edge with it. Of 48 settings tried (2-4 rings, 2 and 3 cm tiles, halos
+// of 2.5-10 mm), these two differed; now none does.
+TEST(TiledFusion, MergeDoesNotLeanOnHaloDecisionsInDoubt) {
+  const std::string dir = testing::bunnyDir();
+  if (dir.empty()) return;
+  auto z = readPly(dir + "/reconstruction/bun_zipper.ply");
+  ASSERT_TRUE(z.isOk());
+  auto split = experiments::splitBunny(*z);
+  ASSERT_TRUE(split.isOk());
+  FusionOptions o = bunnyOptions(ReduceRule::kHoleFree);
+  o.quality_rings = 3;
+  for (double halo : {0.005, 0.007}) {
+    SCOPED_TRACE(halo);
+    TiledOptions t;
+    t.tile_size = 0.02;
+    t.halo = halo;
+    t.threads = 2;
+    const Comparison c = expectSameAsInCore({split->bottom_noisy, split->top}, o, t, 0);
+    EXPECT_GT(c.report.widened_by.merge_edge, 0u);
+  }
+}
+
 TEST(TiledFusion, TenBunnyScansMatchInCore) {
   const std::string dir = testing::bunnyDir();
   if (dir.empty()) return;

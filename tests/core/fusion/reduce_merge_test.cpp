@@ -362,7 +362,7 @@ MergeResult mergeInPiece(std::vector<ScanMesh>& scans, const FusionOptions& o, d
   FuseReport rep;
   auto run = runFusion(scans, o, rep, nullptr, [&](const FusionRun& r, const MergeBounds*& b) {
     bounds.region = Aabb{{x_lo, -10, -10}, {x_hi, 10, 10}};
-    bounds.reach_sides = mergeReachSides(r.problem, o, bounds.region);
+    bounds.reach = mergeReach(r.problem, o);
     bounds.core = core;
     b = &bounds;
     return true;
