@@ -70,8 +70,9 @@ struct MergeResult {
 // piece cannot vouch for (`doubt`: a grid of those faces, id = face index, with the sides of
 // the region the doubt comes from in doubt_sides): a vertex's border, normal and nearest
 // partners rest on the faces around it and around the border vertices within maxGap of it;
-// MergeResult::near_doubt says which sides. A walk that comes near the edge counts as near it from its
-// first triangle on (a walk from a seed beyond the region may zip the same stretch first).
+// MergeResult::near_doubt says which sides. A walk that comes near the edge counts as near it
+// from its first triangle on (a walk from a seed beyond the region may zip the same stretch
+// first).
 // A walk the piece does not see at all (its seed lies beyond the region: along a gap whose
 // border vertices are too far apart in normal to seed, at a crease say, one walk from a far
 // seed may zip the whole gap) is caught where it would enter: with `core` given,

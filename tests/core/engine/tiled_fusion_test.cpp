@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 
@@ -176,55 +177,55 @@ TEST(TiledFusion, BunnySplitMatchesInCoreForTileSizesAndThreads) {
   }
 }
 
+// The noisy split bunny (bottom scan with noise, top scan) with `rings` quality rings in tiles
+// of `tile` with a halo of `halo`, on 2 threads, against in core (nothing without the data).
+std::optional<Comparison> noisySplitInTiles(int rings, double tile, double halo) {
+  const std::string dir = testing::bunnyDir();
+  if (dir.empty()) return std::nullopt;
+  auto z = readPly(dir + "/reconstruction/bun_zipper.ply");
+  EXPECT_TRUE(z.isOk());
+  if (!z.isOk()) return std::nullopt;
+  auto split = experiments::splitBunny(*z);
+  EXPECT_TRUE(split.isOk());
+  if (!split.isOk()) return std::nullopt;
+  FusionOptions o = bunnyOptions(ReduceRule::kHoleFree);
+  o.quality_rings = rings;
+  TiledOptions t;
+  t.tile_size = tile;
+  t.halo = halo;
+  t.threads = 2;
+  return expectSameAsInCore({split->bottom_noisy, split->top}, o, t, 0);
+}
+
 // A face's quality is averaged over its quality rings, so a halo that holds a core face's
 // min-gap partners may still cut its rings short; the tile must then distrust its quality and
-// widen toward the faces missing (the sides beyond which their vertices lie). The noisy split
-// bunny with 4 rings, 2 cm tiles and a 4 mm halo: with quality's doubt ignored (vertices with
-// faces not loaded counted as complete), 4 kept input triangles differ from the in-core set.
+// widen toward the faces missing (the sides beyond which their vertices lie). 4 rings, 2 cm
+// tiles and a 4 mm halo: with quality's doubt ignored (vertices with faces not loaded counted
+// as complete), 4 kept input triangles differ from the in-core set.
 TEST(TiledFusion, QualityRingsCutByTheHaloWidenIt) {
-  const std::string dir = testing::bunnyDir();
-  if (dir.empty()) return;
-  auto z = readPly(dir + "/reconstruction/bun_zipper.ply");
-  ASSERT_TRUE(z.isOk());
-  auto split = experiments::splitBunny(*z);
-  ASSERT_TRUE(split.isOk());
-  FusionOptions o = bunnyOptions(ReduceRule::kHoleFree);
-  o.quality_rings = 4;
-  TiledOptions t;
-  t.tile_size = 0.02;
-  t.halo = 0.004;
-  t.threads = 2;
-  const Comparison c = expectSameAsInCore({split->bottom_noisy, split->top}, o, t, 0);
-  EXPECT_GT(c.report.widened_by.reduce, 0u);
+  const auto c = noisySplitInTiles(4, 0.02, 0.004);
+  if (c) {
+    EXPECT_GT(c->report.widened_by.reduce, 0u);
+  }
 }
 
 // Merge in a tile leans on reduce's decisions in its halo too: a vertex's border, normal and
-// nearest partners rest on the faces around it. The noisy split bunny with 3 quality rings in
-// 2 cm tiles: with a 5 mm halo, a tile whose own decisions were all certain paired a seed
-// differently from the in-core run (a border vertex 1 mm beyond its core, whose faces' fates
-// it could not vouch for, was not on its border), and its walk took the border edges of
-// triangles the in-core run makes there: one created triangle missing, with 7 mm two (a
-// neighbour's triangles took them). Now merge counts a corner within maxGap of a face in
-// doubt (MergeResult::near_doubt), and a tile distrusts such a triangle of a neighbour's too
-// when a triangle it owns could share an edge with it. Of 48 settings tried (2-4 rings, 2 and 3 cm tiles, halos
-// of 2.5-10 mm), these two differed; now none does.
+// nearest partners rest on the faces around it. 3 quality rings in 2 cm tiles: with a 5 mm
+// halo, a tile whose own decisions were all certain paired a seed differently from the
+// in-core run (a border vertex 1 mm beyond its core, whose faces' fates it could not vouch
+// for, was not on its border), and its walk took the border edges of a triangle the in-core
+// run makes there: one created triangle missing; with a 7 mm halo two, once tiles widened
+// toward what they lack (a neighbour's triangles took them). Now merge counts a corner within
+// maxGap of a face in doubt (MergeResult::near_doubt), and a tile distrusts such a triangle
+// of a neighbour's too when a triangle it owns could share an edge with it. Of 48 settings
+// tried (2-4 rings, 2 and 3 cm tiles, halos of 2.5-10 mm), none differs now.
 TEST(TiledFusion, MergeDoesNotLeanOnHaloDecisionsInDoubt) {
-  const std::string dir = testing::bunnyDir();
-  if (dir.empty()) return;
-  auto z = readPly(dir + "/reconstruction/bun_zipper.ply");
-  ASSERT_TRUE(z.isOk());
-  auto split = experiments::splitBunny(*z);
-  ASSERT_TRUE(split.isOk());
-  FusionOptions o = bunnyOptions(ReduceRule::kHoleFree);
-  o.quality_rings = 3;
   for (double halo : {0.005, 0.007}) {
     SCOPED_TRACE(halo);
-    TiledOptions t;
-    t.tile_size = 0.02;
-    t.halo = halo;
-    t.threads = 2;
-    const Comparison c = expectSameAsInCore({split->bottom_noisy, split->top}, o, t, 0);
-    EXPECT_GT(c.report.widened_by.merge_edge, 0u);
+    const auto c = noisySplitInTiles(3, 0.02, halo);
+    if (c) {
+      EXPECT_GT(c->report.widened_by.merge_edge, 0u);
+    }
   }
 }
 
