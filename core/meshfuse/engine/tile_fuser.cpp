@@ -860,8 +860,6 @@ class TileFuser {
     auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(*run, v); };
     auto gid = [&](uint32_t v) { return ref(v).rec->gid; };
     auto tileOfTriangle = [&](const Triangle& t) { return tileIn(*run, t); };
-    // A created triangle whose owner point lies in a tile without input faces (a tile inside
-    // a gap) goes to the tile owning the first input face of its vertex of smallest id.
     // A created triangle that may compete with one the core owns: one on the same edge (a, b)
     // has a new edge of at most maxGap from a or b to its third corner c (a seed's two new
     // edges, a stitch's one; not counted: a stitch whose new edge is (a, b) itself, its c
@@ -878,6 +876,8 @@ class TileFuser {
       }
       return false;
     };
+    // A created triangle whose owner point lies in a tile without input faces (a tile inside
+    // a gap) goes to the tile owning the first input face of its vertex of smallest id.
     auto ownedCreated = [&](const Triangle& t) {
       const uint64_t tile = tileOfTriangle(t);
       if (c_.hasTile(tile)) return tile == morton;
@@ -935,9 +935,10 @@ class TileFuser {
   // kept here.
   // Returns 0 if every decision kept is certain, else the sides of the region to widen: those
   // that a tainting face reached past (its box grown by minGap), passed on from face to face
-  // with the taint; all sides for a face of uncertain quality (where its missing faces lie is
-  // not known). Widening those sides (doubling them, one run after another) ends the taint at
-  // its root, or another side shows up.
+  // with the taint; for a face of uncertain quality, the sides beyond which lie its ring
+  // vertices with faces missing (vertex_missing). Widening those sides (doubling them, one run
+  // after another) ends the taint at its root, or another side shows up. doubt gets, per face,
+  // the sides its own decision is uncertain from (0: certain), for merge (MergeBounds::doubt).
   uint8_t distrustedSides(const FusionRun& run, const Aabb& region,
                           const std::vector<uint8_t>& vertex_missing,
                           const std::vector<uint8_t>& checked, std::vector<uint8_t>& doubt) const {

@@ -520,19 +520,14 @@ class Merger {
     if (!bounds_->doubt) return;
     // A corner's border, normal and nearest partners rest on the faces at it and at the
     // border vertices within maxGap of it: faces meeting that box.
+    const double within = o_.max_gap * (1 + 1e-9) + 1e-12;
     for (uint32_t v : slot_vertex_) {
       const Vec3& q = p_.positions[v];
-      const Flags doubt = doubtIn(Aabb{q, q}.inflated(o_.max_gap * (1 + 1e-9) + 1e-12));
-      edge_[v] = static_cast<Flags>(edge_[v] | doubt << kDoubtShift);
+      bounds_->doubt->forEachOverlapping(Aabb{q, q}.inflated(within), [&](BoxGrid::Hit h) {
+        edge_[v] =
+            static_cast<Flags>(edge_[v] | Flags{(*bounds_->doubt_sides)[h.id]} << kDoubtShift);
+      });
     }
-  }
-  // The sides of the doubt of the faces within `query` (0 without doubt).
-  uint8_t doubtIn(const Aabb& query) const {
-    if (!bounds_ || !bounds_->doubt) return 0;
-    uint8_t sides = 0;
-    bounds_->doubt->forEachOverlapping(
-        query, [&](BoxGrid::Hit h) { sides |= (*bounds_->doubt_sides)[h.id]; });
-    return sides;
   }
 
   const MergeBounds* bounds_;
@@ -607,14 +602,6 @@ uint8_t sidesLeft(const Aabb& region, const Aabb& box) {
     if (box.lo[a] < region.lo[a]) sides |= MergeBounds::kLow << a;
     if (box.hi[a] > region.hi[a]) sides |= MergeBounds::kHigh << a;
   }
-  return sides;
-}
-
-std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionOptions& options,
-                                     const Aabb& region) {
-  const std::vector<Aabb> reach = mergeReach(problem, options);
-  std::vector<uint8_t> sides(reach.size());
-  for (size_t v = 0; v < reach.size(); ++v) sides[v] = sidesLeft(region, reach[v]);
   return sides;
 }
 

@@ -99,10 +99,8 @@ struct MergeBounds {
 // rounding. Returns per vertex the box of both bounds (a box, not a ball: a triangle metres
 // long reaches far along itself, not every way).
 std::vector<Aabb> mergeReach(const FusionProblem& problem, const FusionOptions& options);
-// The sides of `region` (MergeBounds' side bits) that each vertex's mergeReach leaves it by.
-std::vector<uint8_t> mergeReachSides(const FusionProblem& problem, const FusionOptions& options,
-                                     const Aabb& region);
-uint8_t sidesLeft(const Aabb& region, const Aabb& box);  // the sides of region box reaches past
+// The sides of `region` (MergeBounds' side bits) that `box` reaches past; 0 if inside.
+uint8_t sidesLeft(const Aabb& region, const Aabb& box);
 
 // grid: over the kept input faces (tag = scan, id = face index); merge adds the faces it
 // creates to it. mesh: the reduced half-edge mesh (face ids = face indices); merge adds the

@@ -371,11 +371,11 @@ MergeResult mergeInPiece(std::vector<ScanMesh>& scans, const FusionOptions& o, d
   return run.isOk() ? std::move(run->merge) : MergeResult{};
 }
 
-// mergeReachSides, exactly: a vertex reaches max(maxGap, its longest edge) + sqrt(3) minGap
-// around it, and no farther than its edges' far ends + maxGap + sqrt(3) minGap: a triangle 20 m
-// long from the middle of a 2 m region reaches past its high x side only, where a ball of its
-// length would leave by all six; a short triangle reaches past the side it lies within
-// maxGap + sqrt(3) minGap (0.08 + 0.035) of, and one in the middle past none.
+// mergeReach, exactly (the sides of a region it leaves): a vertex reaches max(maxGap, its longest
+// edge) + sqrt(3) minGap around it, and no farther than its edges' far ends + maxGap + sqrt(3)
+// minGap: a triangle 20 m long from the middle of a 2 m region reaches past its high x side only,
+// where a ball of its length would leave by all six; a short triangle reaches past the side it lies
+// within maxGap + sqrt(3) minGap (0.08 + 0.035) of, and one in the middle past none.
 TEST(Merge, ReachSidesFollowLongEdgesTheirWayOnly) {
   ScanMesh s;
   s.positions = {{0, 0, 0},     {20, 0, 0},     {20, 0.1, 0},     // the long one
@@ -386,7 +386,12 @@ TEST(Merge, ReachSidesFollowLongEdgesTheirWayOnly) {
   const FusionProblem p = buildProblem({s}, offsets);
   FusionOptions o = unitOptions(0.02, 0.08);
   const Aabb region{{-1, -1, -1}, {1, 1, 1}};
-  const std::vector<uint8_t> sides = mergeReachSides(p, o, region);
+  auto sidesOf = [&](const FusionProblem& problem, const Aabb& box) {
+    std::vector<uint8_t> sides;
+    for (const Aabb& reach : mergeReach(problem, o)) sides.push_back(sidesLeft(box, reach));
+    return sides;
+  };
+  const std::vector<uint8_t> sides = sidesOf(p, region);
   const uint8_t high_x = MergeBounds::kHigh << 0;
   EXPECT_EQ(sides, (std::vector<uint8_t>{high_x, high_x, high_x, high_x, high_x, high_x, 0, 0, 0}));
   // Without the long triangle's far ends the ball decides: the same vertex 0 with edges of
@@ -396,8 +401,7 @@ TEST(Merge, ReachSidesFollowLongEdgesTheirWayOnly) {
                     {0, -0.9, 0}, {0, 0, 0.9}, {0, 0, -0.9}};
   star.triangles = {{0, 1, 2}, {0, 3, 4}, {0, 5, 1}, {0, 6, 3}};
   const FusionProblem q = buildProblem({star}, offsets);
-  EXPECT_EQ(mergeReachSides(q, o, Aabb{{-0.7, -0.7, -0.7}, {0.7, 0.7, 0.7}})[0],
-            MergeBounds::kAllSides);
+  EXPECT_EQ(sidesOf(q, Aabb{{-0.7, -0.7, -0.7}, {0.7, 0.7, 0.7}})[0], MergeBounds::kAllSides);
 }
 
 TEST(Merge, NearEdgeNamesTheSideOfThePieceAWalkCameNear) {
