@@ -217,8 +217,7 @@ TEST(TiledFusion, QualityRingsCutByTheHaloWidenIt) {
 // run makes there: one created triangle missing; with a 7 mm halo two, once tiles widened
 // toward what they lack (a neighbour's triangles took them). Now merge counts a corner within
 // maxGap of a face in doubt (MergeResult::near_doubt), and a tile distrusts such a triangle
-// of a neighbour's too when a triangle it owns could share an edge with it. Of 48 settings
-// tried (2-4 rings, 2 and 3 cm tiles, halos of 2.5-10 mm), none differs now.
+// of a neighbour's too when a triangle it owns could share an edge with it.
 TEST(TiledFusion, MergeDoesNotLeanOnHaloDecisionsInDoubt) {
   for (double halo : {0.005, 0.007}) {
     SCOPED_TRACE(halo);
