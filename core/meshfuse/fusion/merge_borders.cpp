@@ -519,13 +519,18 @@ class Merger {
       edge_[v] = sidesLeft(bounds_->region, bounds_->reach[v]);
     if (!bounds_->doubt) return;
     // A corner's border, normal and nearest partners rest on the faces at it and at the
-    // border vertices within maxGap of it: faces meeting that box.
-    const double within = o_.max_gap * (1 + 1e-9) + 1e-12;
+    // border vertices within maxGap of it: faces with a corner within maxGap (a triangle
+    // metres long whose box holds the vertex but whose corners lie far off changes no border
+    // here).
+    const double within = o_.max_gap * (1 + 1e-9) + 1e-12, within2 = within * within;
     for (uint32_t v : slot_vertex_) {
       const Vec3& q = p_.positions[v];
       bounds_->doubt->forEachOverlapping(Aabb{q, q}.inflated(within), [&](BoxGrid::Hit h) {
-        edge_[v] =
-            static_cast<Flags>(edge_[v] | Flags{(*bounds_->doubt_sides)[h.id]} << kDoubtShift);
+        bool near = false;
+        for (uint32_t w : p_.faces[h.id]) near |= squaredNorm(p_.positions[w] - q) <= within2;
+        if (near)
+          edge_[v] =
+              static_cast<Flags>(edge_[v] | Flags{(*bounds_->doubt_sides)[h.id]} << kDoubtShift);
       });
     }
   }

@@ -10,10 +10,12 @@
 #include <tuple>
 
 #include "core/fusion/tiny_cases.h"
+#include "meshfuse/fusion/face_frames.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/fusion/merge_borders.h"
 #include "meshfuse/fusion/quality.h"
 #include "meshfuse/fusion/reduce_overlap.h"
+#include "meshfuse/geometry/box_grid.h"
 #include "meshfuse/io/fused_ply_writer.h"
 #include "meshfuse/io/ply_reader.h"
 #include "support/fusion_invariants.h"
@@ -355,15 +357,29 @@ TEST(Merge, DoesNotBridgeSurfacesFacingAway) {
 }
 
 // Merge on a piece of a larger job (MergeBounds): the piece's faces are all there are, its
-// region [x_lo, x_hi] along x (wide in y and z), and the core the caller keeps.
+// region [x_lo, x_hi] along x (wide in y and z), and the core the caller keeps; doubt: per
+// face index of the problem, the sides of the doubt of its decision (empty: none).
 MergeResult mergeInPiece(std::vector<ScanMesh>& scans, const FusionOptions& o, double x_lo,
-                         double x_hi, const Aabb& core) {
+                         double x_hi, const Aabb& core, const std::vector<uint8_t>& doubt = {}) {
   MergeBounds bounds;
+  BoxGrid doubt_grid;
   FuseReport rep;
   auto run = runFusion(scans, o, rep, nullptr, [&](const FusionRun& r, const MergeBounds*& b) {
     bounds.region = Aabb{{x_lo, -10, -10}, {x_hi, 10, 10}};
     bounds.reach = mergeReach(r.problem, o);
     bounds.core = core;
+    std::vector<uint32_t> ids;
+    for (uint32_t f = 0; f < doubt.size(); ++f)
+      if (doubt[f]) ids.push_back(f);
+    if (!ids.empty()) {
+      const std::vector<uint32_t> tags(ids.size(), 0);
+      doubt_grid.buildWith(
+          static_cast<uint32_t>(ids.size()),
+          [&](uint32_t i) { return r.frames.box(r.problem, ids[i]); }, tags,
+          faceGridCell(o.min_gap, r.frames), ids);
+      bounds.doubt = &doubt_grid;
+      bounds.doubt_sides = &doubt;
+    }
     b = &bounds;
     return true;
   });
@@ -442,6 +458,53 @@ TEST(Merge, NearEdgeNamesTheSideOfThePieceAWalkCameNear) {
   const MergeResult m = mergeInPiece(scans, o, -10, 10, core);
   ASSERT_EQ(m.near_edge.size(), 8u);
   for (const uint8_t e : m.near_edge) EXPECT_EQ(e, 0);
+}
+
+// Doubt reaches a created triangle through its corners: one within maxGap (1.2) of a corner
+// of a face in doubt is in doubt, with that face's sides. The ladder of LadderAcrossAGap...,
+// the whole of it in the region, and a third scan of one triangle 40 m long, 1.1 above the
+// ladder (farther than minGap, so reduce keeps all) with its corners far from every gap vertex
+// (the nearest, (0, 4, 1.1), 1.86 from B's (0, 2.5)): its box holds the whole ladder, but its
+// doubt changes no border there, so nothing is in doubt. In doubt instead, A's face (3, 0)
+// (4, 0) (4, 1): the gap vertices within 1.2 of its corners are A's (3, 1) and (4, 1) and B's
+// (3, 1.5) and (4, 1.5), and every triangle using one of them is in doubt (others may be too,
+// as a walk's triangles all get its doubt).
+TEST(Merge, NearDoubtComesFromFacesWithACornerWithinMaxGap) {
+  const FusionOptions o = unitOptions(0.1, 1.2);
+  const Aabb core{{0, 0, -1}, {4, 2.5, 1}};
+  ScanMesh fin;
+  fin.file = "C";
+  fin.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  fin.positions = {{-20, -1, 1.1}, {20, -1, 1.1}, {0, 4, 1.1}};
+  fin.triangles = {{0, 1, 2}};
+  const uint8_t low_y = MergeBounds::kLow << 1;
+  // Problem faces: A's 8, B's 8, the fin (16); vertices: A's 10, B's 10, the fin's 3.
+  std::vector<uint8_t> fin_doubt(17, 0), face_doubt(17, 0);
+  fin_doubt[16] = low_y;
+  face_doubt[6] = low_y;  // A's (3, 0) (4, 0) (4, 1): strip's triangle {c, c + 1, w + c + 1}, c = 3
+  for (const auto* doubt : {&fin_doubt, &face_doubt}) {
+    std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 0, 1.5, 0, 4), fin};
+    ASSERT_EQ(scans[0].triangles[6], (Triangle{3, 4, 9}));
+    const MergeResult m = mergeInPiece(scans, o, -100, 100, core, *doubt);
+    ASSERT_EQ(m.created.size(), 8u);
+    ASSERT_EQ(m.near_doubt.size(), 8u);
+    for (const uint8_t e : m.near_edge) EXPECT_EQ(e, 0);
+    bool some = false;
+    for (size_t i = 0; i < m.created.size(); ++i) {
+      bool near = false;  // a corner among A's 3 and 4 (top row: 8, 9), B's 13 and 14 (10 + 3, 4)
+      for (uint32_t v : m.created[i]) near |= v == 8 || v == 9 || v == 13 || v == 14;
+      if (doubt == &fin_doubt) {
+        EXPECT_EQ(m.near_doubt[i], 0) << "triangle " << i;
+        continue;
+      }
+      EXPECT_TRUE(m.near_doubt[i] == 0 || m.near_doubt[i] == low_y) << int{m.near_doubt[i]};
+      if (near) {
+        EXPECT_EQ(m.near_doubt[i], low_y) << "triangle " << i;
+      }
+      some |= near;
+    }
+    EXPECT_EQ(some, doubt == &face_doubt);
+  }
 }
 
 TEST(Merge, BlindGapNamesTheSidesAnUnstitchedGapComesInBy) {
