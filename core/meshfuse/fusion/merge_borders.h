@@ -66,9 +66,9 @@ struct MergeResult {
 // when it uses it as a corner (mergeReach). A created triangle whose seed placement or walk, up
 // to that triangle, used a vertex whose reach leaves the space may differ from the whole job's
 // (the walk there may have needed more than the piece holds); MergeResult::near_edge says which
-// sides. So may one with a corner within maxGap of an input face whose reduce decision the
-// piece cannot vouch for (`doubt`: a grid of those faces, id = face index, with the sides of
-// the region the doubt comes from in doubt_sides): a vertex's border, normal and nearest
+// sides. So may one with a corner within maxGap of a corner of an input face whose reduce
+// decision the piece cannot vouch for (`doubt`: a grid of those faces, id = face index, with the
+// sides of the region the doubt comes from in doubt_sides): a vertex's border, normal and nearest
 // partners rest on the faces around it and around the border vertices within maxGap of it;
 // MergeResult::near_doubt says which sides. A walk that comes near the edge counts as near it
 // from its first triangle on (a walk from a seed beyond the region may zip the same stretch
