@@ -66,7 +66,8 @@ class Merger {
       HalfedgeId hs[3] = {h0, mesh_.next(h0), mesh_.next(mesh_.next(h0))};
       for (HalfedgeId h : hs) {
         const HalfedgeId out = HalfedgeMesh::twin(h);
-        if (mesh_.isBorder(out)) walk(out, bounds_ ? created_edge_[f.index - n_input_] : Flags{0});
+        if (mesh_.isBorder(out))
+          walk(out, bounds_ ? created_edge_[f.index - n_input_] : Flags{0}, f.index - n_input_);
       }
     }
     lap(r_.seconds_stitch);
@@ -292,17 +293,48 @@ class Merger {
     // The faces met, then their corners, are asked for before the first test, so the cache
     // misses of all the faces met overlap rather than come two (face, then corners) per test.
     met_.clear();
+    met_item_.clear();
+    const bool doubt = bounds_ && bounds_->doubt;
     grid_.forEachOverlapping(q, [&](BoxGrid::Hit it) {
       const uint32_t item = it.id;
       if (item < n_input_ ? fate_[item] != FaceFate::kKept : !alive(item - n_input_)) return;
       met_.push_back(item < n_input_ ? &p_.faces[item] : &created_[item - n_input_]);
+      if (doubt) met_item_.push_back(item);
       __builtin_prefetch(met_.back());
     });
     for (const Triangle* t : met_)
       for (uint32_t corner : *t) __builtin_prefetch(&p_.positions[corner]);
-    for (const Triangle* t : met_) {
-      const TriangleRef other{p_.positions[(*t)[0]], p_.positions[(*t)[1]], p_.positions[(*t)[2]]};
-      if (tester.overlaps(other)) return false;
+    auto clashes = [&](const Triangle& t) {
+      return tester.overlaps(
+          TriangleRef{p_.positions[t[0]], p_.positions[t[1]], p_.positions[t[2]]});
+    };
+    if (!doubt) {
+      for (const Triangle* t : met_)
+        if (clashes(*t)) return false;
+    } else {
+      // With faces in doubt (MergeBounds::doubt): a clash with a face of certain fate refuses
+      // the candidate here as in the whole job. A clash with one in doubt, kept here or not,
+      // may go the other way there: unless a certain clash refuses it anyway, the candidate's
+      // outcome is in doubt from that face's sides (clash_doubt_).
+      const std::vector<uint8_t>& sides = *bounds_->doubt_sides;
+      Flags in_doubt = 0;
+      for (size_t i = 0; i < met_.size(); ++i) {
+        if (!clashes(*met_[i])) continue;
+        const uint32_t item = met_item_[i];
+        const uint8_t d = item < n_input_ ? sides[item] : 0;
+        if (!d) return false;
+        in_doubt = static_cast<Flags>(in_doubt | Flags{d} << kDoubtShift);
+      }
+      if (in_doubt) {  // refused here by a kept face in doubt
+        clash_doubt_ = static_cast<Flags>(clash_doubt_ | in_doubt);
+        return false;
+      }
+      // Those in doubt that reduce deleted here (the kept ones were met above).
+      bounds_->doubt->forEachOverlapping(q, [&](BoxGrid::Hit h) {
+        if (fate_[h.id] != FaceFate::kKept && clashes(p_.faces[h.id]))
+          in_doubt = static_cast<Flags>(in_doubt | Flags{sides[h.id]} << kDoubtShift);
+      });
+      clash_doubt_ = static_cast<Flags>(clash_doubt_ | in_doubt);
     }
     quality = triangleQuality(pa, pb, pc, p_.sensing(a.index), p_.sensing(b.index),
                               p_.sensing(c.index), o_.quality);
@@ -340,6 +372,7 @@ class Merger {
     const auto& cands = *found;
     int best = -1;
     double best_q = -1;
+    clash_doubt_ = 0;
     for (int k = 0; k < 4; ++k) {
       double q;
       if (evaluate(cands[k][0], cands[k][1], cands[k][2], q) && q > best_q) {
@@ -351,6 +384,7 @@ class Merger {
     const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
     if (bounds_ && f.valid()) {
       Flags& flags = created_edge_.back();
+      flags = clash_doubt_;
       for (const auto& c : cands)
         for (const VertexId v : c) flags = static_cast<Flags>(flags | edgeSides(v.index));
     }
@@ -363,14 +397,20 @@ class Merger {
   // gap may lie beyond the region, and a walk from it, placed before this one, would zip the
   // same stretch from the other end. So every triangle of such a walk, from its first on,
   // counts the sides its later ones came near.
-  void walk(HalfedgeId h, Flags near_edge) {
+  // The doubt of the clash tests of a walk's candidates counts for all its triangles too; that
+  // of a walk that made none (its first step refused or given up in doubt), for its seed
+  // triangle (created index `seed`).
+  void walk(HalfedgeId h, Flags near_edge, uint32_t seed) {
     const size_t first = created_.size();
+    clash_doubt_ = 0;
     walkFrom(h, near_edge);
     if (!bounds_) return;
-    Flags sides = 0;
+    Flags sides = clash_doubt_;
     for (size_t i = first; i < created_.size(); ++i)
       sides = static_cast<Flags>(sides | created_edge_[i]);
     for (size_t i = first; i < created_.size(); ++i) created_edge_[i] = sides;
+    if (first == created_.size())
+      created_edge_[seed] = static_cast<Flags>(created_edge_[seed] | sides);
   }
   void walkFrom(HalfedgeId h, Flags near_edge) {
     while (mesh_.isBorder(h)) {
@@ -559,6 +599,10 @@ class Merger {
   std::vector<Triangle> created_;  // created_[i] is mesh face n_input + i
   std::vector<CreatedKind> created_kind_;
   std::vector<const Triangle*> met_;  // the faces evaluate() meets (a member: its buffer is reused)
+  std::vector<uint32_t> met_item_;    // their grid ids (with doubt)
+  // The doubt evaluate() found in the clash tests since it was last cleared: the sides of the
+  // faces in doubt that could have turned a candidate's outcome (placeSeed and walk read it).
+  Flags clash_doubt_ = 0;
   MergeResult r_;
 };
 

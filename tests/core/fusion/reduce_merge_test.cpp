@@ -507,6 +507,65 @@ TEST(Merge, NearDoubtComesFromFacesWithACornerWithinMaxGap) {
   }
 }
 
+// Doubt reaches a created triangle through the clash tests too: a face in doubt that a
+// candidate's clash test meets may be kept in the whole job where it is deleted here, or the
+// other way. The ladder again, and a third scan of one upright sliver in the plane x = 2.5,
+// (2.5, -20, -1) (2.5, 20, -1) (2.5, 20, 1): it crosses the gap's square between x = 2 and 3,
+// so no triangle of the gap crosses x = 2.5, and its corners lie 18 m or more from every gap
+// vertex (not near any corner). The seeds at x = 2 and 3 each try a candidate across that
+// square (seedCandidates: one with either border neighbour of each seed vertex), refused by
+// the sliver: with the sliver in doubt, those seeds' triangles are in doubt; without, none.
+TEST(Merge, NearDoubtComesFromTheFacesAClashTestMeets) {
+  const FusionOptions o = unitOptions(0.1, 1.2);
+  const Aabb core{{0, 0, -1}, {4, 2.5, 1}};
+  ScanMesh sliver;
+  sliver.file = "C";
+  sliver.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  sliver.positions = {{2.5, -20, -1}, {2.5, 20, -1}, {2.5, 20, 1}};
+  sliver.triangles = {{0, 1, 2}};
+  const uint8_t low_y = MergeBounds::kLow << 1;
+  std::vector<uint8_t> doubt(17, 0);
+  doubt[16] = low_y;
+  for (const bool in_doubt : {true, false}) {
+    std::vector<ScanMesh> scans = {strip("A", 0, 0, 0, 4), strip("B", 0, 1.5, 0, 4), sliver};
+    const MergeResult m =
+        mergeInPiece(scans, o, -100, 100, core, in_doubt ? doubt : std::vector<uint8_t>{});
+    auto x = [&](uint32_t v) {
+      return v < 10 ? scans[0].positions[v].x : scans[1].positions[v - 10].x;
+    };
+    ASSERT_GE(m.created.size(), 4u);
+    bool seed2 = false, seed3 = false;  // the seeds (A, B) at x = 2 and at x = 3
+    for (size_t i = 0; i < m.created.size(); ++i) {
+      const Triangle& t = m.created[i];
+      for (uint32_t v : t) ASSERT_LT(v, 20u) << "created triangles join A and B only";
+      const double lo = std::min({x(t[0]), x(t[1]), x(t[2])});
+      const double hi = std::max({x(t[0]), x(t[1]), x(t[2])});
+      EXPECT_TRUE(hi <= 2 || lo >= 3) << "triangle " << i << " crosses the sliver";
+      if (!in_doubt) {
+        EXPECT_EQ(m.near_doubt[i], 0) << "triangle " << i;
+        continue;
+      }
+      EXPECT_TRUE(m.near_doubt[i] == 0 || m.near_doubt[i] == low_y) << int{m.near_doubt[i]};
+      const bool has_a2 = std::count(t.begin(), t.end(), 7u),
+                 has_b2 = std::count(t.begin(), t.end(), 12u);
+      const bool has_a3 = std::count(t.begin(), t.end(), 8u),
+                 has_b3 = std::count(t.begin(), t.end(), 13u);
+      if (m.kind[i] == CreatedKind::kSeed && has_a2 && has_b2) {
+        seed2 = true;
+        EXPECT_EQ(m.near_doubt[i], low_y) << "the seed at x = 2";
+      }
+      if (m.kind[i] == CreatedKind::kSeed && has_a3 && has_b3) {
+        seed3 = true;
+        EXPECT_EQ(m.near_doubt[i], low_y) << "the seed at x = 3";
+      }
+    }
+    if (in_doubt) {
+      EXPECT_TRUE(seed2);
+      EXPECT_TRUE(seed3);
+    }
+  }
+}
+
 TEST(Merge, BlindGapNamesTheSidesAnUnstitchedGapComesInBy) {
   // The ladder with B turned 70 degrees about its lower edge (y = 1.5, z = 0): its normal and
   // A's are 70 degrees apart, more than the 60 a seed allows, so merge makes nothing here; but
