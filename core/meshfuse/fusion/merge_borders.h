@@ -70,18 +70,19 @@ struct MergeResult {
 // decision the piece cannot vouch for (`doubt`: a grid of those faces, id = face index, with the
 // sides of the region the doubt comes from in doubt_sides): a vertex's border, normal and nearest
 // partners rest on the faces around it and around the border vertices within maxGap of it;
-// MergeResult::near_doubt says which sides. A walk that comes near the edge counts as near it
-// from its first triangle on (a walk from a seed beyond the region may zip the same stretch
-// first).
-// A walk the piece does not see at all (its seed lies beyond the region: along a gap whose
-// border vertices are too far apart in normal to seed, at a crease say, one walk from a far
-// seed may zip the whole gap) is caught where it would enter: with `core` given,
-// MergeResult::blind_gap says whether a stretch of open gap vertices - border vertices with a
-// border vertex of another scan within maxGap, used by no created triangle, where a seed of
-// the two would be valid - connected along their border loops and across the gap, holds both
-// a vertex whose reach leaves the region and one within maxGap of the core (where a created
-// triangle using it could lie). (Not followed: clash tests between one walk's triangles and
-// another's, and a walk entering along vertices that could not seed: see the README, "Tiles".)
+// so may the triangles of a seed or walk that tried a candidate whose clash test met such a
+// face (kept or not; unless a face of certain fate refused it anyway), for that face may be
+// the other way in the whole job; MergeResult::near_doubt says which sides. A walk that comes near
+// the edge counts as near it from its first triangle on (a walk from a seed beyond the region may
+// zip the same stretch first). A walk the piece does not see at all (its seed lies beyond the
+// region: along a gap whose border vertices are too far apart in normal to seed, at a crease say,
+// one walk from a far seed may zip the whole gap) is caught where it would enter: with `core`
+// given, MergeResult::blind_gap says whether a stretch of open gap vertices - border vertices with
+// a border vertex of another scan within maxGap, used by no created triangle, where a seed of the
+// two would be valid - connected along their border loops and across the gap, holds both a vertex
+// whose reach leaves the region and one within maxGap of the core (where a created triangle using
+// it could lie). (Not followed: clash tests between one walk's triangles and another's, and a walk
+// entering along vertices that could not seed: see the README, "Tiles".)
 struct MergeBounds {
   // A side of the region as a bit: kLow << axis for the side at region.lo[axis], kHigh << axis
   // for the one at region.hi[axis].
