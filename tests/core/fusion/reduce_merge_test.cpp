@@ -460,6 +460,16 @@ TEST(Merge, NearEdgeNamesTheSideOfThePieceAWalkCameNear) {
   for (const uint8_t e : m.near_edge) EXPECT_EQ(e, 0);
 }
 
+// A scan of one triangle.
+ScanMesh oneTriangle(const std::string& name, const std::vector<Vec3>& corners) {
+  ScanMesh s;
+  s.file = name;
+  s.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
+  s.positions = corners;
+  s.triangles = {{0, 1, 2}};
+  return s;
+}
+
 // Doubt reaches a created triangle through its corners: one within maxGap (1.2) of a corner
 // of a face in doubt is in doubt, with that face's sides. The ladder of LadderAcrossAGap...,
 // the whole of it in the region, and a third scan of one triangle 40 m long, 1.1 above the
@@ -472,11 +482,7 @@ TEST(Merge, NearEdgeNamesTheSideOfThePieceAWalkCameNear) {
 TEST(Merge, NearDoubtComesFromFacesWithACornerWithinMaxGap) {
   const FusionOptions o = unitOptions(0.1, 1.2);
   const Aabb core{{0, 0, -1}, {4, 2.5, 1}};
-  ScanMesh fin;
-  fin.file = "C";
-  fin.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
-  fin.positions = {{-20, -1, 1.1}, {20, -1, 1.1}, {0, 4, 1.1}};
-  fin.triangles = {{0, 1, 2}};
+  const ScanMesh fin = oneTriangle("C", {{-20, -1, 1.1}, {20, -1, 1.1}, {0, 4, 1.1}});
   const uint8_t low_y = MergeBounds::kLow << 1;
   // Problem faces: A's 8, B's 8, the fin (16); vertices: A's 10, B's 10, the fin's 3.
   std::vector<uint8_t> fin_doubt(17, 0), face_doubt(17, 0);
@@ -518,11 +524,7 @@ TEST(Merge, NearDoubtComesFromFacesWithACornerWithinMaxGap) {
 TEST(Merge, NearDoubtComesFromTheFacesAClashTestMeets) {
   const FusionOptions o = unitOptions(0.1, 1.2);
   const Aabb core{{0, 0, -1}, {4, 2.5, 1}};
-  ScanMesh sliver;
-  sliver.file = "C";
-  sliver.position_type = {ScalarType::kFloat64, ScalarType::kFloat64, ScalarType::kFloat64};
-  sliver.positions = {{2.5, -20, -1}, {2.5, 20, -1}, {2.5, 20, 1}};
-  sliver.triangles = {{0, 1, 2}};
+  const ScanMesh sliver = oneTriangle("C", {{2.5, -20, -1}, {2.5, 20, -1}, {2.5, 20, 1}});
   const uint8_t low_y = MergeBounds::kLow << 1;
   std::vector<uint8_t> doubt(17, 0);
   doubt[16] = low_y;
