@@ -899,6 +899,12 @@ class TileFuser {
         sides |= edge | doubt;
       }
     }
+    // A seed this run did not place for a reason in doubt, near the core: the whole job may
+    // place it, and its triangles be this tile's or share an edge with this tile's.
+    if (run->merge.unplaced_doubt) {
+      why = Distrust::kMergeEdge;
+      sides |= run->merge.unplaced_doubt;
+    }
     if (why != Distrust::kNone) return Status::ok();
     // A gap left unstitched here that runs from beyond the loaded faces into the core: a walk
     // from a seed this tile does not see may stitch it (MergeResult::blind_gap).

@@ -367,8 +367,17 @@ class Merger {
   }
 
   FaceId placeSeed(uint32_t xi, uint32_t yi) {
+    // A seed not placed here that leaned on doubt (MergeResult::unplaced_doubt).
+    auto unplaced = [&](Flags doubt) {
+      if (!bounds_ || !bounds_->core || !(doubt >> kDoubtShift)) return FaceId();
+      const Aabb near_core = bounds_->core->inflated(o_.max_gap);
+      if (near_core.overlaps(Aabb{p_.positions[xi], p_.positions[xi]}) ||
+          near_core.overlaps(Aabb{p_.positions[yi], p_.positions[yi]}))
+        r_.unplaced_doubt = static_cast<uint8_t>(r_.unplaced_doubt | doubt >> kDoubtShift);
+      return FaceId();
+    };
     const auto found = seedCandidates(VertexId(xi), VertexId(yi));
-    if (!found) return FaceId();
+    if (!found) return bounds_ ? unplaced(static_cast<Flags>(edge_[xi] | edge_[yi])) : FaceId();
     const auto& cands = *found;
     int best = -1;
     double best_q = -1;
@@ -380,7 +389,13 @@ class Merger {
         best_q = q;
       }
     }
-    if (best < 0) return FaceId();
+    if (best < 0) {
+      if (!bounds_) return FaceId();
+      Flags doubt = clash_doubt_;
+      for (const auto& c : cands)
+        for (const VertexId v : c) doubt = static_cast<Flags>(doubt | edgeSides(v.index));
+      return unplaced(doubt);
+    }
     const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
     if (bounds_ && f.valid()) {
       Flags& flags = created_edge_.back();

@@ -56,6 +56,11 @@ struct MergeResult {
   // merge left unstitched reaches, for the stretches that run to within maxGap of the core
   // (see MergeBounds); 0 if none does.
   uint8_t blind_gap = 0;
+  // With MergeBounds::doubt and core: the sides of the doubt behind the seeds not placed here
+  // (no valid candidate, or a vertex not a simple border vertex) that leaned on faces in doubt
+  // (at their corners, or in a refused candidate's clash test) and have a vertex within maxGap
+  // of the core: the whole job may place them, and no triangle here carries that doubt.
+  uint8_t unplaced_doubt = 0;
   // Seconds spent: collecting border vertices, finding seeds, placing seeds and stitching,
   // removing bow-ties.
   double seconds_setup = 0, seconds_seeds = 0, seconds_stitch = 0, seconds_repair = 0;

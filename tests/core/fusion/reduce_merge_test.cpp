@@ -568,6 +568,31 @@ TEST(Merge, NearDoubtComesFromTheFacesAClashTestMeets) {
   }
 }
 
+// A seed that a face in doubt keeps from being placed leaves no triangle to carry the doubt:
+// MergeResult::unplaced_doubt names it. The ladder, and a third scan of one sliver 40 m long
+// lying in the gap 0.05 above it, (-20, 1.2, 0.05) (20, 1.2, 0.05) (20, 1.3, 0.05): within
+// minGap of every candidate across the gap (so each clash test refuses it) and 0.2 from A and B
+// in y (farther than minGap: reduce keeps all). No seed is placed. With the sliver in doubt,
+// unplaced_doubt has its sides; without, or with the core far from the seeds, none.
+TEST(Merge, SeedsRefusedByAFaceInDoubtAreNamed) {
+  const FusionOptions o = unitOptions(0.1, 1.2);
+  const uint8_t low_y = MergeBounds::kLow << 1;
+  std::vector<uint8_t> doubt(17, 0);
+  doubt[16] = low_y;
+  const Aabb near{{0, 0, -1}, {4, 2.5, 1}}, far{{50, 0, -1}, {54, 2.5, 1}};
+  for (const auto& [in_doubt, core, expected] :
+       {std::tuple{true, near, low_y}, std::tuple{false, near, uint8_t{0}},
+        std::tuple{true, far, uint8_t{0}}}) {
+    std::vector<ScanMesh> scans = {
+        strip("A", 0, 0, 0, 4), strip("B", 0, 1.5, 0, 4),
+        oneTriangle("C", {{-20, 1.2, 0.05}, {20, 1.2, 0.05}, {20, 1.3, 0.05}})};
+    const MergeResult m =
+        mergeInPiece(scans, o, -100, 100, core, in_doubt ? doubt : std::vector<uint8_t>{});
+    EXPECT_EQ(m.created.size(), 0u);
+    EXPECT_EQ(m.unplaced_doubt, expected) << in_doubt;
+  }
+}
+
 TEST(Merge, BlindGapNamesTheSidesAnUnstitchedGapComesInBy) {
   // The ladder with B turned 70 degrees about its lower edge (y = 1.5, z = 0): its normal and
   // A's are 70 degrees apart, more than the 60 a seed allows, so merge makes nothing here; but
