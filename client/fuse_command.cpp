@@ -169,6 +169,16 @@ nlohmann::ordered_json tilesJson(const TiledReport& t, int threads) {
           {"created", t.created},
           {"threads", threads},
           {"widened_by", widenedJson(t.widened_by)},
+          {"thread_seconds",
+           {{"load", t.seconds.load},
+            {"gather", t.seconds.gather},
+            {"wait", t.seconds.wait},
+            {"prepare", t.seconds.prepare},
+            {"reduce", t.seconds.reduce},
+            {"check", t.seconds.check},
+            {"merge", t.seconds.merge},
+            {"emit", t.seconds.emit},
+            {"store", t.seconds.store}}},
           {"largest", largest}};
 }
 

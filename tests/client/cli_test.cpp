@@ -369,6 +369,20 @@ TEST(Cli, TiledFusionWritesTheSameMesh) {
             tiled.stats["tiles"]["runs"].get<int>() - tiled.stats["tiles"]["tiles"].get<int>());
   EXPECT_LE(tiled.stats["tiles"]["loaded_discarded"].get<int>(),
             tiled.stats["tiles"]["loaded"].get<int>());
+  // The tile runs' thread-seconds by step: none negative, reduce's and merge's some, all
+  // together within the run's wall time on each thread (store: 0 in memory).
+  const nlohmann::json& spent = tiled.stats["tiles"]["thread_seconds"];
+  double spent_sum = 0;
+  for (const char* k :
+       {"load", "gather", "wait", "prepare", "reduce", "check", "merge", "emit", "store"}) {
+    ASSERT_TRUE(spent.at(k).is_number()) << k;
+    EXPECT_GE(spent[k].get<double>(), 0) << k;
+    spent_sum += spent[k].get<double>();
+  }
+  EXPECT_GT(spent["reduce"].get<double>(), 0);
+  EXPECT_GT(spent["merge"].get<double>(), 0);
+  EXPECT_EQ(spent["store"].get<double>(), 0);
+  EXPECT_LE(spent_sum, 2 * tiled.stats["seconds"]["total"].get<double>());
   // --in-flight: the most loaded by the tiles fusing at once; with room for one triangle, one
   // tile at a time, and the same faces.
   EXPECT_GE(tiled.stats["tiles"]["loaded_in_flight"].get<uint64_t>(),

@@ -134,6 +134,9 @@ TEST(Resume, SigkilledRunsResumeWithoutRedoingTilesAndWriteTheSameBytes) {
   };
   EXPECT_EQ(extra(w), w["tiles"]["runs"].get<uint64_t>() - tiles);
   EXPECT_LE(extra(r), extra(w));
+  // Out of core, writing the tiles' results takes time too.
+  EXPECT_GT(w["tiles"]["thread_seconds"]["store"].get<double>(), 0);
+  EXPECT_GT(w["tiles"]["thread_seconds"]["load"].get<double>(), 0);
 }
 
 TEST(Resume, StoredRunWritesTheInCoreMeshAndRefusesAStoreOfOtherOptions) {

@@ -613,7 +613,9 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       c, todo, tiled.threads, true,
       [&](uint64_t m, engine::TileOutcome& o) {
         TileResult r{std::move(o.faces), o.runs, o.halo};
+        const auto t_put = std::chrono::steady_clock::now();
         write_failure = store.putResult(m, r, o.vertices);
+        report.tiles.seconds.store += since(t_put);
         if (!write_failure.isOk()) return false;
         engine::addTileRuns(report.tiles, m, o);
         ++report.tiles_fused;

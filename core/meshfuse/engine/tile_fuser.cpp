@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cassert>
+#include <chrono>
 #include <cmath>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -448,6 +449,10 @@ size_t TileContext::tileIndex(uint64_t morton) const {
 
 namespace {
 
+double secondsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
 // A loaded vertex: its record and attribute bytes in a tile input.
 struct VertexRef {
   const TileVertexRecord* rec = nullptr;
@@ -612,7 +617,11 @@ class TileFuser {
       Distrust why = Distrust::kNone;
       uint8_t sides = 0;
       out.hold.clear();
+      // What fuseOnce does not time itself is taking the owned result (emit).
+      const TilePhaseSeconds before = out.seconds;
+      const auto started = std::chrono::steady_clock::now();
       out.status = fuseOnce(coord, halo, out, why, sides);
+      out.seconds.emit += secondsSince(started) - (out.seconds.total() - before.total());
       ++out.runs;
       out.halo = *std::max_element(halo.begin(), halo.end());
       out.halo_sides = halo;
@@ -639,7 +648,11 @@ class TileFuser {
           ++doublings[side];
         }
     }
-    if (want_vertices) collectVertices(out);
+    if (want_vertices) {
+      const auto started = std::chrono::steady_clock::now();
+      collectVertices(out);
+      out.seconds.emit += secondsSince(started);
+    }
     return out;
   }
 
@@ -680,6 +693,13 @@ class TileFuser {
                   Distrust& why, uint8_t& sides) const {
     why = Distrust::kNone;
     sides = 0;
+    // Each step's time goes to out.seconds as it ends (what is not timed here is emit's).
+    auto last = std::chrono::steady_clock::now();
+    auto lap = [&](double& into) {
+      const auto now = std::chrono::steady_clock::now();
+      into += std::chrono::duration<double>(now - last).count();
+      last = now;
+    };
     bool trusted = false;  // reduce's decisions (set by the check runFusion calls)
     uint8_t reduce_sides = 0;  // if not: the sides to widen (distrustedSides)
     const uint64_t morton = mortonCode(coord);
@@ -706,6 +726,7 @@ class TileFuser {
     const Aabb region{core.lo - Vec3{reach[0], reach[1], reach[2]},
                       core.hi + Vec3{reach[3], reach[4], reach[5]}};
     MESHFUSE_RETURN_IF_ERROR(hood_.load(c_, coord, reach, region, out.hold));
+    lap(out.seconds.load);
     // The chunks' faces whose boxes meet the region: marked first, so that the list (the
     // largest thing a tile allocates before fusing) is allocated once.
     const HoodChunks& chunks = hood_.chunks();
@@ -745,7 +766,9 @@ class TileFuser {
     out.loaded_sum += faces.size();
     out.loaded_last = faces.size();
     // What follows grows with the faces loaded: wait for room among the runs in flight.
+    lap(out.seconds.gather);
     const LoadGate::Pass admitted = gate_ ? gate_->admit(faces.size()) : LoadGate::Pass();
+    lap(out.seconds.wait);
     out.faces.clear();
     out.created = 0;
     auto gidOf = [](const VertexRef& v) { return v.rec->gid; };
@@ -791,7 +814,9 @@ class TileFuser {
     std::vector<uint8_t> doubt_sides;  // per face of the run (distrustedSides)
     BoxGrid doubt_grid;
     FuseReport report;
+    double check_s = 0;
     auto checkReduce = [&](const FusionRun& r, const MergeBounds*& merge_bounds) {
+      const auto started = std::chrono::steady_clock::now();
       const FusionProblem& p = r.problem;
       auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(r, v); };
       // Per vertex, 0 if all its faces are loaded, else the sides of the region where those
@@ -847,9 +872,21 @@ class TileFuser {
         }
         merge_bounds = &bounds;
       }
+      check_s = secondsSince(started);
       return trusted;
     };
+    lap(out.seconds.gather);
     auto run = runFusion(sub.scans, c_.options, report, nullptr, checkReduce);
+    {
+      // The fusion's own parts; the rest of its time (building the problem, the per-input
+      // counts) is prepare's.
+      double fusion_s = 0;
+      lap(fusion_s);
+      out.seconds.check += check_s;
+      out.seconds.reduce += report.seconds_reduce;
+      out.seconds.merge += report.seconds_merge;
+      out.seconds.prepare += fusion_s - check_s - report.seconds_reduce - report.seconds_merge;
+    }
     if (!run.isOk()) return run.status();
     if (!trusted) {
       why = Distrust::kReduce;
@@ -1082,6 +1119,7 @@ void addTileRuns(TiledReport& report, uint64_t morton, const TileOutcome& o) {
   report.loaded += o.loaded_sum;
   report.loaded_discarded += o.loaded_sum - o.loaded_last;
   report.widened_by += o.widened_by;
+  report.seconds += o.seconds;
   report.noteLargest(
       {tileOfMorton(morton), o.runs, o.halo, o.loaded, o.owned_inputs, o.widened_by, o.halo_sides});
 }

@@ -138,6 +138,7 @@ struct TileOutcome {
   uint64_t loaded = 0, loaded_sum = 0, created = 0, owned_inputs = 0;
   uint64_t loaded_last = 0;   // by the last run (the one whose result is kept)
   WideningCounts widened_by;  // why each run after the first was needed
+  TilePhaseSeconds seconds;   // of all its runs (store: 0, the caller writes)
 };
 
 // Admits tile runs to fusion (the part of a run whose memory grows with what it loaded) while

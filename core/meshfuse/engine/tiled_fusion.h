@@ -93,6 +93,34 @@ struct TileRunSummary {
   std::array<double, 6> halo_sides{};
 };
 
+// Thread-seconds of the tile runs by step, summed over every run (those a widening dropped
+// too) and every worker: reading and decoding tile inputs (`load`: the tile cache's misses,
+// and the owned faces' reach), picking the faces a run loads and building its scans
+// (`gather`), waiting for room among the runs in flight (`wait`, TiledOptions::
+// loaded_in_flight), fusion's `prepare` (the half-edge checks, frames and grid), `reduce`
+// (the qualities with it), the certainty check of reduce's decisions (`check`), `merge`, and
+// taking the owned result with its vertices (`emit`). `store`: writing tile results (out of
+// core; one thread at a time).
+struct TilePhaseSeconds {
+  double load = 0, gather = 0, wait = 0, prepare = 0, reduce = 0, check = 0, merge = 0, emit = 0,
+         store = 0;
+  TilePhaseSeconds& operator+=(const TilePhaseSeconds& o) {
+    load += o.load;
+    gather += o.gather;
+    wait += o.wait;
+    prepare += o.prepare;
+    reduce += o.reduce;
+    check += o.check;
+    merge += o.merge;
+    emit += o.emit;
+    store += o.store;
+    return *this;
+  }
+  double total() const {
+    return load + gather + wait + prepare + reduce + check + merge + emit + store;
+  }
+};
+
 struct TiledReport {
   double tile_size = 0, halo = 0;
   // How far the farthest-reaching tile's input faces reach beyond its cube (metres; less than
@@ -115,6 +143,7 @@ struct TiledReport {
   // many runs waited for others to finish first (TiledOptions::loaded_in_flight).
   uint64_t loaded_in_flight = 0;
   uint64_t waited = 0;
+  TilePhaseSeconds seconds;  // of this call's tile runs
   // The kLargestTiles tiles whose runs loaded the most, most first (ties: Morton order); out
   // of core: of the tiles fused here.
   static constexpr size_t kLargestTiles = 5;
