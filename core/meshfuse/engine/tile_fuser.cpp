@@ -453,6 +453,60 @@ double secondsSince(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+// A bit per cell of a lattice over `bounds` (cells of at least `cell`, coarser if more than
+// kMaxCells would be needed): set for the cells a marked box, grown by a millionth of a cell,
+// meets. A box meeting no set cell meets no marked box, not even one a box grid reports for
+// its rounding outward (boxes beyond the bounds count in the cells at their edge, which errs
+// only towards a set cell).
+class CellMask {
+ public:
+  void reset(const Aabb& bounds, double cell) {
+    constexpr double kMaxCells = 1 << 22;
+    lo_ = bounds.lo;
+    const Vec3 size = bounds.hi - bounds.lo;
+    double volume = 1;
+    for (int a = 0; a < 3; ++a) volume *= std::max(size[a] / cell, 1.0);
+    if (volume > kMaxCells) cell *= std::cbrt(volume / kMaxCells);
+    inv_ = 1 / cell;
+    slack_ = cell * 1e-6;
+    for (int a = 0; a < 3; ++a)
+      dim_[a] = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(size[a] * inv_)));
+    bits_.assign(static_cast<size_t>((dim_[0] * dim_[1] * dim_[2] + 63) / 64), 0);
+  }
+  void mark(const Aabb& box) {
+    visit(box.inflated(slack_), [&](size_t i) {
+      bits_[i >> 6] |= uint64_t{1} << (i & 63);
+      return false;
+    });
+  }
+  bool any(const Aabb& box) const {
+    return visit(box, [&](size_t i) { return (bits_[i >> 6] >> (i & 63) & 1) != 0; });
+  }
+
+ private:
+  template <typename F>
+  bool visit(const Aabb& box, F&& f) const {
+    int64_t c0[3], c1[3];
+    for (int a = 0; a < 3; ++a) {
+      auto at = [&](double x) {
+        const double u = std::floor((x - lo_[a]) * inv_);
+        return static_cast<int64_t>(std::clamp(u, 0.0, static_cast<double>(dim_[a] - 1)));
+      };
+      c0[a] = at(box.lo[a]);
+      c1[a] = at(box.hi[a]);
+    }
+    for (int64_t x = c0[0]; x <= c1[0]; ++x)
+      for (int64_t y = c0[1]; y <= c1[1]; ++y)
+        for (int64_t z = c0[2]; z <= c1[2]; ++z)
+          if (f(static_cast<size_t>((x * dim_[1] + y) * dim_[2] + z))) return true;
+    return false;
+  }
+  Vec3 lo_;
+  double inv_ = 1, slack_ = 0;
+  int64_t dim_[3] = {1, 1, 1};
+  std::vector<uint64_t> bits_;
+};
+
 // A loaded vertex: its record and attribute bytes in a tile input.
 struct VertexRef {
   const TileVertexRecord* rec = nullptr;
@@ -815,7 +869,8 @@ class TileFuser {
     BoxGrid doubt_grid;
     FuseReport report;
     double check_s = 0;
-    auto checkReduce = [&](const FusionRun& r, const MergeBounds*& merge_bounds) {
+    auto checkReduce = [&](const FusionRun& r, const BoxGrid& kept,
+                           const MergeBounds*& merge_bounds) {
       const auto started = std::chrono::steady_clock::now();
       const FusionProblem& p = r.problem;
       auto ref = [&](uint32_t v) -> const VertexRef& { return vertexIn(r, v); };
@@ -849,7 +904,7 @@ class TileFuser {
         for (uint32_t f = 0; f < p.faceCount(); ++f)
           for (uint32_t v : p.faces[f]) checked[f] |= near_owned[v];
       }
-      reduce_sides = distrustedSides(r, region, vertex_missing, checked, doubt_sides);
+      reduce_sides = distrustedSides(r, kept, region, vertex_missing, checked, doubt_sides);
       trusted = reduce_sides == 0;
       if (trusted) {
         bounds.region = region;
@@ -974,15 +1029,16 @@ class TileFuser {
   // place in the priority order is uncertain too. Then, in priority order, a face reduce kept
   // is tainted if a tainted redundant partner could rank above it (its deletion was needed); a
   // face reduce deleted is tainted if every kept redundant partner above it is tainted (one
-  // certain one suffices). A face the bow-tie repair dropped was kept by reduce and counts as
-  // kept here.
+  // certain one suffices, found in `kept`, the grid of the faces kept that merge queries). A
+  // face the bow-tie repair dropped was kept by reduce and counts as kept here, but it is not
+  // in `kept`, so it keeps no deleted face certain (which only errs on the side of doubt).
   // Returns 0 if every decision kept is certain, else the sides of the region to widen: those
   // that a tainting face reached past (its box grown by minGap), passed on from face to face
   // with the taint; for a face of uncertain quality, the sides beyond which lie its ring
   // vertices with faces missing (vertex_missing). Widening those sides (doubling them, one run
   // after another) ends the taint at its root, or another side shows up. doubt gets, per face,
   // the sides its own decision is uncertain from (0: certain), for merge (MergeBounds::doubt).
-  uint8_t distrustedSides(const FusionRun& run, const Aabb& region,
+  uint8_t distrustedSides(const FusionRun& run, const BoxGrid& kept, const Aabb& region,
                           const std::vector<uint8_t>& vertex_missing,
                           const std::vector<uint8_t>& checked, std::vector<uint8_t>& doubt) const {
     const FusionOptions& options = c_.options;
@@ -1048,52 +1104,46 @@ class TileFuser {
           static_cast<uint32_t>(initial.size()),
           [&](uint32_t i) { return frames.box(p, initial[i]); }, initial_tags, cell, initial);
     }
+    // Where the tainted faces are: most queries meet none, and skip the grid.
+    CellMask tainted_cells;
+    tainted_cells.reset(bounds.inflated(options.min_gap), cell);
+    for (uint32_t f : initial) tainted_cells.mark(frames.box(p, f));
     auto taint = [&](uint32_t f, uint8_t from) {
       tainted[f] = from;
-      taint_grid.insert(f, frames.box(p, f), p.face_scan[f]);
+      const Aabb box = frames.box(p, f);
+      taint_grid.insert(f, box, p.face_scan[f]);
+      tainted_cells.mark(box);
     };
     const RedundancyTest test(p, frames, options);
     // Redundant, with the pair in priority order as reduce tests it.
     auto redundant = [&](uint32_t a, uint32_t b) {
       return rank[a] < rank[b] ? test.redundant(a, b) : test.redundant(b, a);
     };
-    BoxGrid all;  // every candidate face, built when first needed
-    bool all_built = false;
     for (uint32_t rf = 0; rf < order.size(); ++rf) {
       frames.prefetchAhead(p, order, rf);  // priority order: as in reduce
       const uint32_t f = order[rf];
       if (tainted[f]) continue;
-      const bool kept = fate[f] != FaceFate::kRedundant;
+      const bool is_kept = fate[f] != FaceFate::kRedundant;
       const Aabb query = frames.box(p, f).inflated(options.min_gap);
       const uint32_t scan = p.face_scan[f];
       // The sides of the tainted partner found (one suffices: once its taint is gone, f is
       // certain or another partner's sides show).
       uint8_t from = 0;
-      bool t = taint_grid.anyOverlapping(query, scan, [&](BoxGrid::Hit h) {
-        const uint32_t g = h.id;
-        const bool taints =
-            kept ? (rank[g] < rf || uncertain_rank[g]) && redundant(f, g)
-                 : rank[g] < rf && fate[g] != FaceFate::kRedundant && redundant(f, g);
-        if (taints) from = tainted[g];
-        return taints;
-      });
-      if (t && !kept) {
-        // A tainted kept partner above f: f is still certain if a certain one is too.
-        if (!all_built) {
-          std::vector<uint32_t> ids, tags;
-          for (uint32_t g = 0; g < n; ++g)
-            if (rank[g] != kNoIndex) {
-              ids.push_back(g);
-              tags.push_back(p.face_scan[g]);
-            }
-          all.buildWith(
-              static_cast<uint32_t>(ids.size()), [&](uint32_t i) { return frames.box(p, ids[i]); },
-              tags, cell, ids);
-          all_built = true;
-        }
-        t = !all.anyOverlapping(query, scan, [&](BoxGrid::Hit h) {
+      bool t =
+          tainted_cells.any(query) && taint_grid.anyOverlapping(query, scan, [&](BoxGrid::Hit h) {
+            const uint32_t g = h.id;
+            const bool taints =
+                is_kept ? (rank[g] < rf || uncertain_rank[g]) && redundant(f, g)
+                        : rank[g] < rf && fate[g] != FaceFate::kRedundant && redundant(f, g);
+            if (taints) from = tainted[g];
+            return taints;
+          });
+      if (t && !is_kept) {
+        // A tainted kept partner above f: f is still certain if a certain one is too. (A face
+        // of `kept` that is no candidate has no rank, so it is never above f.)
+        t = !kept.anyOverlapping(query, scan, [&](BoxGrid::Hit h) {
           const uint32_t g = h.id;
-          return rank[g] < rf && !tainted[g] && fate[g] != FaceFate::kRedundant && redundant(f, g);
+          return rank[g] < rf && !tainted[g] && redundant(f, g);
         });
       }
       assert(!t || from != 0);

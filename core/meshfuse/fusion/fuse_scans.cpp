@@ -332,14 +332,17 @@ Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& o
   report.seconds_decide = red.seconds_decide;
   report.seconds_repair = red.seconds_repair;
 
-  const MergeBounds* bounds = nullptr;
-  if (before_merge && !before_merge(run, bounds)) return run;
-  if (progress) progress->beginPhase("merge", 0);
+  // Merge's grid is built before before_merge, which may query it too (its time is merge's).
   t0 = std::chrono::steady_clock::now();
   buildKeptFaceGrid(grid, problem, frames, red.fate, cell);
+  report.seconds_merge = secondsSince(t0);
+  const MergeBounds* bounds = nullptr;
+  if (before_merge && !before_merge(run, grid, bounds)) return run;
+  if (progress) progress->beginPhase("merge", 0);
+  t0 = std::chrono::steady_clock::now();
   run.merge = mergeBorders(problem, frames, grid, mesh, red.fate, options, bounds);
   const MergeResult& mer = run.merge;
-  report.seconds_merge = secondsSince(t0);
+  report.seconds_merge += secondsSince(t0);
   if (progress) progress->endPhase();
   report.border_vertices = mer.border_vertices;
   report.seed_pairs = mer.seed_pairs;

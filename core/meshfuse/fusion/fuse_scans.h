@@ -151,9 +151,12 @@ struct FusionRun {
 };
 // before_merge, if given, is called between reduce and merge: returning false ends the run
 // there (no merge; the report's merge and per-input counts are left out); it may point
-// `bounds` at MergeBounds for merge. The tiled engine checks reduce's decisions there, and
-// skips the merge of a tile it must fuse again anyway.
-using BeforeMerge = std::function<bool(const FusionRun& run, const MergeBounds*& bounds)>;
+// `bounds` at MergeBounds for merge. `kept` is the grid merge queries (buildKeptFaceGrid: the
+// faces reduce kept, not those the bow-tie repair then dropped), built before the call. The
+// tiled engine checks reduce's decisions there, with that grid, and skips the merge of a tile
+// it must fuse again anyway.
+using BeforeMerge =
+    std::function<bool(const FusionRun& run, const BoxGrid& kept, const MergeBounds*& bounds)>;
 Result<FusionRun> runFusion(std::vector<ScanMesh>& scans, const FusionOptions& options,
                             FuseReport& report, ProgressSink* progress = nullptr,
                             const BeforeMerge& before_merge = {});

@@ -364,25 +364,26 @@ MergeResult mergeInPiece(std::vector<ScanMesh>& scans, const FusionOptions& o, d
   MergeBounds bounds;
   BoxGrid doubt_grid;
   FuseReport rep;
-  auto run = runFusion(scans, o, rep, nullptr, [&](const FusionRun& r, const MergeBounds*& b) {
-    bounds.region = Aabb{{x_lo, -10, -10}, {x_hi, 10, 10}};
-    bounds.reach = mergeReach(r.problem, o);
-    bounds.core = core;
-    std::vector<uint32_t> ids;
-    for (uint32_t f = 0; f < doubt.size(); ++f)
-      if (doubt[f]) ids.push_back(f);
-    if (!ids.empty()) {
-      const std::vector<uint32_t> tags(ids.size(), 0);
-      doubt_grid.buildWith(
-          static_cast<uint32_t>(ids.size()),
-          [&](uint32_t i) { return r.frames.box(r.problem, ids[i]); }, tags,
-          faceGridCell(o.min_gap, r.frames), ids);
-      bounds.doubt = &doubt_grid;
-      bounds.doubt_sides = &doubt;
-    }
-    b = &bounds;
-    return true;
-  });
+  auto run = runFusion(scans, o, rep, nullptr,
+                       [&](const FusionRun& r, const BoxGrid&, const MergeBounds*& b) {
+                         bounds.region = Aabb{{x_lo, -10, -10}, {x_hi, 10, 10}};
+                         bounds.reach = mergeReach(r.problem, o);
+                         bounds.core = core;
+                         std::vector<uint32_t> ids;
+                         for (uint32_t f = 0; f < doubt.size(); ++f)
+                           if (doubt[f]) ids.push_back(f);
+                         if (!ids.empty()) {
+                           const std::vector<uint32_t> tags(ids.size(), 0);
+                           doubt_grid.buildWith(
+                               static_cast<uint32_t>(ids.size()),
+                               [&](uint32_t i) { return r.frames.box(r.problem, ids[i]); }, tags,
+                               faceGridCell(o.min_gap, r.frames), ids);
+                           bounds.doubt = &doubt_grid;
+                           bounds.doubt_sides = &doubt;
+                         }
+                         b = &bounds;
+                         return true;
+                       });
   EXPECT_TRUE(run.isOk()) << run.status().message();
   return run.isOk() ? std::move(run->merge) : MergeResult{};
 }
