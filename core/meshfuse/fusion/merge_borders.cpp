@@ -389,20 +389,14 @@ class Merger {
         best_q = q;
       }
     }
-    if (best < 0) {
-      if (!bounds_) return FaceId();
-      Flags doubt = clash_doubt_;
-      for (const auto& c : cands)
-        for (const VertexId v : c) doubt = static_cast<Flags>(doubt | edgeSides(v.index));
-      return unplaced(doubt);
-    }
-    const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
-    if (bounds_ && f.valid()) {
-      Flags& flags = created_edge_.back();
-      flags = clash_doubt_;
+    // The seed's flags: its clash tests' doubt and the sides of every candidate's corners.
+    Flags flags = clash_doubt_;
+    if (bounds_)
       for (const auto& c : cands)
         for (const VertexId v : c) flags = static_cast<Flags>(flags | edgeSides(v.index));
-    }
+    if (best < 0) return bounds_ ? unplaced(flags) : FaceId();
+    const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
+    if (bounds_ && f.valid()) created_edge_.back() = flags;
     return f;
   }
 
