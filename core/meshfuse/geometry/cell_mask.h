@@ -14,26 +14,33 @@
 namespace meshfuse {
 
 // A bit per cell of a lattice over `bounds` (cells of at least `cell`, coarser if more than
-// kMaxCells would be needed): set for the cells a marked box, grown by a millionth of a cell,
-// meets. A box meeting no set cell meets no marked box, not even one a box grid reports for
-// its rounding outward (boxes beyond the bounds count in the cells at their edge, which errs
-// only towards a set cell).
+// kMaxCells would be needed, whatever the bounds' shape): set for the cells a marked box, grown by
+// a millionth of a cell, meets. A box meeting no set cell meets no marked box, not even one a box
+// grid reports for its rounding outward (boxes beyond the bounds count in the cells at their edge,
+// which errs only towards a set cell).
 class CellMask {
  public:
+  static constexpr double kMaxCells = 1 << 22;
   void reset(const Aabb& bounds, double cell) {
-    constexpr double kMaxCells = 1 << 22;
     lo_ = bounds.lo;
     const Vec3 size = bounds.hi - bounds.lo;
-    double volume = 1;
-    for (int a = 0; a < 3; ++a) volume *= std::max(size[a] / cell, 1.0);
-    if (volume > kMaxCells) cell *= std::cbrt(volume / kMaxCells);
+    // Per axis, the cells that cover the bounds (empty bounds: one), as a double (no overflow).
+    auto cells = [&](int a, double c) {
+      return size[a] > 0 ? std::max(std::ceil(size[a] / c), 1.0) : 1;
+    };
+    auto count = [&](double c) { return cells(0, c) * cells(1, c) * cells(2, c); };
+    // Coarser cells until they fit: first as if the bounds were a cube, then by steps (flat or
+    // long bounds, whose thin axes keep one cell, need more).
+    if (count(cell) > kMaxCells) cell *= std::cbrt(count(cell) / kMaxCells);
+    while (count(cell) > kMaxCells) cell *= 1.25;
+    cell_ = cell;
     inv_ = 1 / cell;
     slack_ = cell * 1e-6;
-    for (int a = 0; a < 3; ++a)  // (empty bounds: one cell)
-      dim_[a] = size[a] > 0 ? std::max<int64_t>(1, static_cast<int64_t>(std::ceil(size[a] * inv_)))
-                            : 1;
+    for (int a = 0; a < 3; ++a) dim_[a] = static_cast<int64_t>(cells(a, cell));
     bits_.assign(static_cast<size_t>((dim_[0] * dim_[1] * dim_[2] + 63) / 64), 0);
   }
+  double cellSize() const { return cell_; }
+  size_t cellCount() const { return static_cast<size_t>(dim_[0] * dim_[1] * dim_[2]); }
   void mark(const Aabb& box) {
     visit(box.inflated(slack_), [&](size_t i) {
       bits_[i >> 6] |= uint64_t{1} << (i & 63);
@@ -63,7 +70,7 @@ class CellMask {
     return false;
   }
   Vec3 lo_;
-  double inv_ = 1, slack_ = 0;
+  double cell_ = 1, inv_ = 1, slack_ = 0;
   int64_t dim_[3] = {1, 1, 1};
   std::vector<uint64_t> bits_;
 };

@@ -45,8 +45,12 @@ TEST(CellMask, FindsEveryMarkedBoxItMeetsAndNoneFarOff) {
       mask.mark(marked.back());
     }
     // The mask's cells: the given ones, or coarser to stay within 2^22.
-    const double cell = c.cell * std::max(1.0, std::cbrt(std::pow(c.extent / c.cell, 3) /
-                                                         double(1 << 22)));
+    const double cell = mask.cellSize();
+    EXPECT_GE(cell, c.cell);
+    EXPECT_LE(mask.cellCount(), size_t{1} << 22);
+    if (c.extent / c.cell <= 100) {
+      EXPECT_EQ(cell, c.cell);
+    }
     int met = 0, far = 0;
     for (int i = 0; i < 20000; ++i) {
       Aabb q = box();
@@ -66,6 +70,20 @@ TEST(CellMask, FindsEveryMarkedBoxItMeetsAndNoneFarOff) {
     }
     EXPECT_GT(met, 4000);
     EXPECT_GT(far, 1000);
+  }
+}
+
+// Flat and long bounds, whose thin axes keep one cell, stay within the cap too (scaling as
+// for a cube would leave a 100 km line in 1 cm cells 35 M cells long).
+TEST(CellMask, FlatAndLongBoundsStayWithinTheCap) {
+  for (const Vec3 size : {Vec3{1e5, 0, 0}, Vec3{1000, 1000, 0}, Vec3{1e6, 1e-3, 1e-3}}) {
+    CellMask mask;
+    mask.reset(Aabb{{0, 0, 0}, size}, 0.01);
+    EXPECT_LE(mask.cellCount(), size_t{1} << 22) << size.x << " " << size.y;
+    EXPECT_GT(mask.cellCount(), size_t{1} << 19) << size.x << " " << size.y;  // not far coarser
+    mask.mark(Aabb{size * 0.5, size * 0.5});
+    EXPECT_TRUE(mask.any(Aabb{size * 0.5, size * 0.5}));
+    EXPECT_FALSE(mask.any(Aabb{{0, 0, 0}, {0, 0, 0}}));
   }
 }
 
