@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "cli_common.h"
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/engine/stored_fusion.h"
 #include "meshfuse/engine/tiled_fusion.h"
 #include "meshfuse/fusion/fuse_scans.h"
@@ -76,10 +77,6 @@ uint64_t countOf(double value, double unit) {
   const double n = value * unit;
   if (!(n < 9e18)) return UINT64_MAX;
   return static_cast<uint64_t>(std::llround(n));
-}
-
-double since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 int fail(int code, const std::string& message) { return cli::fail("fuse", code, message); }
@@ -235,7 +232,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
     }
     if (phase == "tiles" && p.done > p.resumed) {
       // Rate of this run's tiles; time left from the tiles still to do.
-      const double secs = since(phase_start);
+      const double secs = secondsSince(phase_start);
       const double per_tile = secs / static_cast<double>(p.done - p.resumed);
       char detail[160];
       std::snprintf(detail, sizeof detail, "%llu/%llu tiles, %.2f M triangles/s, ETA %.0f s",
@@ -286,7 +283,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
                   {"ingest", report.seconds_ingest},
                   {"tiles", report.seconds_tiles},
                   {"write", report.seconds_write},
-                  {"total", since(t_start)}};
+                  {"total", secondsSince(t_start)}};
   j["options"] = optionsJson(a, opt);
   j["tiles"] = tilesJson(t, a.threads);
   j["store"] = {{"dir", store},
@@ -316,7 +313,7 @@ int runStored(const FuseArgs& a, const FusionOptions& opt, const TiledOptions& t
                  (unsigned long long)report.tiles_resumed, (unsigned long long)t.widened, a.threads,
                  (unsigned long long)deleted, (unsigned long long)t.created, a.output.c_str(),
                  (unsigned long long)report.output_vertices,
-                 (unsigned long long)report.output_faces, since(t_start));
+                 (unsigned long long)report.output_faces, secondsSince(t_start));
   }
   return 0;
 }
@@ -468,7 +465,7 @@ int runFuse(const FuseArgs& a) {
   uint64_t out_vertices = 0;
   Status st = writeFusedPly(a.output, scans, *fused, wo, &out_vertices);
   if (!st.isOk()) return fail(exitCodeFor(st), st.message());
-  const double write_s = since(t_write);
+  const double write_s = secondsSince(t_write);
 
   nlohmann::ordered_json j;
   j["inputs"] = nlohmann::json::array();
@@ -505,7 +502,7 @@ int runFuse(const FuseArgs& a) {
                   {"reduce_repair", report.seconds_repair},
                   {"merge", report.seconds_merge},
                   {"write", write_s},
-                  {"total", since(t_start)}};
+                  {"total", secondsSince(t_start)}};
   j["options"] = optionsJson(a, opt);
   if (tiled)
     j["tiles"] = tilesJson(tiled_report, a.threads);
@@ -532,7 +529,7 @@ int runFuse(const FuseArgs& a) {
                    tiled_report.tile_size, tiled_report.halo,
                    (unsigned long long)tiled_report.widened, a.threads, (unsigned long long)deleted,
                    (unsigned long long)tiled_report.created, a.output.c_str(),
-                   (unsigned long long)out_vertices, fused->size(), since(t_start));
+                   (unsigned long long)out_vertices, fused->size(), secondsSince(t_start));
     else
       std::fprintf(stderr,
                    "meshfuse: %zu inputs, %llu triangles; deleted %llu, created %llu (%llu seeds, "
@@ -541,7 +538,7 @@ int runFuse(const FuseArgs& a) {
                    (unsigned long long)(report.seeds + report.stitched),
                    (unsigned long long)report.seeds, (unsigned long long)report.stitched,
                    a.output.c_str(), (unsigned long long)out_vertices, fused->size(),
-                   since(t_start));
+                   secondsSince(t_start));
   }
   return 0;
 }

@@ -14,6 +14,7 @@
 #include <unordered_map>
 
 #include "meshfuse/common/allocator.h"
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/engine/tile_fuser.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/io/ptx_spill.h"
@@ -25,10 +26,6 @@ namespace {
 
 using engine::ScanInfo;
 using engine::TileChunks;
-
-double since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // Doubles as hex floats: exact, and readable in a dump of the meta family.
 std::string hexDouble(double d) {
@@ -583,7 +580,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     c.setTiles(std::move(list), std::move(reach));
     report.tiles.max_reach = c.maxReach();
   }
-  report.seconds_ingest = since(t_ingest);
+  report.seconds_ingest = secondsSince(t_ingest);
   report.tiles.tile_size = c.lattice.size();
   report.tiles.tile_origin = c.lattice.origin();
   report.tiles.halo = c.halo;
@@ -615,7 +612,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
         TileResult r{std::move(o.faces), o.runs, o.halo};
         const auto t_put = std::chrono::steady_clock::now();
         write_failure = store.putResult(m, r, o.vertices);
-        report.tiles.seconds.store += since(t_put);
+        report.tiles.seconds.store += secondsSince(t_put);
         if (!write_failure.isOk()) return false;
         engine::addTileRuns(report.tiles, m, o);
         ++report.tiles_fused;
@@ -629,7 +626,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       &report.tiles));
   MESHFUSE_RETURN_IF_ERROR(write_failure);
   if (cancelled) return Status::cancelled("cancelled; finished tiles are kept in " + store_dir);
-  report.seconds_tiles = since(t_tiles);
+  report.seconds_tiles = secondsSince(t_tiles);
 
   // Output, streamed from the store.
   const auto t_write = std::chrono::steady_clock::now();
@@ -702,7 +699,7 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
       return writeTileFile(store, c.scans, m, r, output);
     }));
   }
-  report.seconds_write = since(t_write);
+  report.seconds_write = secondsSince(t_write);
   report.store_bytes = folderBytes(store_dir);
   return Status::ok();
 }

@@ -1,6 +1,7 @@
 #include "meshfuse/engine/tile_fuser.h"
 #include "meshfuse/common/gallop.h"
 #include "meshfuse/common/radix_sort.h"
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/geometry/cell_mask.h"
 
 #include <tbb/parallel_pipeline.h>
@@ -449,10 +450,6 @@ size_t TileContext::tileIndex(uint64_t morton) const {
 }
 
 namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
 
 // A loaded vertex: its record and attribute bytes in a tile input.
 struct VertexRef {

@@ -1,5 +1,6 @@
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/common/huge_pages.h"
+#include "meshfuse/common/seconds.h"
 
 #include <algorithm>
 #include <chrono>
@@ -15,10 +16,6 @@
 namespace meshfuse {
 
 namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // Adds faces in the given order (vertices below vertex_count); the mask of accepted ones.
 std::vector<uint8_t> acceptManifold(uint32_t vertex_count, const std::vector<Triangle>& faces,
