@@ -308,31 +308,29 @@ class Merger {
       return tester.overlaps(
           TriangleRef{p_.positions[t[0]], p_.positions[t[1]], p_.positions[t[2]]});
     };
-    if (!doubt) {
-      for (const Triangle* t : met_)
-        if (clashes(*t)) return false;
-    } else {
-      // With faces in doubt (MergeBounds::doubt): a clash with a face of certain fate refuses
-      // the candidate here as in the whole job. A clash with one in doubt, kept here or not,
-      // may go the other way there: unless a certain clash refuses it anyway, the candidate's
-      // outcome is in doubt from that face's sides (clash_doubt_).
-      const std::vector<uint8_t>& sides = *bounds_->doubt_sides;
-      Flags in_doubt = 0;
-      for (size_t i = 0; i < met_.size(); ++i) {
-        if (!clashes(*met_[i])) continue;
-        const uint32_t item = met_item_[i];
-        const uint8_t d = item < n_input_ ? sides[item] : 0;
-        if (!d) return false;
-        in_doubt = static_cast<Flags>(in_doubt | Flags{d} << kDoubtShift);
-      }
-      if (in_doubt) {  // refused here by a kept face in doubt
-        clash_doubt_ = static_cast<Flags>(clash_doubt_ | in_doubt);
-        return false;
-      }
+    // A clash with a face of certain fate refuses the candidate here as in the whole job. With
+    // faces in doubt (MergeBounds::doubt), a clash with one of them, kept here or not, may go
+    // the other way there: unless a certain clash refuses it anyway, the candidate's outcome is
+    // in doubt from that face's sides (clash_doubt_).
+    auto doubtOf = [&](uint32_t item) -> uint8_t {  // (with doubt)
+      return item < n_input_ ? (*bounds_->doubt_sides)[item] : 0;
+    };
+    Flags in_doubt = 0;
+    for (size_t i = 0; i < met_.size(); ++i) {
+      if (!clashes(*met_[i])) continue;
+      const uint8_t d = doubt ? doubtOf(met_item_[i]) : 0;
+      if (!d) return false;
+      in_doubt = static_cast<Flags>(in_doubt | Flags{d} << kDoubtShift);
+    }
+    if (in_doubt) {  // refused here by a kept face in doubt
+      clash_doubt_ = static_cast<Flags>(clash_doubt_ | in_doubt);
+      return false;
+    }
+    if (doubt) {
       // Those in doubt that reduce deleted here (the kept ones were met above).
       bounds_->doubt->forEachOverlapping(q, [&](BoxGrid::Hit h) {
         if (fate_[h.id] != FaceFate::kKept && clashes(p_.faces[h.id]))
-          in_doubt = static_cast<Flags>(in_doubt | Flags{sides[h.id]} << kDoubtShift);
+          in_doubt = static_cast<Flags>(in_doubt | Flags{doubtOf(h.id)} << kDoubtShift);
       });
       clash_doubt_ = static_cast<Flags>(clash_doubt_ | in_doubt);
     }
@@ -377,7 +375,8 @@ class Merger {
       return FaceId();
     };
     const auto found = seedCandidates(VertexId(xi), VertexId(yi));
-    if (!found) return bounds_ ? unplaced(static_cast<Flags>(edge_[xi] | edge_[yi])) : FaceId();
+    if (!found)
+      return bounds_ ? unplaced(static_cast<Flags>(edgeSides(xi) | edgeSides(yi))) : FaceId();
     const auto& cands = *found;
     int best = -1;
     double best_q = -1;
@@ -394,7 +393,7 @@ class Merger {
     if (bounds_)
       for (const auto& c : cands)
         for (const VertexId v : c) flags = static_cast<Flags>(flags | edgeSides(v.index));
-    if (best < 0) return bounds_ ? unplaced(flags) : FaceId();
+    if (best < 0) return unplaced(flags);
     const FaceId f = addCreated(cands[best][0], cands[best][1], cands[best][2], CreatedKind::kSeed);
     if (bounds_ && f.valid()) created_edge_.back() = flags;
     return f;
