@@ -14,6 +14,7 @@
 #include <unordered_map>
 
 #include "meshfuse/common/allocator.h"
+#include "meshfuse/common/radix_sort.h"
 #include "meshfuse/common/seconds.h"
 #include "meshfuse/engine/tile_fuser.h"
 #include "meshfuse/fusion/fuse_scans.h"
@@ -176,10 +177,24 @@ std::vector<ScanColumns> columnsOf(const std::vector<ScanInfo>& scans) {
 // One tile's faces as a PLY of their own: the vertices they use, numbered by id.
 Status writeTileFile(TileStore& store, const std::vector<ScanInfo>& scans, uint64_t morton,
                      const TileResult& result, const StoredOutput& output) {
+  // The corners sorted by vertex id (one radix sort) number the vertices and the corners.
+  struct Corner {
+    uint64_t gid;
+    uint64_t at;  // face * 3 + corner
+  };
+  std::vector<Corner> corners, scratch;
+  corners.reserve(result.faces.size() * 3);
+  for (size_t f = 0; f < result.faces.size(); ++f)
+    for (size_t k = 0; k < 3; ++k) corners.push_back({result.faces[f].v[k], f * 3 + k});
+  radixSort(corners, scratch, [](const Corner& c) { return c.gid; });
+  scratch = {};
   std::vector<uint64_t> gids;
-  for (const FusedFace& f : result.faces) gids.insert(gids.end(), f.v.begin(), f.v.end());
-  std::sort(gids.begin(), gids.end());
-  gids.erase(std::unique(gids.begin(), gids.end()), gids.end());
+  std::vector<uint32_t> index(corners.size());
+  for (const Corner& c : corners) {
+    if (gids.empty() || gids.back() != c.gid) gids.push_back(c.gid);
+    index[c.at] = static_cast<uint32_t>(gids.size() - 1);
+  }
+  corners = {};
   std::vector<std::string> buffer;
   auto vertices = store.vertices(gids, buffer);
   if (!vertices.isOk()) return vertices.status();
@@ -195,12 +210,9 @@ Status writeTileFile(TileStore& store, const std::vector<ScanInfo>& scans, uint6
     MESHFUSE_RETURN_IF_ERROR((*out)->addVertex(
         scanOf(v.gid), {v.x, v.y, v.z}, reinterpret_cast<const unsigned char*>(v.attributes.data()),
         v.source));
-  for (const FusedFace& f : result.faces) {
-    std::array<uint32_t, 3> idx;
-    for (int k = 0; k < 3; ++k)
-      idx[k] = static_cast<uint32_t>(std::lower_bound(gids.begin(), gids.end(), f.v[k]) -
-                                     gids.begin());
-    MESHFUSE_RETURN_IF_ERROR((*out)->addFace(idx, f.scan));
+  for (size_t f = 0; f < result.faces.size(); ++f) {
+    const std::array<uint32_t, 3> idx{index[f * 3], index[f * 3 + 1], index[f * 3 + 2]};
+    MESHFUSE_RETURN_IF_ERROR((*out)->addFace(idx, result.faces[f].scan));
   }
   return (*out)->finish();
 }
@@ -693,11 +705,22 @@ Status fuseStored(const StoredInputs& inputs, const FusionOptions& options,
     std::error_code ec;
     std::filesystem::create_directories(output.tiles_dir, ec);
     if (ec) return Status::ioError(output.tiles_dir + ": cannot create: " + ec.message());
-    MESHFUSE_RETURN_IF_ERROR(store.forEachResult([&](uint64_t m, const TileResult& r) {
-      if (r.faces.empty()) return Status::ok();
-      ++report.tile_files;
-      return writeTileFile(store, c.scans, m, r, output);
-    }));
+    // A tile file per thread at a time; the first error in tile order is the one returned.
+    MESHFUSE_RETURN_IF_ERROR(store.settleVertices());
+    const std::vector<uint64_t>& tiles = c.tiles();
+    std::vector<Status> failed(tiles.size());
+    std::vector<uint8_t> written(tiles.size(), 0);
+    forPieces(parallel, tiles.size(), [&](size_t k) {
+      auto r = store.result(tiles[k]);
+      if (!r.isOk()) {
+        failed[k] = r.status();
+      } else if (!r->faces.empty()) {
+        failed[k] = writeTileFile(store, c.scans, tiles[k], *r, output);
+        written[k] = 1;
+      }
+    });
+    for (const Status& s : failed) MESHFUSE_RETURN_IF_ERROR(s);
+    for (uint8_t w : written) report.tile_files += w;
   }
   report.seconds_write = secondsSince(t_write);
   report.store_bytes = folderBytes(store_dir);

@@ -2,7 +2,10 @@
 
 #include <rocksdb/convenience.h>
 #include <rocksdb/db.h>
+#include <rocksdb/filter_policy.h>
+#include <rocksdb/memtablerep.h>
 #include <rocksdb/options.h>
+#include <rocksdb/table.h>
 #include <rocksdb/write_batch.h>
 
 #include <algorithm>
@@ -342,15 +345,34 @@ Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
   db_options.create_if_missing = true;
   db_options.create_missing_column_families = true;
   db_options.keep_log_file_num = 2;
+  // Every family is written about once and read a few times (a tile's inputs by the runs of it
+  // and its neighbours, the results and vertices once by the output), so compaction mostly
+  // rewrites data to no use and, on 2 threads, takes a core from the workers: it waits for 64
+  // level-0 tables (RocksDB's default: 4; writes slow at 96 and stop at 128, not at 20 and 36).
+  // The vertices' memtable is a vector, sorted when flushed (settleVertices), in place of a
+  // skip list: putResult appends a few hundred thousand vertices per tile. 10 M hall
+  // (scripts/scale-bench.sh 10m), 1 thread, alternated with the defaults: 26.1-26.7 s
+  // against 27.7-28.3 s (ingest 4.0 against 4.1-4.8 s, the results' store 1.6 against 2.8 s).
   rocksdb::ColumnFamilyOptions cf_options;
   cf_options.compression = rocksCompression(compression);
+  cf_options.level0_file_num_compaction_trigger = 64;
+  cf_options.level0_slowdown_writes_trigger = 96;
+  cf_options.level0_stop_writes_trigger = 128;
+  rocksdb::ColumnFamilyOptions vertex_options = cf_options;
+  vertex_options.memtable_factory = std::make_shared<rocksdb::VectorRepFactory>();
+  {
+    rocksdb::BlockBasedTableOptions table;
+    table.filter_policy.reset(rocksdb::NewBloomFilterPolicy(10));
+    vertex_options.table_factory.reset(rocksdb::NewBlockBasedTableFactory(table));
+  }
+  db_options.allow_concurrent_memtable_write = false;  // a vector memtable cannot take it
   const std::vector<rocksdb::ColumnFamilyDescriptor> families = {
       {rocksdb::kDefaultColumnFamilyName, cf_options},
       {ts::kMeta, cf_options},
       {ts::kInputs, cf_options},
       {ts::kResults, cf_options},
       {ts::kState, cf_options},
-      {ts::kVertices, cf_options},
+      {ts::kVertices, vertex_options},
   };
   rocksdb::DB* db = nullptr;
   const auto s = rocksdb::DB::Open(db_options, dir, families, &store->handles_, &db);
@@ -582,6 +604,7 @@ Status TileStore::putResult(uint64_t morton, const TileResult& result,
   sync.sync = true;
   if (s.ok()) s = db_->Write(sync, &batch);
   if (!s.ok()) return rocksError(dir_, "writing " + ts::keyName(ts::kResults, key), s);
+  if (!vertices.empty()) vertices_unsettled_ = true;
   return Status::ok();
 }
 
@@ -628,7 +651,18 @@ Status TileStore::forEachResult(const std::function<Status(uint64_t, const TileR
   return Status::ok();
 }
 
+Status TileStore::settleVertices() {
+  if (!vertices_unsettled_.exchange(false)) return Status::ok();
+  rocksdb::FlushOptions wait;
+  wait.wait = true;
+  const auto s = db_->Flush(wait, vertices_);
+  if (s.ok()) return Status::ok();
+  vertices_unsettled_ = true;
+  return rocksError(dir_, "flushing the stored vertices", s);
+}
+
 Status TileStore::forEachVertex(const std::function<Status(const StoredVertex&)>& fn) {
+  MESHFUSE_RETURN_IF_ERROR(settleVertices());
   std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(rocksdb::ReadOptions(), vertices_));
   for (it->SeekToFirst(); it->Valid(); it->Next()) {
     const auto key = view(it->key());
@@ -646,13 +680,19 @@ Status TileStore::forEachVertex(const std::function<Status(const StoredVertex&)>
 
 Result<std::vector<StoredVertex>> TileStore::vertices(const std::vector<uint64_t>& gids,
                                                       std::vector<std::string>& buffer) {
+  MESHFUSE_RETURN_IF_ERROR(settleVertices());
   std::vector<std::string> keys;
   keys.reserve(gids.size());
   for (uint64_t g : gids) keys.push_back(ts::vertexKey(g));
   std::vector<rocksdb::Slice> slices(keys.begin(), keys.end());
-  std::vector<rocksdb::ColumnFamilyHandle*> families(keys.size(), vertices_);
-  buffer.clear();
-  const auto statuses = db_->MultiGet(rocksdb::ReadOptions(), families, slices, &buffer);
+  // The batched MultiGet (one pass over the tables for all keys, sorted ones without a sort)
+  // rather than the one taking a family per key, which looks each key up on its own.
+  std::vector<rocksdb::PinnableSlice> values(keys.size());
+  std::vector<rocksdb::Status> statuses(keys.size());
+  db_->MultiGet(rocksdb::ReadOptions(), vertices_, keys.size(), slices.data(), values.data(),
+                statuses.data(), std::is_sorted(gids.begin(), gids.end()));
+  buffer.resize(keys.size());
+  for (size_t i = 0; i < keys.size(); ++i) buffer[i].assign(values[i].data(), values[i].size());
   std::vector<StoredVertex> out;
   out.reserve(gids.size());
   for (size_t i = 0; i < gids.size(); ++i) {

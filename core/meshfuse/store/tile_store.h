@@ -25,6 +25,7 @@
 // process) may have a folder open at a time: RocksDB locks it.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -231,6 +232,11 @@ class TileStore {
   // missing one. The views point into `buffer`.
   Result<std::vector<StoredVertex>> vertices(const std::vector<uint64_t>& gids,
                                              std::vector<std::string>& buffer);
+  // Flushes the vertices' memtable if a result was put since the last flush (or the store was
+  // opened since): it is a vector, appended to by putResult and sorted only when flushed, so a
+  // read of it unflushed would copy and sort it per key. The two reads above call it; call it
+  // before reading from several threads, so that none reads while another flushes.
+  Status settleVertices();
 
  private:
   TileStore();
@@ -247,6 +253,7 @@ class TileStore {
   rocksdb::ColumnFamilyHandle* results_ = nullptr;
   rocksdb::ColumnFamilyHandle* state_ = nullptr;
   rocksdb::ColumnFamilyHandle* vertices_ = nullptr;
+  std::atomic<bool> vertices_unsettled_{true};
 };
 
 }  // namespace meshfuse

@@ -590,6 +590,73 @@ TEST(TileStore, VerticesLandWithTheirResultAndReadBackInGidOrder) {
       << missing.status().message();
 }
 
+// Reads between puts and after reopening: the vertices' memtable (a vector, flushed before a
+// read) and the tables it was flushed to give every vertex put so far, whichever order the
+// gids are asked in; oracle: a map of what was put.
+TEST(TileStore, VerticesReadBackBetweenPutsAndAfterReopening) {
+  const auto dir = testing::scratchDir() + "/store";
+  std::mt19937_64 rng(23);
+  std::map<uint64_t, std::tuple<double, uint32_t, std::string>> want;
+  std::vector<std::string> attrs;  // StoredVertex views its attributes
+  auto checkAll = [&](TileStore& store) {
+    std::vector<std::pair<uint64_t, std::tuple<double, uint32_t, std::string>>> seen;
+    ASSERT_TRUE(store
+                    .forEachVertex([&](const StoredVertex& v) {
+                      seen.emplace_back(v.gid,
+                                        std::tuple(v.x, v.source, std::string(v.attributes)));
+                      return Status::ok();
+                    })
+                    .isOk());
+    const std::vector<std::pair<uint64_t, std::tuple<double, uint32_t, std::string>>> all(
+        want.begin(), want.end());
+    EXPECT_EQ(seen, all);
+  };
+  {
+    auto store = openStore(dir, "job");
+    ASSERT_TRUE(store);
+    for (uint64_t tile = 0; tile < 6; ++tile) {
+      std::vector<StoredVertex> vertices;
+      attrs.clear();
+      attrs.reserve(3000);
+      for (int i = 0; i < 3000; ++i) {
+        // A third of them again from earlier tiles (the same value), the rest new.
+        uint64_t gid = (uint64_t{rng() % 3} << 32) | (rng() % 100000);
+        if (!want.empty() && i % 3 == 0) gid = std::next(want.begin(), rng() % want.size())->first;
+        auto it = want.find(gid);
+        if (it == want.end())
+          it = want.emplace(gid, std::tuple(randomDouble(rng), static_cast<uint32_t>(rng()),
+                                            std::string(rng() % 4, static_cast<char>(rng()))))
+                   .first;
+        attrs.push_back(std::get<2>(it->second));
+        vertices.push_back(
+            {gid, std::get<0>(it->second), 0, 0, std::get<1>(it->second), attrs.back()});
+      }
+      ASSERT_TRUE(store->putResult(tile, randomResult(rng, 3), vertices).isOk());
+      // Some of every vertex so far, in random order, then sorted.
+      std::vector<uint64_t> gids;
+      for (const auto& [g, v] : want)
+        if (rng() % 4 == 0) gids.push_back(g);
+      std::shuffle(gids.begin(), gids.end(), rng);
+      for (int sorted = 0; sorted < 2; ++sorted) {
+        if (sorted) std::sort(gids.begin(), gids.end());
+        std::vector<std::string> buffer;
+        auto got = store->vertices(gids, buffer);
+        ASSERT_TRUE(got.isOk()) << got.status().message();
+        ASSERT_EQ(got->size(), gids.size());
+        for (size_t i = 0; i < gids.size(); ++i) {
+          EXPECT_EQ((*got)[i].gid, gids[i]);
+          EXPECT_EQ(std::tuple((*got)[i].x, (*got)[i].source, std::string((*got)[i].attributes)),
+                    want.at(gids[i]));
+        }
+      }
+      if (tile % 2 == 1) checkAll(*store);
+    }
+  }
+  auto store = openStore(dir, "job");
+  ASSERT_TRUE(store);
+  checkAll(*store);
+}
+
 TEST(TileStore, ConcurrentPutResultOfDistinctTilesAllLand) {
   const auto dir = testing::scratchDir() + "/store";
   auto store = openStore(dir, "job");
