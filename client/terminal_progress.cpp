@@ -4,6 +4,8 @@
 
 #include <cstdio>
 
+#include "meshfuse/common/seconds.h"
+
 namespace meshfuse::cli {
 
 TerminalProgress::TerminalProgress(bool enabled) : enabled_(enabled && ::isatty(2)) {}
@@ -42,8 +44,7 @@ void TerminalProgress::note(const std::string& text) {
 
 void TerminalProgress::draw(bool final) {
   if (!enabled_) return;
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double secs = secondsSince(start_);
   if (!detail_.empty() && !final)
     std::fprintf(stderr, "\r\033[Kmeshfuse: %s %s (%.1f s)", phase_.c_str(), detail_.c_str(), secs);
   else if (total_ > 0 && !final)

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "experiments/bunny_split.h"
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/fusion/face_frames.h"
 #include "meshfuse/fusion/fuse_scans.h"
 #include "meshfuse/fusion/merge_borders.h"
@@ -33,7 +34,7 @@ namespace {
 double seconds(const std::function<void()>& f) {
   const auto t0 = std::chrono::steady_clock::now();
   f();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return meshfuse::secondsSince(t0);
 }
 
 double median(std::vector<double> v) {

@@ -27,6 +27,7 @@
 
 #include <unistd.h>
 
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/io/ptx.h"
 
 using namespace meshfuse;
@@ -36,9 +37,7 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+double since(Clock::time_point t0) { return meshfuse::secondsSince(t0); }
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

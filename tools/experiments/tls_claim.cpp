@@ -4,6 +4,7 @@
 #include <cstring>
 #include <unordered_map>
 
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/io/ptx.h"
 #include "meshfuse/scan/load_scan.h"
 
@@ -11,9 +12,7 @@ namespace meshfuse::experiments {
 
 namespace {
 
-double since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
+double since(std::chrono::steady_clock::time_point t) { return secondsSince(t); }
 
 AttributeColumn int32Column(const char* name) {
   AttributeColumn c;

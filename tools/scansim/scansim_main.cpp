@@ -26,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/io/ptx.h"
 #include "meshfuse/scene/scene.h"
 #include "scan_simulator.h"
@@ -200,8 +201,7 @@ int run(const Args& a) {
       return fail(1, a.scene_json + ": cannot rename into place: " + ec.message());
     }
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds = meshfuse::secondsSince(t0);
   const uint64_t points = uint64_t(grid.cols) * grid.rows * stations.size();
   if (!a.quiet)
     std::fprintf(stderr,

@@ -9,14 +9,13 @@
 #include <cstdio>
 #include <numbers>
 
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/scene/scene.h"
 #include "scan_simulator.h"
 
 namespace {
 
-double seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
+double seconds(std::chrono::steady_clock::time_point t0) { return meshfuse::secondsSince(t0); }
 
 }  // namespace
 

@@ -1,8 +1,4 @@
 #include "meshfuse/engine/tile_fuser.h"
-#include "meshfuse/common/gallop.h"
-#include "meshfuse/common/radix_sort.h"
-#include "meshfuse/common/seconds.h"
-#include "meshfuse/geometry/cell_mask.h"
 
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -15,9 +11,13 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 
+#include "meshfuse/common/gallop.h"
+#include "meshfuse/common/radix_sort.h"
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/fusion/face_frames.h"
 #include "meshfuse/fusion/reduce_overlap.h"
 #include "meshfuse/geometry/box_grid.h"
+#include "meshfuse/geometry/cell_mask.h"
 
 namespace meshfuse::engine {
 
@@ -693,11 +693,7 @@ class TileFuser {
     sides = 0;
     // Each step's time goes to out.seconds as it ends (what is not timed here is emit's).
     auto last = std::chrono::steady_clock::now();
-    auto lap = [&](double& into) {
-      const auto now = std::chrono::steady_clock::now();
-      into += std::chrono::duration<double>(now - last).count();
-      last = now;
-    };
+    auto lap = [&](double& into) { into += lapSeconds(last); };
     bool trusted = false;  // reduce's decisions (set by the check runFusion calls)
     uint8_t reduce_sides = 0;  // if not: the sides to widen (distrustedSides)
     const uint64_t morton = mortonCode(coord);

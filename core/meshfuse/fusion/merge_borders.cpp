@@ -8,6 +8,7 @@
 #include <numbers>
 #include <optional>
 
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/geometry/uniform_grid.h"
 #include "meshfuse/mesh/fan_repair.h"
 #include "meshfuse/mesh/halfedge_mesh.h"
@@ -44,11 +45,7 @@ class Merger {
 
   MergeResult run() {
     auto t = std::chrono::steady_clock::now();
-    auto lap = [&t](double& acc) {
-      const auto now = std::chrono::steady_clock::now();
-      acc += std::chrono::duration<double>(now - t).count();
-      t = now;
-    };
+    auto lap = [&t](double& acc) { acc += lapSeconds(t); };
     findBorderVertices();
     r_.border_edges_before = countBorderEdges();
     if (bounds_) findEdgeVertices();

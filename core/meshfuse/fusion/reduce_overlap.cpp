@@ -6,19 +6,13 @@
 #include <cmath>
 #include <numbers>
 
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/mesh/fan_repair.h"
 
 namespace meshfuse {
 
 namespace {
 double cosDeg(double deg) { return std::cos(deg * std::numbers::pi / 180.0); }
-// Seconds since `t`, and `t` moved to now.
-double lap(std::chrono::steady_clock::time_point& t) {
-  const auto now = std::chrono::steady_clock::now();
-  const double s = std::chrono::duration<double>(now - t).count();
-  t = now;
-  return s;
-}
 }  // namespace
 
 RedundancyTest::RedundancyTest(const FusionProblem& p, const FaceFrames& f, const FusionOptions& o)
@@ -133,7 +127,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       order.push_back(f);
   }
   r.candidate_faces = order.size();
-  r.seconds_candidates = lap(clock);
+  r.seconds_candidates = lapSeconds(clock);
   auto rawQuality = [&](uint32_t f) { return rawFaceQuality(p, frames, f, options.quality); };
   // Any face's quality (the bow-tie repair compares faces with and without partners).
   auto qualityOf = [&](uint32_t f) {
@@ -144,11 +138,11 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
   std::vector<PriorityEntry> entries(order.size());
   for (size_t i = 0; i < order.size(); ++i)
     entries[i] = priorityEntry(qualityOf(order[i]), order[i]);
-  r.seconds_quality = lap(clock);
+  r.seconds_quality = lapSeconds(clock);
   sortByPriority(entries, p, frames);
   for (size_t i = 0; i < order.size(); ++i) order[i] = entries[i].face;
   std::vector<PriorityEntry>().swap(entries);  // (memory for the mesh below)
-  r.seconds_sort = lap(clock);
+  r.seconds_sort = lapSeconds(clock);
 
   // Decided in priority order: a kept face deletes its lower-priority redundant partners that
   // are still kept (hole-free; the paper's rule deletes them whatever the face's own fate).
@@ -211,7 +205,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       }
     }
   }
-  r.seconds_decide = lap(clock);
+  r.seconds_decide = lapSeconds(clock);
 
   // The half-edge mesh of the faces kept. Given the mesh of all faces, the deleted ones leave
   // it. Given an empty one, it is built of the kept faces in face order (deleted ones are
@@ -295,7 +289,7 @@ ReduceResult reduceOverlap(const FusionProblem& p, const FaceFrames& frames, Box
       for (uint32_t v : p.faces[f]) list(v);
     }
   }
-  r.seconds_repair = lap(clock);
+  r.seconds_repair = lapSeconds(clock);
   r.order = std::move(order);
   return r;
 }

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <chrono>
 
+#include "meshfuse/common/seconds.h"
 #include "meshfuse/io/ply_reader.h"
 #include "meshfuse/io/ptx.h"
 #include "meshfuse/scan/registration.h"
@@ -40,14 +41,13 @@ Result<ScanMesh> loadScan(const std::string& path, const LoadOptions& options, L
   } else if (scan.grid) {
     scan.sensor = stanfordSensor(RigidTransform{});
   }
-  rep.seconds_read = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rep.seconds_read = secondsSince(t0);
   if (!options.triangulate) return scan;
   if (scan.triangles.empty() && scan.grid) {
     t0 = std::chrono::steady_clock::now();
     MESHFUSE_RETURN_IF_ERROR(triangulateRangeGrid(scan, options.grid, &rep.grid));
     rep.triangulated = true;
-    rep.seconds_triangulate =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rep.seconds_triangulate = secondsSince(t0);
   }
   if (scan.triangles.empty())
     return Status::invalid(path + (scan.grid ? ": range grid yields no triangles"
@@ -103,8 +103,7 @@ Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptio
   auto read = readPtxScans(path);
   if (!read.isOk()) return read.status();
   scans = std::move(read).value();
-  const double read_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double read_s = secondsSince(t0);
   for (size_t k = 0; k < scans.size(); ++k) {
     LoadReport rep;
     rep.seconds_read = read_s / static_cast<double>(scans.size());
@@ -115,8 +114,7 @@ Result<std::vector<ScanMesh>> loadScans(const std::string& path, const LoadOptio
     t0 = std::chrono::steady_clock::now();
     MESHFUSE_RETURN_IF_ERROR(triangulateRangeGrid(scans[k], options.grid, &rep.grid));
     rep.triangulated = true;
-    rep.seconds_triangulate =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rep.seconds_triangulate = secondsSince(t0);
     if (scans[k].triangles.empty())
       return Status::invalid(scans[k].file + ": range grid yields no triangles");
     scans[k].grid.reset();
