@@ -567,16 +567,36 @@ class Merger {
     // border vertices within maxGap of it: faces with a corner within maxGap (a triangle
     // metres long whose box holds the vertex but whose corners lie far off changes no border
     // here).
+    // A face has a corner within maxGap of v if one of its corners is: so each corner of a
+    // face in doubt gathers the sides of the faces in doubt at it, and v those of the corners
+    // within maxGap (a grid of points with cells of that size: a query of the faces' grid,
+    // whose cells are made for min-gap, visited dozens of cells and every face in the halo's
+    // doubt around a border vertex there).
     const double within = o_.max_gap * (1 + 1e-9) + 1e-12, within2 = within * within;
+    const std::vector<uint8_t>& sides = *bounds_->doubt_sides;
+    std::vector<uint8_t> corner_sides(p_.vertexCount(), 0);
+    for (uint32_t f = 0; f < sides.size(); ++f)
+      if (sides[f])
+        for (uint32_t w : p_.faces[f]) corner_sides[w] |= sides[f];
+    std::vector<uint32_t> corners;
+    std::vector<Vec3> at;
+    for (uint32_t w = 0; w < p_.vertexCount(); ++w)
+      if (corner_sides[w]) {
+        corners.push_back(w);
+        at.push_back(p_.positions[w]);
+      }
+    if (corners.empty()) return;
+    UniformGrid grid;
+    grid.build(at, {}, within);
+    at = {};
     for (uint32_t v : slot_vertex_) {
       const Vec3& q = p_.positions[v];
-      bounds_->doubt->forEachOverlapping(Aabb{q, q}.inflated(within), [&](BoxGrid::Hit h) {
-        bool near = false;
-        for (uint32_t w : p_.faces[h.id]) near |= squaredNorm(p_.positions[w] - q) <= within2;
-        if (near)
-          edge_[v] =
-              static_cast<Flags>(edge_[v] | Flags{(*bounds_->doubt_sides)[h.id]} << kDoubtShift);
+      uint8_t near = 0;
+      grid.forEachCandidate(Aabb{q, q}.inflated(within), [&](uint32_t i) {
+        const uint32_t w = corners[i];
+        if (squaredNorm(p_.positions[w] - q) <= within2) near |= corner_sides[w];
       });
+      edge_[v] = static_cast<Flags>(edge_[v] | Flags{near} << kDoubtShift);
     }
   }
 
