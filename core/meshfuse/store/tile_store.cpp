@@ -2,10 +2,8 @@
 
 #include <rocksdb/convenience.h>
 #include <rocksdb/db.h>
-#include <rocksdb/filter_policy.h>
 #include <rocksdb/memtablerep.h>
 #include <rocksdb/options.h>
-#include <rocksdb/table.h>
 #include <rocksdb/write_batch.h>
 
 #include <algorithm>
@@ -360,11 +358,9 @@ Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
   cf_options.level0_stop_writes_trigger = 128;
   rocksdb::ColumnFamilyOptions vertex_options = cf_options;
   vertex_options.memtable_factory = std::make_shared<rocksdb::VectorRepFactory>();
-  {
-    rocksdb::BlockBasedTableOptions table;
-    table.filter_policy.reset(rocksdb::NewBloomFilterPolicy(10));
-    vertex_options.table_factory.reset(rocksdb::NewBlockBasedTableFactory(table));
-  }
+  // No bloom filters on the vertex tables: they would spare per-tile output (--tiles-dir) some
+  // lookups (3.8 against 4.8 s of the 10 M hall's write), but RocksDB holds an open table's
+  // filter in memory, 10 bits a vertex: some 500 MB for a job of a billion points.
   db_options.allow_concurrent_memtable_write = false;  // a vector memtable cannot take it
   const std::vector<rocksdb::ColumnFamilyDescriptor> families = {
       {rocksdb::kDefaultColumnFamilyName, cf_options},
