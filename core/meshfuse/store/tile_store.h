@@ -19,9 +19,10 @@
 // decode names its key ("results/0x...").
 //
 // Thread safety: a TileStore may be used from several threads at once for reads (inputs,
-// inputTiles, isDone, result, forEachResult, scanTable) and putResult: RocksDB's DB is thread-
-// safe and every such call is one RocksDB read or one atomic write. An IngestBatch belongs to
-// one thread at a time (several threads may each have their own). Only one TileStore (one
+// inputTiles, isDone, result, forEachResult, scanTable, vertices) and putResult: RocksDB's DB is
+// thread-safe and every such call is one RocksDB read or one atomic write (and settleVertices'
+// flush, done once: call it first when several threads will read vertices). An IngestBatch belongs
+// to one thread at a time (several threads may each have their own). Only one TileStore (one
 // process) may have a folder open at a time: RocksDB locks it.
 #pragma once
 
