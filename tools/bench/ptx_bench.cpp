@@ -37,8 +37,6 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double since(Clock::time_point t0) { return meshfuse::secondsSince(t0); }
-
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -115,7 +113,7 @@ WriteResult writeWithPtxWriter(const std::string& path, uint64_t target_bytes,
     const PtxScanHeader h = benchHeader(cols, s);
     auto t0 = Clock::now();
     check((*w)->beginScan(h));
-    res.seconds += since(t0);
+    res.seconds += meshfuse::secondsSince(t0);
     for (uint32_t c = 0; c < cols; ++c) {
       for (uint32_t r = 0; r < kRows; ++r) {
         PtxPoint& p = column[r];
@@ -132,13 +130,13 @@ WriteResult writeWithPtxWriter(const std::string& path, uint64_t target_bytes,
       }
       t0 = Clock::now();
       check((*w)->writeColumn(column));
-      res.seconds += since(t0);
+      res.seconds += meshfuse::secondsSince(t0);
     }
     res.points += uint64_t(cols) * kRows;
   }
   const auto t0 = Clock::now();
   check((*w)->commit());
-  res.seconds += since(t0);
+  res.seconds += meshfuse::secondsSince(t0);
   res.bytes = fs::file_size(path);
   return res;
 }
@@ -243,7 +241,7 @@ ReadResult readWithPtxReader(const std::string& path) {
         }
     }
   }
-  res.seconds = since(t0);
+  res.seconds = meshfuse::secondsSince(t0);
   res.cpu_seconds = double(std::clock() - c0) / CLOCKS_PER_SEC;
   return res;
 }
@@ -310,7 +308,7 @@ int main(int argc, char** argv) {
 
   const auto t0 = Clock::now();
   auto scans = readPtxScans(leica_file);
-  const double s = since(t0);
+  const double s = meshfuse::secondsSince(t0);
   if (!scans.isOk()) {
     std::fprintf(stderr, "%s\n", scans.status().message().c_str());
     return 1;

@@ -12,8 +12,6 @@ namespace meshfuse::experiments {
 
 namespace {
 
-double since(std::chrono::steady_clock::time_point t) { return secondsSince(t); }
-
 AttributeColumn int32Column(const char* name) {
   AttributeColumn c;
   c.name = name;
@@ -109,14 +107,14 @@ Result<TlsClaimResult> runTlsClaim(const TlsClaimSetup& setup, ProgressSink* pro
     }
     MESHFUSE_RETURN_IF_ERROR((*writer)->commit());
   }
-  out.seconds_simulate = since(t0);
+  out.seconds_simulate = secondsSince(t0);
 
   // Ingest as `meshfuse fuse` does.
   t0 = std::chrono::steady_clock::now();
   LoadOptions lo;
   auto scans = loadScans(setup.ptx_path, lo);
   if (!scans.isOk()) return scans.status();
-  out.seconds_load = since(t0);
+  out.seconds_load = secondsSince(t0);
 
   EvalOptions eo;
   for (const auto& st : setup.stations) eo.stations.push_back(st.position);
@@ -152,7 +150,7 @@ Result<TlsClaimResult> runTlsClaim(const TlsClaimSetup& setup, ProgressSink* pro
     if (!fused.isOk()) return fused.status();
     TlsClaimRow row;
     row.name = preset;
-    row.seconds = since(t0);
+    row.seconds = secondsSince(t0);
     for (const InputReport& in : report.inputs) row.deleted += in.deleted + in.dropped_bow_tie;
     row.created = report.seeds + report.stitched;
     row.eval = evaluate(flattenFused(input, *fused), *scene, eo, cells);

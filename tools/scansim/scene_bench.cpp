@@ -13,12 +13,6 @@
 #include "meshfuse/scene/scene.h"
 #include "scan_simulator.h"
 
-namespace {
-
-double seconds(std::chrono::steady_clock::time_point t0) { return meshfuse::secondsSince(t0); }
-
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"meshfuse-scene-bench: ray casts and distances per second in the analytic hall"};
   double step = 0.1;
@@ -44,7 +38,7 @@ int main(int argc, char** argv) {
   auto t0 = std::chrono::steady_clock::now();
   size_t hits = 0;
   for (size_t i = 0; i < dirs.size(); ++i) hits += scene.intersect(station, dirs[i], fast[i]);
-  const double t_fast = seconds(t0);
+  const double t_fast = meshfuse::secondsSince(t0);
   std::printf("accelerated intersect: %zu rays, %zu hits, %.2f M rays/s\n", dirs.size(), hits,
               static_cast<double>(dirs.size()) / t_fast * 1e-6);
 
@@ -57,7 +51,7 @@ int main(int argc, char** argv) {
     scene.intersectBruteForce(station, dirs[k], h);
     mismatches += h.t != fast[k].t || h.surface != fast[k].surface;
   }
-  const double t_brute = seconds(t0);
+  const double t_brute = meshfuse::secondsSince(t0);
   std::printf("brute-force intersect: %zu rays, %.2f M rays/s, %zu disagree with the accelerated\n",
               brute_n, static_cast<double>(brute_n) / t_brute * 1e-6, mismatches);
 
@@ -76,10 +70,10 @@ int main(int argc, char** argv) {
     checksum += scene.distance(p, &s);
     if (scene.surfaceName(fast[k].surface).rfind("relief", 0) == 0) {
       ++relief_points;
-      relief_time += seconds(ti);
+      relief_time += meshfuse::secondsSince(ti);
     }
   }
-  const double t_dist = seconds(t0);
+  const double t_dist = meshfuse::secondsSince(t0);
   std::printf("distance near surfaces: %zu points, %.2f M points/s (relief: %zu points, %.1f us "
               "each; mean distance %.3g mm)\n",
               dist_n, static_cast<double>(dist_n) / t_dist * 1e-6, relief_points,
@@ -94,7 +88,7 @@ int main(int argc, char** argv) {
   uint64_t returns = 0;
   for (uint32_t c = 0; c < sim.grid().cols; ++c)
     returns += sim.column({station, 30.0}, 0, c, column);
-  const double t_sim = seconds(t0);
+  const double t_sim = meshfuse::secondsSince(t0);
   const double pts = double(sim.grid().cols) * sim.grid().rows;
   std::printf("simulated scan (no output): %.0f points, %llu returns, %.2f M points/s\n", pts,
               static_cast<unsigned long long>(returns), pts / t_sim * 1e-6);

@@ -343,6 +343,7 @@ Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
   db_options.create_if_missing = true;
   db_options.create_missing_column_families = true;
   db_options.keep_log_file_num = 2;
+  db_options.allow_concurrent_memtable_write = false;  // the vertices' vector memtable (below)
   // Every family is written about once and read a few times (a tile's inputs by the runs of it
   // and its neighbours, the results and vertices once by the output), so compaction mostly
   // rewrites data to no use and, on 2 threads, takes a core from the workers: it waits for 64
@@ -361,7 +362,6 @@ Result<std::unique_ptr<TileStore>> TileStore::open(const std::string& dir,
   // No bloom filters on the vertex tables: they would spare per-tile output (--tiles-dir) some
   // lookups (3.8 against 4.8 s of the 10 M hall's write), but RocksDB holds an open table's
   // filter in memory, 10 bits a vertex: some 500 MB for a job of a billion points.
-  db_options.allow_concurrent_memtable_write = false;  // a vector memtable cannot take it
   const std::vector<rocksdb::ColumnFamilyDescriptor> families = {
       {rocksdb::kDefaultColumnFamilyName, cf_options},
       {ts::kMeta, cf_options},
